@@ -205,6 +205,21 @@ fn step_reports_a_silent_bus_as_an_error() {
         arm: true,
         ..StepOptions::default()
     };
+    // Configuring comes first, and nothing answers it.
+    let e = with_rig(&p, &mut s, |rig| {
+        step::step(rig, &opts, &mut Quiet).unwrap_err()
+    });
+    let e = e.to_string();
+    assert!(
+        e.contains("refusing to move") && e.contains("no response"),
+        "{e}"
+    );
+    assert!(e.contains("READ_PARAMETER_2_AND_3"), "{e}");
+    // Without configuring, seeding finds no motor-encoder status.
+    let opts = StepOptions {
+        no_configure: true,
+        ..opts
+    };
     let e = with_rig(&p, &mut s, |rig| {
         step::step(rig, &opts, &mut Quiet).unwrap_err()
     });
@@ -496,7 +511,11 @@ fn check_on(p: &Profile, name: &str, aligned: bool) -> check::CheckReport {
     }
     let mut plan = check::Plan::default();
     plan.offsets.aligned = aligned;
-    let opts = check::CheckOptions { plan, arm: true };
+    let opts = check::CheckOptions {
+        plan,
+        arm: true,
+        ..check::CheckOptions::default()
+    };
     with_rig(p, &mut s, |rig| {
         check::check(rig, &opts, &mut Quiet).unwrap()
     })
@@ -515,8 +534,12 @@ fn check_passes_on_a_healthy_calibrated_robot() {
     let p = calibrated_profile("healthy");
     let r = check_on(&p, "healthy", true);
     assert!(r.ok(), "{r:#?}");
-    // probe + 4 offsets + 4 steps + 4 drive directions + module order + gyro sign.
-    assert_eq!(r.checks.len(), 15, "{r:#?}");
+    // configure + probe + 4 offsets + 4 steps + 4 drive directions + module order + gyro sign.
+    assert_eq!(r.checks.len(), 16, "{r:#?}");
+    assert_eq!(
+        r.checks[0].name, "configure",
+        "configured before anything else"
+    );
     assert!(
         r.checks
             .iter()

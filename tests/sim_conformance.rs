@@ -4,6 +4,8 @@
 //! encoders are obeyed. This is what keeps the simulator and the bring-up procedures speaking
 //! the same protocol.
 
+mod support;
+
 use std::path::Path;
 use std::time::Duration;
 
@@ -265,6 +267,8 @@ fn maxswerve_profile_reports_the_through_bore_in_status_5_with_factors() {
 #[test]
 fn setpoints_and_heartbeat_built_by_the_codec_move_the_module() {
     let mut s = in_process(SimSpec::seed_robot(), &Scenario::default()).unwrap();
+    // Out of the box the SPARK has no position gain or sensor: configure it first.
+    support::configure_position_control(&mut s.bus, 6);
     let before = s
         .sim
         .lock()

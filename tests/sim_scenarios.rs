@@ -3,6 +3,8 @@
 //! simulated robot runs in-process on a manual clock, so nothing here sleeps.
 #![allow(clippy::float_cmp)]
 
+mod support;
+
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -33,8 +35,28 @@ fn wire_robot() -> SimSpec {
     )
 }
 
-fn start(spec: SimSpec, name: &str) -> InProcessSim {
+/// The robot as the scenario powers it up: its SPARKs factory-fresh (REV's default column).
+fn start_fresh(spec: SimSpec, name: &str) -> InProcessSim {
     in_process(spec, &scenario(name)).unwrap()
+}
+
+/// The robot with its spin SPARKs configured for position control over the bus, as the tool
+/// does before it moves anything.
+fn start(spec: SimSpec, name: &str) -> InProcessSim {
+    let spin: Vec<u8> = spec.modules.iter().map(|m| m.spin_id).collect();
+    let mut s = start_fresh(spec, name);
+    for id in spin {
+        let answers = s
+            .sim
+            .lock()
+            .sparks_with_id(id)
+            .first()
+            .is_some_and(|k| !k.firmware.is_legacy());
+        if answers {
+            support::configure_position_control(&mut s.bus, id);
+        }
+    }
+    s
 }
 
 /// Receives everything for `dur` of simulated time; if `commands` is given, sends a secondary
@@ -243,6 +265,19 @@ fn uids_on(frames: &[(Duration, Frame)], id: u8) -> usize {
     u.sort();
     u.dedup();
     u.len()
+}
+
+/// REV's factory column: P 0 = 0 and no closed-loop sensor. On a robot nobody configured, a
+/// position setpoint with a fresh heartbeat turns nothing.
+#[test]
+fn a_factory_fresh_spin_spark_does_not_follow_a_position_setpoint() {
+    let fresh = encoder_delta_for_spin_command(&mut start_fresh(wire_robot(), "healthy"), 8, 23);
+    assert!(fresh.abs() < 1e-3, "factory-fresh FL moved {fresh} rot");
+    let configured = encoder_delta_for_spin_command(&mut start(wire_robot(), "healthy"), 8, 23);
+    assert!(
+        (configured - 0.1).abs() < 0.01,
+        "configured FL: {configured}"
+    );
 }
 
 #[test]

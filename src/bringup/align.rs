@@ -10,6 +10,7 @@ use crate::devices::rev::SparkMessage;
 use crate::profile::Encoder;
 use crate::swerve::SpinMode;
 
+use super::configure::{self, MotionConfig};
 use super::motion::{self};
 use super::rig::{Rig, RigError, wrap_pi};
 use super::{Event, Observer};
@@ -26,6 +27,8 @@ pub struct AlignOptions {
     pub hold: Duration,
     /// The user armed on purpose.
     pub arm: bool,
+    /// Skip configuring the motor controllers first (`--no-configure`).
+    pub no_configure: bool,
 }
 
 impl Default for AlignOptions {
@@ -36,6 +39,7 @@ impl Default for AlignOptions {
             timeout: Duration::from_secs(3),
             hold: Duration::from_millis(500),
             arm: false,
+            no_configure: false,
         }
     }
 }
@@ -54,6 +58,8 @@ pub struct AlignCorner {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AlignReport {
     pub schema: u32,
+    /// Whether the tool configured the motor controllers first (`--no-configure`: not).
+    pub configuration: MotionConfig,
     pub tolerance_deg: f64,
     pub corners: Vec<AlignCorner>,
     /// Time until every wheel was within tolerance, seconds.
@@ -78,6 +84,7 @@ pub fn align(
             "align turns the wheels: stand clear and pass --arm".into(),
         ));
     }
+    let configuration = configure::before_motion(rig, !opts.no_configure, obs)?;
     let mut modules = motion::seed(rig, &opts.corners, obs)?;
     let start: Vec<f64> = modules.iter().map(|m| m.seed_angle).collect();
     motion::arm(rig, obs)?;
@@ -130,6 +137,7 @@ pub fn align(
         .collect();
     Ok(AlignReport {
         schema: 1,
+        configuration,
         tolerance_deg: opts.tolerance_deg,
         corners,
         aligned_after_s: aligned_at.map(|t| t.saturating_sub(t0).as_secs_f64()),

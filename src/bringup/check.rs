@@ -13,7 +13,10 @@
 //!    encoder must read its own corner's angle (swapped CAN IDs or cables read another's).
 //! 6. `gyro_sign` — a commanded counter-clockwise spin must read counter-clockwise.
 //!
-//! The motion checks (3–6) need `--arm`; without it they are skipped, with a reason.
+//! The motion checks (3–6) need `--arm`; without it they are skipped, with a reason. Armed, a
+//! `configure` check comes first: the motor controllers are configured and verified before
+//! anything else (so the probe sees them as the tool drives them), or the motion checks are
+//! skipped; `--no-configure` skips it, and says so.
 
 use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
@@ -23,6 +26,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::swerve::SpinMode;
 
+use super::configure;
 use super::motion::{self, Module};
 use super::offsets::{self, OffsetsOptions};
 use super::probe::{self, ProbeOptions};
@@ -280,6 +284,8 @@ pub struct CheckOptions {
     pub plan: Plan,
     /// The user armed on purpose: the motion checks may run.
     pub arm: bool,
+    /// Skip configuring the motor controllers before the motion checks (`--no-configure`).
+    pub no_configure: bool,
 }
 
 struct Runner<'o> {
@@ -316,6 +322,42 @@ pub fn check(
         obs,
     };
     let mut roborio = false;
+    let motion_checks = ["step", "drive_direction", "module_order", "gyro_sign"];
+    let wanted: Vec<&str> = motion_checks
+        .iter()
+        .copied()
+        .filter(|c| plan.wants(c))
+        .collect();
+    // Armed for motion checks: configure the motor controllers first, so everything after
+    // (probe's drift check included) sees the robot as the tool will drive it.
+    let mut configured = None;
+    if opts.arm && !wanted.is_empty() {
+        let t0 = rig.now();
+        match configure::before_motion(rig, !opts.no_configure, r.obs) {
+            Ok(c) if c.applied => {
+                r.push(
+                    "configure",
+                    CheckStatus::Pass,
+                    c.detail,
+                    rig.now().saturating_sub(t0),
+                );
+                configured = Some(true);
+            }
+            Ok(c) => r.push("configure", CheckStatus::Skip, c.detail, Duration::ZERO),
+            Err(e @ (RigError::Safety(_) | RigError::Stopped(_) | RigError::Bus(_))) => {
+                return Err(e);
+            }
+            Err(e) => {
+                r.push(
+                    "configure",
+                    CheckStatus::Fail,
+                    e.to_string(),
+                    rig.now().saturating_sub(t0),
+                );
+                configured = Some(false);
+            }
+        }
+    }
     if plan.wants("probe") {
         let t0 = rig.now();
         let p = probe::probe(
@@ -398,12 +440,6 @@ pub fn check(
             }
         }
     }
-    let motion_checks = ["step", "drive_direction", "module_order", "gyro_sign"];
-    let wanted: Vec<&str> = motion_checks
-        .iter()
-        .copied()
-        .filter(|c| plan.wants(c))
-        .collect();
     if wanted.is_empty() {
         return Ok(CheckReport {
             schema: 1,
@@ -432,6 +468,16 @@ pub fn check(
             checks: r.checks,
         });
     }
+    if configured == Some(false) {
+        skip_all(
+            &mut r,
+            "the motor controllers did not take the configuration (see the configure check)",
+        );
+        return Ok(CheckReport {
+            schema: 1,
+            checks: r.checks,
+        });
+    }
     if plan.wants("step") {
         let t0 = rig.now();
         match step::step(
@@ -439,6 +485,7 @@ pub fn check(
             &StepOptions {
                 sequence: plan.step.sequence_deg.clone(),
                 arm: true,
+                no_configure: opts.no_configure,
                 ..StepOptions::default()
             },
             r.obs,

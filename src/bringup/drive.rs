@@ -20,8 +20,9 @@
 //! its period, p99 jitter (|period − nominal| over the last 1000 periods), overruns and bus load.
 //!
 //! # Safety model
-//! * Starts disarmed; only [`Operator::Arm`] arms, and arming first seeds every spin motor from a
-//!   *fresh* absolute-encoder sample (never one from before the device booted — the boot race),
+//! * Starts disarmed; only [`Operator::Arm`] arms, and arming first configures and verifies every
+//!   motor controller (unless `no_configure`; refused if one does not take it), then seeds every
+//!   spin motor from a *fresh* absolute-encoder sample (never one from before the device booted — the boot race),
 //!   refuses when any corner's module has no calibration, when the e-stop is latched, and when a
 //!   roboRIO heartbeat has been heard ([`ArmGuard::arm`] listens for one first).
 //! * Armed with the sticks deflected (a key held, a stick pushed), the loop ignores them until
@@ -54,6 +55,7 @@ use crate::swerve::{
     desaturate, driver_speeds,
 };
 
+use super::configure::{self, MotionConfig};
 use super::rig::{Rig, RigError};
 #[cfg(doc)]
 use super::safety::ArmGuard;
@@ -93,6 +95,9 @@ pub struct DriveConfig {
     pub shaping: StickShaping,
     /// Stop after this much bus time (headless runs).
     pub duration: Option<Duration>,
+    /// Don't configure the motor controllers at arm (`--no-configure`: the team's robot code
+    /// manages their configuration).
+    pub no_configure: bool,
 }
 
 impl Default for DriveConfig {
@@ -103,6 +108,7 @@ impl Default for DriveConfig {
             max_speed_fraction: 0.5,
             shaping: StickShaping::default(),
             duration: None,
+            no_configure: false,
         }
     }
 }
@@ -508,6 +514,8 @@ pub struct DriveReport {
     pub bus_load_max: f64,
     pub pose: [f64; 3],
     pub heartbeats: u64,
+    /// The motor-controller configuration at the last arm (`null`: never armed).
+    pub configuration: Option<MotionConfig>,
     pub events: Vec<String>,
 }
 
@@ -567,6 +575,7 @@ pub struct DriveLoop {
     fault: Option<DisarmReason>,
     message: Option<String>,
     events: Vec<String>,
+    configuration: Option<MotionConfig>,
     quit: bool,
 }
 
@@ -652,6 +661,7 @@ impl DriveLoop {
             fault: None,
             message: None,
             events: Vec::new(),
+            configuration: None,
             quit: false,
         })
     }
@@ -883,6 +893,19 @@ impl DriveLoop {
         if rig.telemetry.roborio.is_some() || rig.guard.roborio_seen().is_some() {
             refuse(self, rig, obs, SafetyError::RoborioPresent.to_string());
             return;
+        }
+        // The configuration before the first setpoint (its conversion factors decide what the
+        // spin positions seeded next mean).
+        match configure::before_motion(rig, !self.cfg.no_configure, obs) {
+            Ok(c) => {
+                let line = format!("{:.3} s configure: {}", rig.now().as_secs_f64(), c.detail);
+                self.events.push(line);
+                self.configuration = Some(c);
+            }
+            Err(e) => {
+                refuse(self, rig, obs, e.to_string());
+                return;
+            }
         }
         self.note(
             obs,
@@ -1260,6 +1283,7 @@ impl DriveLoop {
             bus_load_max: self.bus_load_max,
             pose: [pose.x(), pose.y(), pose.rotation.radians()],
             heartbeats: rig.guard.heartbeats_sent(),
+            configuration: self.configuration.clone(),
             events: self.events.clone(),
         }
     }

@@ -2,7 +2,9 @@
 //! [`crate::can::Bus`] and a [`crate::profile::Profile`], returning serde-serialisable reports.
 //! No printing here: the faces (`src/cli/`, `src/tui/`) show progress through an [`Observer`].
 //!
-//! * [`probe`] — who is on the bus; [`offsets`] — absolute-encoder offsets (and `--write`);
+//! * [`probe`] — who is on the bus (and configuration drift); [`configure`] — the motor
+//!   controllers' configuration, through a vendor-neutral seam; [`offsets`] — absolute-encoder
+//!   offsets (and `--write`);
 //!   [`step`] — spin step responses; [`align`] — every wheel to 0, and `identify`; [`check`] —
 //!   the headless bring-up (pass / fail / skip, `JUnit`); the drive loop is in `drive`.
 //! * [`rig`] — the robot as procedures see it (telemetry, absolute-encoder reads with the
@@ -37,6 +39,7 @@
 
 pub mod align;
 pub mod check;
+pub mod configure;
 pub mod drive;
 pub mod motion;
 pub mod offsets;

@@ -2,7 +2,10 @@
 //! comes every 2 s, and duplicate detection needs it), then ask every seen or expected SPARK its
 //! firmware, and every expected CANcoder through the backend. Report each expected device as
 //! present / missing / wrong type / duplicate, every unexpected device, legacy firmware, a
-//! roboRIO heartbeat, per-device frame rates and the bus load.
+//! roboRIO heartbeat, per-device frame rates and the bus load. Then read, from every motor
+//! controller present, the settings that decide what the tool's setpoints mean
+//! ([`configure::drift`]: conversion factors, Inverted, closed-loop sensor, motor type, PID wrap,
+//! a spin P gain of 0) and report any that differ as a problem, with what to do.
 
 use std::collections::BTreeSet;
 use std::time::Duration;
@@ -14,6 +17,7 @@ use crate::devices::ctre_phoenix::{CancoderBackend, SensorDirection, model};
 use crate::devices::{self as dev, rev::SparkMessage};
 use crate::profile::{CanDevice, Corner, DeviceKind, DeviceRole, OffsetConvention, Profile};
 
+use super::configure::{self, DriftEntry, Want};
 use super::rig::{Rig, RigError};
 use super::{Event, Observer};
 
@@ -78,6 +82,12 @@ pub struct DeviceReport {
     /// profile (flattened into this entry; absent for other devices).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub cancoder: Option<CancoderCheck>,
+    /// A motor controller of the profile: the settings it holds that change what the tool's
+    /// setpoints mean (conversion factors, Inverted, closed-loop sensor, motor type, PID wrap,
+    /// a spin P gain of 0), each with what the tool expects; empty when none. Absent for other
+    /// devices, and for controllers that are missing or on legacy firmware.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub config_drift: Option<Vec<DriftEntry>>,
 }
 
 /// A CANcoder's device-resident configuration checked against the profile, so the offset and the
@@ -352,6 +362,7 @@ pub fn probe(
             unique_ids: Vec::new(),
             detail: None,
             cancoder: None,
+            config_drift: None,
         };
         match d.kind {
             DeviceKind::RevMotorController => {
@@ -506,6 +517,59 @@ pub fn probe(
         }
         devices.push(rep);
     }
+    // Configuration drift: what the present motor controllers hold that would change the
+    // meaning of the tool's setpoints.
+    let wants: Vec<Want<'_>> = configure::wants(profile)
+        .into_iter()
+        .filter(|w| {
+            devices.iter().any(|d| {
+                d.id == w.id
+                    && d.role.as_deref() == Some(w.role_name().as_str())
+                    && d.status == Status::Present
+                    && !d.legacy_firmware
+            })
+        })
+        .collect();
+    if !wants.is_empty() {
+        obs.event(&Event::Phase {
+            name: "reading configuration",
+            detail: format!("{} motor controllers", wants.len()),
+        });
+    }
+    // Controllers that drifted the same way are one problem line (a factory-fresh robot: two).
+    let mut drifted: Vec<(String, Vec<String>)> = Vec::new();
+    for (w, found) in wants.iter().zip(configure::drift(rig, &wants)?) {
+        let role = w.role_name();
+        let Some(rep) = devices
+            .iter_mut()
+            .find(|d| d.id == w.id && d.role.as_deref() == Some(role.as_str()))
+        else {
+            continue;
+        };
+        match found {
+            Ok(entries) => {
+                if !entries.is_empty() {
+                    let list: Vec<String> = entries.iter().map(DriftEntry::describe).collect();
+                    let what = list.join("; ");
+                    let who = format!("{role} ({} {})", rep.kind, w.id);
+                    match drifted.iter_mut().find(|d| d.0 == what) {
+                        Some(d) => d.1.push(who),
+                        None => drifted.push((what, vec![who])),
+                    }
+                }
+                rep.config_drift = Some(entries);
+            }
+            Err(e) => problems.push(format!("{role} ({} {}): {e}", rep.kind, w.id)),
+        }
+    }
+    for (what, who) in drifted {
+        problems.push(format!(
+            "{}: the configuration changes what the tool's setpoints mean: {what}. Run `swerve \
+             configure` (`--persist` keeps it for the robot code too); step, align, check --arm \
+             and drive configure it themselves unless --no-configure",
+            who.join(", ")
+        ));
+    }
     // Unexpected SPARKs.
     for (id, s) in &passive.sparks {
         if claimed_sparks.contains(id) {
@@ -524,6 +588,7 @@ pub fn probe(
             unique_ids: s.unique_ids.iter().copied().collect(),
             detail: Some("not in the profile".into()),
             cancoder: None,
+            config_drift: None,
         });
         problems.push(format!("SPARK {id}: unexpected (not in the profile)"));
     }
@@ -551,6 +616,7 @@ pub fn probe(
                 "not in the profile (not a drivetrain device: listed only)".into()
             }),
             cancoder: None,
+            config_drift: None,
         });
         if swerve_kind {
             problems.push(format!("{r}: unexpected (not in the profile)"));

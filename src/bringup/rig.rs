@@ -261,6 +261,25 @@ impl<'a> Rig<'a> {
         }
     }
 
+    /// Waits until `deadline` (bus clock) for one frame, records it and returns it (`None` when
+    /// the deadline passed first). Checks the stop flag. For request/response exchanges that
+    /// must see the answer itself, not only the telemetry.
+    pub fn recv_until(&mut self, deadline: Duration) -> Result<Option<Frame>, RigError> {
+        if self.guard.stop_flag().is_set() {
+            return Err(RigError::Stopped("Ctrl-C / SIGTERM".into()));
+        }
+        let now = self.guard.now();
+        if now >= deadline {
+            return Ok(None);
+        }
+        let f = self.guard.recv(deadline.saturating_sub(now))?;
+        if let Some(f) = &f {
+            let t = self.guard.now();
+            self.telemetry.observe(f, t);
+        }
+        Ok(f)
+    }
+
     /// Reads and records frames for `d`.
     pub fn pump(&mut self, d: Duration) -> Result<(), RigError> {
         let deadline = self.now() + d;

@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::swerve::SpinMode;
 
+use super::configure::{self, MotionConfig};
 use super::motion::{self, Module};
 use super::rig::{Rig, RigError, wrap_pi};
 use super::{Event, Observer};
@@ -67,6 +68,9 @@ pub struct StepOptions {
     pub thresholds: Thresholds,
     /// The user armed on purpose (`--arm`). Without it nothing moves and `step` refuses.
     pub arm: bool,
+    /// Skip configuring the motor controllers first (`--no-configure`: the team's robot code
+    /// manages their configuration).
+    pub no_configure: bool,
 }
 
 impl Default for StepOptions {
@@ -77,6 +81,7 @@ impl Default for StepOptions {
             step_time: Duration::from_secs(1),
             thresholds: Thresholds::default(),
             arm: false,
+            no_configure: false,
         }
     }
 }
@@ -126,6 +131,8 @@ pub struct CornerStep {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StepReport {
     pub schema: u32,
+    /// Whether the tool configured the motor controllers first (`--no-configure`: not).
+    pub configuration: MotionConfig,
     pub sequence_deg: Vec<f64>,
     pub thresholds: Thresholds,
     pub corners: Vec<CornerStep>,
@@ -158,6 +165,7 @@ pub fn step(
             "step turns the wheels: put the robot on blocks, stand clear, and pass --arm".into(),
         ));
     }
+    let configuration = configure::before_motion(rig, !opts.no_configure, obs)?;
     let mut modules = motion::seed(rig, &opts.corners, obs)?;
     motion::arm(rig, obs)?;
     let result = run_steps(rig, &mut modules, opts, obs);
@@ -176,6 +184,7 @@ pub fn step(
     }
     Ok(StepReport {
         schema: 1,
+        configuration,
         sequence_deg: opts.sequence.clone(),
         thresholds: th,
         corners,
@@ -356,6 +365,7 @@ fn assess(
     let mut wrong_way = 0;
     let mut right_way = 0;
     let mut frozen = 0;
+    let mut still = 0;
     let mut motor_turns = 0.0;
     let mut module_turns = 0.0;
     for ((tr, commanded, turn, agreement), &target) in traces.iter().zip(sequence) {
@@ -363,7 +373,11 @@ fn assess(
         if turn.abs().to_degrees() >= CHECK_STEP_DEG {
             let moved = tr.samples.last().map_or(tr.start, |s| s.1) - tr.start;
             let motor = tr.motor_end - tr.motor_start;
-            if moved.abs().to_degrees() < 2.0 {
+            // A module step of at least 20° is more than half a spin-motor rotation on any
+            // module type; under 0.05 rotations the motor itself did not turn.
+            if moved.abs().to_degrees() < 2.0 && motor.abs() < 0.05 {
+                still += 1;
+            } else if moved.abs().to_degrees() < 2.0 {
                 frozen += 1;
             } else if moved * turn < 0.0 {
                 wrong_way += 1;
@@ -392,6 +406,13 @@ fn assess(
         problems.push(format!(
             "the absolute encoder did not move during {frozen} large step(s) while the motor \
              turned: a frozen or disconnected encoder, or a slipping magnet"
+        ));
+    }
+    if still > 0 {
+        problems.push(format!(
+            "neither the module nor its spin motor moved during {still} large step(s): the \
+             spin controller did not drive the motor (not configured for position control: \
+             see `swerve configure --dry-run`; or not enabled, or the motor is unplugged)"
         ));
     }
     let measured_ratio = (module_turns > 1e-3).then(|| motor_turns / module_turns);

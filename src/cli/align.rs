@@ -12,7 +12,9 @@ use crate::bringup::align::{self, AlignOptions};
 /// Bring every wheel to 0° to confirm the offsets by eye (moves: needs --arm).
 ///
 /// The enable ritual: bring every wheel to 0° (facing forward) so a person can confirm the
-/// offsets at a glance. THE WHEELS TURN: stand clear and pass --arm.
+/// offsets at a glance. The motor controllers are configured from the profile first (as swerve
+/// configure does, not persisted) unless --no-configure. THE WHEELS TURN: stand clear and pass
+/// --arm.
 #[derive(Debug, Clone, Args)]
 #[command(after_help = "Example:\n  swerve align --profile robot.toml --arm")]
 pub struct AlignArgs {
@@ -33,6 +35,11 @@ pub struct AlignArgs {
     /// Allow the wheels to move.
     #[arg(long)]
     pub arm: bool,
+    /// Don't configure the motor controllers first: for a team whose robot code manages their
+    /// configuration. The robot then moves on whatever the controllers hold (see swerve
+    /// configure --dry-run), and the report says so.
+    #[arg(long)]
+    pub no_configure: bool,
 }
 
 pub fn run(args: &AlignArgs) -> Result<u8> {
@@ -54,6 +61,7 @@ pub fn run(args: &AlignArgs) -> Result<u8> {
         hold,
         timeout: hold + std::time::Duration::from_secs(3),
         arm: true,
+        no_configure: args.no_configure,
     };
     let report = s.with_rig(|rig| align::align(rig, &opts, &mut progress))?;
     if s.output.is_json() {

@@ -15,8 +15,9 @@ use crate::bringup::check::{self, CheckOptions, CheckStatus, Plan};
 ///
 /// Run the whole bring-up headless and report pass / fail / skip per check: probe, offsets
 /// against the profile, step tests, drive direction, module order and gyro sign. The motion
-/// checks run only with --arm (otherwise they are skipped). Exit 0: nothing failed; 1: a check
-/// failed; 2: could not run.
+/// checks run only with --arm (otherwise they are skipped); armed, the motor controllers are
+/// configured from the profile and verified first (the `configure` check; --no-configure
+/// skips it). Exit 0: nothing failed; 1: a check failed; 2: could not run.
 #[derive(Debug, Clone, Args)]
 #[command(
     after_help = "Examples:\n  swerve check --profile robot.toml --arm --junit check.xml\n  swerve check --sim --arm --json\n\nA plan (TOML) selects checks and settings:\n  checks = [\"probe\", \"offsets\", \"step\", \"drive_direction\", \"module_order\", \"gyro_sign\"]\n  [probe]   listen_s = 2.5\n  [offsets] samples = 20, aligned = false, tolerance_deg = 2.0\n  [step]    sequence_deg = [0, 90, -90, 179, -179, 0]\n  [drive]   duty = 0.1, time_s = 0.6"
@@ -36,6 +37,11 @@ pub struct CheckArgs {
     /// Allow the motion checks to move the wheels.
     #[arg(long)]
     pub arm: bool,
+    /// Don't configure the motor controllers first: for a team whose robot code manages their
+    /// configuration. The robot then moves on whatever the controllers hold (see swerve
+    /// configure --dry-run), and the report says so.
+    #[arg(long)]
+    pub no_configure: bool,
 }
 
 pub fn run(args: &CheckArgs) -> Result<u8> {
@@ -48,6 +54,7 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
     let opts = CheckOptions {
         plan,
         arm: args.arm,
+        no_configure: args.no_configure,
     };
     let report = s.with_rig(|rig| check::check(rig, &opts, &mut progress))?;
     if let Some(path) = &args.junit {

@@ -35,8 +35,10 @@ arrows to translate, Q/E to turn, Shift for slow, F field/robot-relative, Z zero
 Esc or Ctrl-C to quit. With --input gamepad: left stick translates, right stick turns, a held \
 shoulder button is the dead-man switch, Start (with the dead-man held) arms, B is the e-stop.
 
-Safety: the robot starts disarmed and arming is deliberate. Arming reads a fresh absolute-encoder \
-sample per module, refuses uncalibrated modules, and refuses when a roboRIO heartbeat is on the \
+Safety: the robot starts disarmed and arming is deliberate. Arming configures every motor \
+controller from the profile and verifies it (as `swerve configure` does, not persisted; refused \
+if one does not take it; --no-configure skips this), reads a fresh absolute-encoder sample per \
+module, refuses uncalibrated modules, and refuses when a roboRIO heartbeat is on the \
 bus. Space latches an e-stop until restart. Ctrl-C, SIGTERM, a crash, the terminal losing focus, \
 a gamepad disconnect or the loop stalling past 60 ms all stop the motors; input silence (no key \
 repeat for 250 ms) stops motion. The enable heartbeat comes only from the loop, so if the loop \
@@ -95,6 +97,11 @@ pub struct DriveArgs {
     /// Headless: stop after this many seconds (default: the script's length + 0.5 s).
     #[arg(long, value_name = "SECS")]
     pub duration: Option<f64>,
+    /// Don't configure the motor controllers first: for a team whose robot code manages their
+    /// configuration. The robot then moves on whatever the controllers hold (see swerve
+    /// configure --dry-run), and the report says so.
+    #[arg(long)]
+    pub no_configure: bool,
 }
 
 /// Runs `swerve drive`.
@@ -103,6 +110,7 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
         rate_hz: args.rate,
         field_relative: !args.robot_relative,
         max_speed_fraction: args.max_speed,
+        no_configure: args.no_configure,
         ..DriveConfig::default()
     };
     cfg.validate().map_err(|e| anyhow!(e))?;
@@ -213,6 +221,9 @@ fn finish(report: &DriveReport, truth: Option<[f64; 3]>, json: bool, wanted_arm:
             t.overruns,
             report.bus_load_max * 100.0
         );
+        if let Some(c) = &report.configuration {
+            println!("configuration: {}", c.detail);
+        }
         println!(
             "odometry: x {:+.3} m, y {:+.3} m, heading {:+.1}°",
             report.pose[0],

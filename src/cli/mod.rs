@@ -8,6 +8,7 @@
 pub mod align;
 pub mod check;
 pub mod common;
+pub mod configure;
 pub mod drive;
 pub mod dump;
 pub mod identify;
@@ -53,6 +54,7 @@ pub enum Command {
     Dump(dump::DumpArgs),
     // The help text of the bring-up commands is on their Args structs.
     Probe(probe::ProbeArgs),
+    Configure(configure::ConfigureArgs),
     Identify(identify::IdentifyArgs),
     Offsets(offsets::OffsetsArgs),
     Step(step::StepArgs),
@@ -83,6 +85,7 @@ pub fn run() -> ExitCode {
         // Prints its own errors (text or JSON) and picks its exit status.
         Command::Profile(args) => return profile::run(args),
         Command::Probe(args) => probe::run(args),
+        Command::Configure(args) => configure::run(args),
         Command::Identify(args) => identify::run(args),
         Command::Offsets(args) => offsets::run(args),
         Command::Step(args) => step::run(args),

@@ -15,7 +15,11 @@ use crate::bringup::probe::{self, ProbeOptions, Status};
 ///
 /// Listen passively, then ask every seen or expected REV device its firmware; report each
 /// expected device as present / missing / wrong type / duplicate, every unexpected device,
-/// legacy firmware, a roboRIO heartbeat, per-device frame rates and the bus load.
+/// legacy firmware, a roboRIO heartbeat, per-device frame rates and the bus load. Then read
+/// each motor controller's configuration and report drift: anything that would change what
+/// the tool's setpoints mean (conversion factors, Inverted, the closed-loop sensor, motor type,
+/// PID wrapping, a spin P gain of 0, as a SPARK comes from the factory), fixed by swerve
+/// configure.
 ///
 /// Nothing is enabled and nothing moves. Exit 0: every expected device present and healthy;
 /// 1: problems found; 2: the probe could not run.
@@ -73,18 +77,23 @@ pub fn run(args: &ProbeArgs) -> Result<u8> {
             }
         );
         println!(
-            "{:<20} {:>3}  {:<18} {:<10} {:<14} {:>6}",
-            "ROLE", "ID", "DEVICE", "STATUS", "FIRMWARE", "HZ"
+            "{:<20} {:>3}  {:<18} {:<10} {:<14} {:>6}  {:<9}",
+            "ROLE", "ID", "DEVICE", "STATUS", "FIRMWARE", "HZ", "CONFIG"
         );
         for d in &report.devices {
             println!(
-                "{:<20} {:>3}  {:<18} {:<10} {:<14} {:>6}{}",
+                "{:<20} {:>3}  {:<18} {:<10} {:<14} {:>6}  {:<9}{}",
                 d.role.as_deref().unwrap_or("-"),
                 d.id,
                 d.kind,
                 d.status.name(),
                 d.firmware.as_deref().unwrap_or("-"),
                 d.hz.map_or_else(|| "-".into(), |h| format!("{h:.0}")),
+                match &d.config_drift {
+                    Some(v) if v.is_empty() => "ok".to_string(),
+                    Some(v) => format!("drift ({})", v.len()),
+                    None => "-".to_string(),
+                },
                 match (&d.detail, d.status) {
                     (Some(x), st) if st != Status::Present => format!("  {x}"),
                     _ => String::new(),
@@ -115,9 +124,17 @@ pub fn run(args: &ProbeArgs) -> Result<u8> {
                 );
             }
         }
+        let all_present = report
+            .devices
+            .iter()
+            .filter(|d| d.role.is_some())
+            .all(|d| d.status == Status::Present);
         if report.problems.is_empty() {
             println!("ok: every expected device is present");
         } else {
+            if all_present {
+                println!("every expected device is present");
+            }
             println!("{} problem(s):", report.problems.len());
             for p in &report.problems {
                 println!("  - {p}");

@@ -18,8 +18,10 @@ use crate::bringup::step::{self, StepOptions, Thresholds};
 /// final error; the direction (an inverted spin motor or encoder), the ratio (motor rotations
 /// per module rotation against the profile) and relative/absolute agreement.
 ///
-/// The spin controllers are seeded from a fresh absolute-encoder reading first (never a stale
-/// one from before the devices booted). THE WHEELS TURN: robot on blocks, hands clear, and
+/// First the motor controllers are configured from the profile and verified (as swerve
+/// configure does, not persisted; --no-configure skips it), then the spin controllers are
+/// seeded from a fresh absolute-encoder reading (never a stale one from before the devices
+/// booted). THE WHEELS TURN: robot on blocks, hands clear, and
 /// pass --arm. Ctrl-C stops at once (neutral setpoints, heartbeat off).
 #[derive(Debug, Clone, Args)]
 #[command(
@@ -57,6 +59,11 @@ pub struct StepArgs {
     /// Allow the wheels to move.
     #[arg(long)]
     pub arm: bool,
+    /// Don't configure the motor controllers first: for a team whose robot code manages their
+    /// configuration. The robot then moves on whatever the controllers hold (see swerve
+    /// configure --dry-run), and the report says so.
+    #[arg(long)]
+    pub no_configure: bool,
 }
 
 pub fn run(args: &StepArgs) -> Result<u8> {
@@ -85,6 +92,7 @@ pub fn run(args: &StepArgs) -> Result<u8> {
             ..Thresholds::default()
         },
         arm: args.arm,
+        no_configure: args.no_configure,
     };
     let interactive = s.output.interactive();
     let title = format!("swerve step — {}", s.profile.robot.name);

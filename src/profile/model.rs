@@ -22,6 +22,10 @@ pub struct Profile {
     pub schema: u32,
     pub robot: Robot,
     pub drivetrain: Drivetrain,
+    /// What the tool sets on every spin motor controller before it moves anything (`[spin]`).
+    pub spin: MotorSettings,
+    /// What the tool sets on every drive motor controller before it moves anything (`[drive]`).
+    pub drive: MotorSettings,
     pub bus: BusConfig,
     pub gyro: Gyro,
     /// Corners in a stable order: `front_left`, `front_right`, `back_left`, `back_right` (those present),
@@ -131,9 +135,6 @@ pub struct Drivetrain {
     /// Drive-motor rotations per wheel rotation.
     pub drive_ratio: f64,
     pub wheel_diameter_m: f64,
-    /// Spin position-loop proportional gain, in duty cycle per spin-motor rotation of error (the
-    /// unit the SPARK's on-board position loop uses; the seed runs 0.25).
-    pub spin_kp: f64,
     pub drive_controller: MotorController,
     pub spin_controller: MotorController,
     pub drive_motor: Motor,
@@ -151,6 +152,66 @@ impl Drivetrain {
     pub fn metres_per_drive_rotation(&self) -> f64 {
         std::f64::consts::PI * self.wheel_diameter_m / self.drive_ratio
     }
+}
+
+/// What the neutral output does (SPARK "Idle Mode", TalonFX "NeutralMode").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IdleMode {
+    /// The windings are shorted: the motor resists turning.
+    Brake,
+    /// The motor turns freely.
+    Coast,
+}
+
+impl IdleMode {
+    pub const NAMES: &'static [&'static str] = &["brake", "coast"];
+
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Brake => "brake",
+            Self::Coast => "coast",
+        }
+    }
+}
+
+/// What the tool wants of one kind of motor (every spin motor, or every drive motor), in terms
+/// of the motor, not of any vendor's parameters: `bringup::configure` translates it for each
+/// motor controller (REV SPARK parameters today). Gains act on the motor's own shaft, before
+/// the module's reduction, and their output is duty cycle (−1…1: the fraction of the supply,
+/// or of `voltage_compensation_v` when that is on):
+///
+/// | key | spin (position loop) | drive (velocity loop) |
+/// |---|---|---|
+/// | `kp` | duty per motor rotation of error | duty per motor rotation per second of error |
+/// | `ki` | duty per (rotation × second) of accumulated error | duty per rotation of accumulated error |
+/// | `kd` | duty per (rotation per second) of error change | duty per (rotation per second²) |
+/// | `kv` | — (always 0) | duty per motor rotation per second of setpoint (feedforward) |
+///
+/// A SPARK runs its loop at 1 kHz in rotations and rpm (REV, "SPARK MAX Closed Loop Control":
+/// `kP, kF: normalized/native`, `kI: normalized/(native*ms)`, `kD: normalized/(native/ms)`), so
+/// with conversion factors of 1 a spin `kp` is its `P 0` as it is, and a drive `kp` or `kv` is
+/// divided by 60 (rpm); `ki` is divided and `kd` multiplied by 1000 (ms).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MotorSettings {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    /// Velocity feedforward (drive only; 0 for spin motors).
+    pub kv: f64,
+    pub idle_mode: IdleMode,
+    /// Current limit at stall, A (SPARK "Smart Current Stall Limit"; a TalonFX's stator limit).
+    pub current_limit_a: u32,
+    /// Current limit at free speed, A (SPARK "Smart Current Free Limit").
+    pub free_current_limit_a: u32,
+    /// Time from neutral to full output in closed loop, s; 0 = no ramp.
+    pub closed_loop_ramp_s: f64,
+    /// Voltage compensation: full output means this many volts whatever the battery; 0 = off.
+    pub voltage_compensation_v: f64,
+    /// Period of the motor-encoder status the tool reads (and, on a spin SPARK hosting the
+    /// absolute encoder, of that encoder's status), ms.
+    pub status_period_ms: u32,
 }
 
 /// Motor controller model.
@@ -213,6 +274,19 @@ pub enum Motor {
 }
 
 impl Motor {
+    /// Free speed at 12 V, rpm (datasheets: REV NEO 5676, NEO 550 11000, NEO Vortex 6784;
+    /// WCP Kraken X60 6000, CTRE Falcon 500 6380).
+    #[must_use]
+    pub const fn free_speed_rpm(self) -> f64 {
+        match self {
+            Self::Neo => 5676.0,
+            Self::Neo550 => 11000.0,
+            Self::NeoVortex => 6784.0,
+            Self::KrakenX60 => 6000.0,
+            Self::Falcon500 => 6380.0,
+        }
+    }
+
     /// Whether this is a REV brushless motor (driven by a SPARK).
     #[must_use]
     pub fn is_rev(self) -> bool {

@@ -13,8 +13,8 @@ use toml_edit::{Document, Item, TableLike, Value};
 use super::diag::{Diagnostic, Report, did_you_mean};
 use super::model::{
     BusConfig, Calibration, Corner, DeviceKind, Drivetrain, Encoder, Gyro, GyroKind, HistoryEntry,
-    Module, Motor, MotorController, OffsetConvention, Profile, Robot, SCHEMA_VERSION, Translation,
-    USUAL_CORNERS,
+    IdleMode, Module, Motor, MotorController, MotorSettings, OffsetConvention, Profile, Robot,
+    SCHEMA_VERSION, Translation, USUAL_CORNERS,
 };
 use super::presets;
 
@@ -22,6 +22,93 @@ type Span = Option<Range<usize>>;
 
 /// Spread (degrees) above which a recorded calibration is flagged by `check`.
 pub const LARGE_SPREAD_DEG: f64 = 1.0;
+
+/// The largest current limit a profile may ask for, A (above a NEO Vortex's 211 A stall current
+/// nothing is limited).
+pub const MAX_CURRENT_LIMIT_A: i64 = 200;
+
+/// Which motors a `[spin]` / `[drive]` table is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    Spin,
+    Drive,
+}
+
+impl Role {
+    const fn table(self) -> &'static str {
+        match self {
+            Self::Spin => "spin",
+            Self::Drive => "drive",
+        }
+    }
+
+    /// Units of `kp`, `ki`, `kd`, `kv` (see [`MotorSettings`]).
+    const fn gain_units(self) -> [&'static str; 4] {
+        match self {
+            Self::Spin => [
+                "duty cycle per motor rotation of position error",
+                "duty cycle per (motor rotation × second) of accumulated error",
+                "duty cycle per (motor rotation per second) of error change",
+                "",
+            ],
+            Self::Drive => [
+                "duty cycle per motor rotation per second of velocity error",
+                "duty cycle per motor rotation of accumulated velocity error",
+                "duty cycle per (motor rotation per second²) of error change",
+                "duty cycle per motor rotation per second of the setpoint",
+            ],
+        }
+    }
+}
+
+/// Where each default of `[spin]` and `[drive]` comes from:
+/// * spin `kp` 0.25 — the seed ("We set the Kp to 0.25 and the spin was very snappy");
+/// * drive `kp` — REV's MAXSwerve template (`Configs.java`: `drivingConfig.closedLoop.pid(0.04,
+///   0, 0)` with the encoder in metres per second), 0.04 duty per m/s of wheel speed, i.e.
+///   0.04 × the wheel travel per motor rotation;
+/// * drive `kv` — the same template's `velocityFF(1 / kDriveWheelFreeSpeedRps)`: full output at
+///   the motor's free speed, 1 / (free speed in rotations per second);
+/// * `ki`, `kd` 0 — both template loops are P(F) only;
+/// * `idle_mode` brake — the template's `idleMode(IdleMode.kBrake)` on both motors;
+/// * `current_limit_a` 20 (spin) and 50 (drive) — the template's `smartCurrentLimit(20)` and
+///   `smartCurrentLimit(50)`; `free_current_limit_a` the same (REVLib's one-argument
+///   `smartCurrentLimit` sets one limit at every speed);
+/// * `closed_loop_ramp_s` 0, `voltage_compensation_v` 0 (off) — REV's factory values
+///   (SparkParameters: Closed Loop Ramp Rate 0, NO_VOLTAGE_COMP), which the template keeps;
+/// * `status_period_ms` 20 — REV's default `STATUS_2` period (spark-frames JSON).
+#[derive(Debug, Clone, Copy)]
+struct MotorDefaults;
+
+impl MotorDefaults {
+    fn for_role(role: Role, dt: &Drivetrain) -> MotorSettings {
+        match role {
+            Role::Spin => MotorSettings {
+                kp: 0.25,
+                ki: 0.0,
+                kd: 0.0,
+                kv: 0.0,
+                idle_mode: IdleMode::Brake,
+                current_limit_a: 20,
+                free_current_limit_a: 20,
+                closed_loop_ramp_s: 0.0,
+                voltage_compensation_v: 0.0,
+                status_period_ms: 20,
+            },
+            Role::Drive => MotorSettings {
+                kp: 0.04 * dt.metres_per_drive_rotation(),
+                ki: 0.0,
+                kd: 0.0,
+                kv: 60.0 / dt.drive_motor.free_speed_rpm(),
+                idle_mode: IdleMode::Brake,
+                current_limit_a: 50,
+                free_current_limit_a: 50,
+                closed_loop_ramp_s: 0.0,
+                voltage_compensation_v: 0.0,
+                status_period_ms: 20,
+            },
+        }
+    }
+}
 
 /// Parses and validates profile text. Returns the resolved profile when there are no errors,
 /// and always the report (errors and warnings, in file order).
@@ -439,6 +526,8 @@ impl Walker {
                 "schema",
                 "robot",
                 "drivetrain",
+                "spin",
+                "drive",
                 "bus",
                 "gyro",
                 "corners",
@@ -459,7 +548,13 @@ impl Walker {
             None => None,
         };
         let robot = self.robot(root);
-        let drivetrain = self.drivetrain(root);
+        let (drivetrain, legacy_spin_kp) = self.drivetrain(root);
+        let spin = drivetrain
+            .as_ref()
+            .and_then(|d| self.motor_settings(root, Role::Spin, d, legacy_spin_kp));
+        let drive = drivetrain
+            .as_ref()
+            .and_then(|d| self.motor_settings(root, Role::Drive, d, None));
         let bus = self.bus(root);
         let gyro = self.gyro(root);
         let modules = self.modules(root);
@@ -483,6 +578,8 @@ impl Walker {
             schema: schema?,
             robot,
             drivetrain: drivetrain?,
+            spin: spin?,
+            drive: drive?,
             bus: bus?,
             gyro: gyro?,
             corners,
@@ -549,10 +646,14 @@ impl Walker {
         })
     }
 
+    /// `[drivetrain]`, and the spin P gain if it is written there (`drivetrain.spin_kp`, where
+    /// profiles kept it before `[spin]` existed: still read, as `[spin] kp`).
     #[allow(clippy::too_many_lines)] // one schema table, checked key by key
-    fn drivetrain(&mut self, root: Tab<'_>) -> Option<Drivetrain> {
+    fn drivetrain(&mut self, root: Tab<'_>) -> (Option<Drivetrain>, Option<(f64, Span)>) {
         let p = "drivetrain";
-        let t = self.table(root, "", p, true, "module type, ratios and gains")?;
+        let Some(t) = self.table(root, "", p, true, "module type, ratios and motors") else {
+            return (None, None);
+        };
         self.unknown_keys(
             t,
             p,
@@ -609,25 +710,13 @@ impl Walker {
                 need,
             )
             .or(preset.map(|x| x.wheel_diameter_m));
-        let kp = match self.number(
+        let legacy_kp = self.number(
             t,
             p,
             "spin_kp",
-            "spin position-loop P gain, duty cycle per spin-motor rotation",
-            true,
-        ) {
-            Some((v, _)) if v >= 0.0 => Some(v),
-            Some((v, span)) => {
-                self.error(
-                    "drivetrain.spin_kp",
-                    format!("`drivetrain.spin_kp` must not be negative, found {v}"),
-                    span,
-                    Some("a negative gain drives the module away from its target".into()),
-                );
-                None
-            }
-            None => None,
-        };
+            "spin position-loop P gain, duty cycle per spin-motor rotation (now `[spin] kp`)",
+            false,
+        );
         let ctrl = |w: &mut Self, key| match Self::get(t, key) {
             None => Some(MotorController::SparkMax),
             Some(_) => w
@@ -665,16 +754,194 @@ impl Walker {
                 );
             }
         }
-        Some(Drivetrain {
-            module_type: preset.map(|x| x.name.to_string()),
-            steer_ratio: steer?,
-            drive_ratio: drive?,
-            wheel_diameter_m: wheel?,
-            spin_kp: kp?,
-            drive_controller: drive_controller?,
-            spin_controller: spin_controller?,
-            drive_motor: drive_motor?,
-            spin_motor: spin_motor?,
+        let dt = (|| {
+            Some(Drivetrain {
+                module_type: preset.map(|x| x.name.to_string()),
+                steer_ratio: steer?,
+                drive_ratio: drive?,
+                wheel_diameter_m: wheel?,
+                drive_controller: drive_controller?,
+                spin_controller: spin_controller?,
+                drive_motor: drive_motor?,
+                spin_motor: spin_motor?,
+            })
+        })();
+        (dt, legacy_kp)
+    }
+
+    /// `[spin]` or `[drive]`: what the tool sets on those motor controllers. Every key is
+    /// optional; the defaults are cited in [`MotorDefaults`].
+    #[allow(clippy::too_many_lines)] // one schema table, checked key by key
+    fn motor_settings(
+        &mut self,
+        root: Tab<'_>,
+        role: Role,
+        dt: &Drivetrain,
+        legacy_kp: Option<(f64, Span)>,
+    ) -> Option<MotorSettings> {
+        let p = role.table();
+        let d = MotorDefaults::for_role(role, dt);
+        let t = self.table(root, "", p, false, "");
+        let before = self.error_count();
+        let mut keys = vec![
+            "kp",
+            "ki",
+            "kd",
+            "idle_mode",
+            "current_limit_a",
+            "free_current_limit_a",
+            "closed_loop_ramp_s",
+            "voltage_compensation_v",
+            "status_period_ms",
+        ];
+        if role == Role::Drive {
+            keys.push("kv");
+        }
+        let unit = role.gain_units();
+        let gain = |w: &mut Self, key: &str, hint: &str, default: f64| -> f64 {
+            let Some(t) = t else { return default };
+            match w.number(t, p, key, hint, false) {
+                Some((v, _)) if v >= 0.0 => v,
+                Some((v, span)) => {
+                    let full = join(p, key);
+                    w.error(
+                        &full,
+                        format!("`{full}` must not be negative, found {v}"),
+                        span,
+                        Some("a negative gain drives the motor away from its target".into()),
+                    );
+                    default
+                }
+                None => default,
+            }
+        };
+        if let Some(t) = t {
+            self.unknown_keys(t, p, &keys);
+        }
+        let kp_given = t.and_then(|t| Self::get(t, "kp"));
+        let kp_default = match (legacy_kp, kp_given) {
+            (Some((_, span)), Some(_)) => {
+                self.error(
+                    "drivetrain.spin_kp",
+                    "the spin P gain is given twice: `drivetrain.spin_kp` and `[spin] kp`".into(),
+                    span,
+                    Some("remove `drivetrain.spin_kp` (its place is now `[spin] kp`)".into()),
+                );
+                d.kp
+            }
+            (Some((v, span)), None) if v < 0.0 => {
+                self.error(
+                    "drivetrain.spin_kp",
+                    format!("`drivetrain.spin_kp` must not be negative, found {v}"),
+                    span,
+                    Some("a negative gain drives the module away from its target".into()),
+                );
+                d.kp
+            }
+            (Some((v, _)), None) => v,
+            (None, _) => d.kp,
+        };
+        let kp = gain(self, "kp", unit[0], kp_default);
+        let ki = gain(self, "ki", unit[1], d.ki);
+        let kd = gain(self, "kd", unit[2], d.kd);
+        let kv = if role == Role::Drive {
+            gain(self, "kv", unit[3], d.kv)
+        } else {
+            0.0
+        };
+        let idle_mode = match t.and_then(|t| self.choice(t, p, "idle_mode", IdleMode::NAMES, false))
+        {
+            Some(("coast", _)) => IdleMode::Coast,
+            Some(_) => IdleMode::Brake,
+            None => d.idle_mode,
+        };
+        let amps = |w: &mut Self, key: &str, default: u32| -> u32 {
+            let Some(t) = t else { return default };
+            match w.integer(t, p, key, "amps, a whole number", false) {
+                Some((v, _)) if (1..=MAX_CURRENT_LIMIT_A).contains(&v) => v as u32,
+                Some((v, span)) => {
+                    let full = join(p, key);
+                    w.error(
+                        &full,
+                        format!("`{full}` = {v} is out of range"),
+                        span,
+                        Some(format!("expected 1–{MAX_CURRENT_LIMIT_A} A")),
+                    );
+                    default
+                }
+                None => default,
+            }
+        };
+        let current_limit_a = amps(self, "current_limit_a", d.current_limit_a);
+        let free_current_limit_a = amps(self, "free_current_limit_a", current_limit_a);
+        let ranged =
+            |w: &mut Self, key: &str, ok: &dyn Fn(f64) -> bool, hint: &str, default: f64| {
+                let Some(t) = t else { return default };
+                match w.number(t, p, key, hint, false) {
+                    Some((v, _)) if ok(v) => v,
+                    Some((v, span)) => {
+                        let full = join(p, key);
+                        w.error(
+                            &full,
+                            format!("`{full}` = {v} is out of range"),
+                            span,
+                            Some(format!("expected {hint}")),
+                        );
+                        default
+                    }
+                    None => default,
+                }
+            };
+        let closed_loop_ramp_s = ranged(
+            self,
+            "closed_loop_ramp_s",
+            &|v| (0.0..=10.0).contains(&v),
+            "0–10 seconds from neutral to full output (0: no ramp)",
+            d.closed_loop_ramp_s,
+        );
+        let voltage_compensation_v = ranged(
+            self,
+            "voltage_compensation_v",
+            &|v| v == 0.0 || (6.0..=16.0).contains(&v),
+            "0 (off) or 6–16 volts",
+            d.voltage_compensation_v,
+        );
+        let status_period_ms = match t.and_then(|t| {
+            self.integer(
+                t,
+                p,
+                "status_period_ms",
+                "milliseconds, a whole number",
+                false,
+            )
+        }) {
+            Some((v, _)) if (1..=100).contains(&v) => v as u32,
+            Some((v, span)) => {
+                let full = join(p, "status_period_ms");
+                self.error(
+                    &full,
+                    format!("`{full}` = {v} is out of range"),
+                    span,
+                    Some(
+                        "expected 1–100 ms (the tool's loops read the encoder every 10–20 ms)"
+                            .into(),
+                    ),
+                );
+                d.status_period_ms
+            }
+            None => d.status_period_ms,
+        };
+        (self.error_count() == before).then_some(MotorSettings {
+            kp,
+            ki,
+            kd,
+            kv,
+            idle_mode,
+            current_limit_a,
+            free_current_limit_a,
+            closed_loop_ramp_s,
+            voltage_compensation_v,
+            status_period_ms,
         })
     }
 

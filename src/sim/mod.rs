@@ -5,6 +5,12 @@
 //!
 //! # Two ways to run it
 //!
+//! Every simulated SPARK powers up from REV's default column (`SparkParameters-v0.1.2`: P 0 = 0,
+//! Closed Loop Control Sensor = NONE, Idle Mode = COAST, 80 A, conversion factors 1): parameter
+//! writes last until a power cycle, persisted ones survive it, and a scenario's
+//! `persisted_params` fault says what earlier robot code left in flash. Nothing configures them
+//! but the tool, over the bus.
+//!
 //! **In-process, deterministic** ([`in_process`]): the robot gets its own endpoint on an
 //! in-memory hub with a manual clock and is installed as the [`Ticker`](crate::can::mem::Ticker)
 //! of the tool's endpoint. Every `bus.recv(timeout)` the procedure makes steps the robot (answer
@@ -15,11 +21,19 @@
 //! ```
 //! use std::time::Duration;
 //! use swerve_bringup::can::Bus;
-//! use swerve_bringup::devices::rev::{SetpointKind, SparkMessage};
+//! use swerve_bringup::devices::rev::{ParamValue, Parameter, Sensor, SetpointKind, SparkMessage};
 //! use swerve_bringup::sim::{in_process, Corner, Scenario, SimSpec};
 //!
 //! let mut s = in_process(SimSpec::seed_robot(), &Scenario::default()).unwrap();
-//! // Enable spin SPARK 8 (front left) by secondary heartbeat and ask for 0.25 rotor rotations.
+//! // The SPARKs power up as REV ships them (P 0 = 0, no closed-loop sensor): give spin SPARK 8
+//! // (front left) a position gain and its primary encoder, as `swerve configure` would.
+//! for (p, v) in [
+//!     (Parameter::P0, ParamValue::Float(0.25)),
+//!     (Parameter::ClosedLoopControlSensor, ParamValue::Uint(Sensor::MainEncoder as u32)),
+//! ] {
+//!     s.bus.send(&SparkMessage::write_parameter(p, v).unwrap().encode(8).unwrap()).unwrap();
+//! }
+//! // Enable it by secondary heartbeat and ask for 0.25 rotor rotations.
 //! let pos = SparkMessage::setpoint(SetpointKind::Position, 0.25).encode(8).unwrap();
 //! let heartbeat = SparkMessage::secondary_heartbeat_for(&[8]).encode(0).unwrap();
 //! let before = s.sim.truth().modules.iter().find(|m| m.corner == Corner::FrontLeft).unwrap().angle_rad;

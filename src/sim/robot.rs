@@ -220,7 +220,6 @@ impl SimRobot {
     pub fn new(spec: SimSpec, scenario: &Scenario, now: Duration) -> Result<Self, SimError> {
         let seed = scenario.seed;
         let mut slots: Vec<SparkSlot> = Vec::new();
-        let spin_kp = spec.spin_kp as f32;
         let mut modules = Vec::new();
         for (mi, m) in spec.modules.iter().enumerate() {
             let stream = mi as u64 * 16;
@@ -234,20 +233,11 @@ impl SimRobot {
                     let m = spec.drive_motor;
                     NeoParams::DRIVE.with_motor(m.free_speed_rpm, m.stall_current)
                 };
-                let mut s =
-                    SparkSim::new(id, rng.nonzero_u32(), Firmware::CURRENT, params, now, phase);
-                // The robot as the team left it (the seed's configuration, persisted): spin
-                // motors position-controlled with Kp 0.25, drive motors velocity-controlled.
-                if steer {
-                    s.configure_f32(param::P0, spin_kp);
-                } else {
-                    s.configure_f32(param::P0, 0.0001);
-                    s.configure_f32(
-                        param::P0 + 3,
-                        (1.0 / spec.drive_motor.free_speed_rpm) as f32,
-                    );
-                }
-                s.configure(param::IDLE_MODE, 1);
+                // Out of the box: REV's default column (P 0 = 0, Closed Loop Control Sensor =
+                // NONE, Idle Mode = COAST, 80 A, conversion factors 1). Whatever a team left
+                // behind comes from the scenario (`persisted_params`); the tool configures the
+                // rest over the bus.
+                let s = SparkSim::new(id, rng.nonzero_u32(), Firmware::CURRENT, params, now, phase);
                 slots.push(SparkSlot {
                     spark: s,
                     present: true,
@@ -284,9 +274,10 @@ impl SimRobot {
                             model::device_offset_for_forward_reading(offset);
                     }
                     EncoderSpec::SparkDutyCycle => {
-                        slots[spin]
-                            .spark
-                            .configure_f32(param::DUTY_CYCLE_OFFSET, offset.rem_euclid(1.0) as f32);
+                        slots[spin].spark.left_persisted_f32(
+                            param::DUTY_CYCLE_OFFSET,
+                            offset.rem_euclid(1.0) as f32,
+                        );
                     }
                     // Set below, once the Canandmag exists.
                     EncoderSpec::Canandmag { .. } | EncoderSpec::SparkAnalog => {}
@@ -554,6 +545,29 @@ impl SimRobot {
                 };
                 for s in slots {
                     self.slots[s].spark.firmware = Firmware::LEGACY;
+                }
+            }
+            FaultKind::PersistedParams { params, spin } => {
+                let slots: Vec<usize> = match &fault.target {
+                    Target::Device(DeviceRef::Spark(id)) => vec![self.spark_slot(*id, at)?],
+                    t => self
+                        .fault_corners(t, at, None)?
+                        .into_iter()
+                        .flat_map(|mi| {
+                            let m = &self.modules[mi];
+                            match spin {
+                                Some(true) => [m.spin_slot, None],
+                                Some(false) => [m.drive_slot, None],
+                                None => [m.drive_slot, m.spin_slot],
+                            }
+                        })
+                        .flatten()
+                        .collect(),
+                };
+                for s in slots {
+                    for (p, v) in params {
+                        self.slots[s].spark.left_persisted(p.id(), v.to_bits());
+                    }
                 }
             }
         }

@@ -28,6 +28,15 @@
 //! | `roborio_present` | none | `after_ms` (default 0) |
 //! | `bus_silent_after_ms` | none (every device) or `device`/`corners` | `ms` (required) |
 //! | `legacy_firmware` | `device = "spark:N"` or `corners` (fw 24.x frame set) | |
+//! | `persisted_params` | `device = "spark:N"`, or `corners` with optional `role` (`"spin"`, `"drive"`; default both) | `params` (required) |
+//!
+//! `persisted_params` is what the last robot code left in the SPARKs' flash: they power up with
+//! these values instead of REV's defaults (and keep them across a power cycle until the tool
+//! persists its own). `params` is an inline table keyed by REV's parameter names lower-cased
+//! with spaces as underscores (`P 0` → `p_0`, `Position Conversion Factor` →
+//! `position_conversion_factor`, `Closed Loop Control Sensor` → `closed_loop_control_sensor`);
+//! a float parameter takes a number, a uint an integer (an enumerated one also REV's value name,
+//! `idle_mode = "brake"`), a bool `true`/`false`.
 //!
 //! Parsing is strict: an unknown key, kind, corner or device, or a key the kind does not take,
 //! is an error naming `file:line:column`.
@@ -40,6 +49,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::spec::Corner;
+use crate::devices::rev::{Access, ParamValue, Parameter, ParameterType};
 
 /// A device a fault names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -105,11 +115,25 @@ pub enum FaultKind {
     InvertedDrive,
     SwappedCorners,
     FrozenEncoder,
-    NoisyEncoder { sigma_deg: f64 },
-    SlippingMagnet { drift_deg_per_s: f64 },
-    RoborioPresent { after_ms: u64 },
-    BusSilentAfterMs { ms: u64 },
+    NoisyEncoder {
+        sigma_deg: f64,
+    },
+    SlippingMagnet {
+        drift_deg_per_s: f64,
+    },
+    RoborioPresent {
+        after_ms: u64,
+    },
+    BusSilentAfterMs {
+        ms: u64,
+    },
     LegacyFirmware,
+    /// Parameter values the SPARKs power up with (persisted by earlier robot code).
+    PersistedParams {
+        params: Vec<(Parameter, ParamValue)>,
+        /// With `corners`: only the spin (`Some(true)`) or drive (`Some(false)`) SPARKs.
+        spin: Option<bool>,
+    },
 }
 
 /// A fault with its target and where it was written.
@@ -182,7 +206,10 @@ enum RawKind {
     RoborioPresent,
     BusSilentAfterMs,
     LegacyFirmware,
+    PersistedParams,
 }
+
+type RawParams = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -194,6 +221,8 @@ struct RawFault {
     drift_deg_per_s: Option<Spanned<f64>>,
     after_ms: Option<Spanned<i64>>,
     ms: Option<Spanned<i64>>,
+    params: Option<Spanned<RawParams>>,
+    role: Option<Spanned<String>>,
 }
 
 /// Line and column (1-based, columns in characters) of a byte offset.
@@ -290,7 +319,100 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::RoborioPresent => "roborio_present",
         RawKind::BusSilentAfterMs => "bus_silent_after_ms",
         RawKind::LegacyFirmware => "legacy_firmware",
+        RawKind::PersistedParams => "persisted_params",
     }
+}
+
+/// One `params` entry of a `persisted_params` fault: REV's parameter by its lower-cased name,
+/// and a value of its type (and one a SPARK would accept).
+fn persisted_param(
+    ctx: &Ctx<'_>,
+    key: &Spanned<String>,
+    value: &Spanned<toml::Value>,
+) -> Result<(Parameter, ParamValue), ScenarioError> {
+    let name = key.get_ref();
+    let Some(p) = Parameter::from_key_name(name) else {
+        let known: Vec<String> = Parameter::ALL.iter().map(|p| p.key_name()).collect();
+        let refs: Vec<&str> = known.iter().map(String::as_str).collect();
+        let hint = crate::profile::diag::did_you_mean(name, &refs).map_or_else(
+            || {
+                "REV's parameter names lower-cased with spaces as underscores, e.g. p_0, \
+                 position_conversion_factor, inverted, idle_mode"
+                    .to_string()
+            },
+            |m| format!("did you mean `{m}`?"),
+        );
+        return Err(ctx.err(
+            &key.span(),
+            format!("unknown SPARK parameter `{name}` ({hint})"),
+        ));
+    };
+    if p.access() == Access::ReadOnly {
+        return Err(ctx.err(
+            &key.span(),
+            format!(
+                "`{name}` ({}) is read-only: no robot code can have set it",
+                p.name()
+            ),
+        ));
+    }
+    if p == Parameter::CanId {
+        return Err(ctx.err(
+            &key.span(),
+            "`can_id`: the CAN IDs are the profile's; use a profile with other IDs",
+        ));
+    }
+    let wrong = |expected: &str| {
+        ctx.err(
+            &value.span(),
+            format!(
+                "`{name}` ({}) takes {expected}, not {}",
+                p.name(),
+                value.get_ref().type_str()
+            ),
+        )
+    };
+    let v = match (p.param_type(), value.get_ref()) {
+        (ParameterType::Float, toml::Value::Float(f)) => ParamValue::Float(*f as f32),
+        (ParameterType::Float, toml::Value::Integer(i)) => ParamValue::Float(*i as f32),
+        (ParameterType::Float, _) => return Err(wrong("a number")),
+        (ParameterType::Bool, toml::Value::Boolean(b)) => ParamValue::Bool(*b),
+        (ParameterType::Bool, _) => return Err(wrong("true or false")),
+        (ParameterType::Uint, toml::Value::Integer(i)) => ParamValue::Uint(
+            u32::try_from(*i).map_err(|_| wrong("an integer from 0 to 4294967295"))?,
+        ),
+        (ParameterType::Uint, toml::Value::String(text)) if p.enum_values().is_some() => {
+            let names = p.enum_values().unwrap_or_default();
+            let i = names
+                .iter()
+                .position(|n| *n == text.as_str())
+                .ok_or_else(|| {
+                    ctx.err(
+                        &value.span(),
+                        format!("`{name}` = \"{text}\": not one of {}", names.join(", ")),
+                    )
+                })?;
+            ParamValue::Uint(i as u32)
+        }
+        (ParameterType::Uint, _) => {
+            return Err(wrong(if p.enum_values().is_some() {
+                "an integer or one of its value names"
+            } else {
+                "an integer"
+            }));
+        }
+        (ParameterType::Int, toml::Value::Integer(i)) => {
+            ParamValue::Int(i32::try_from(*i).map_err(|_| wrong("a 32-bit integer"))?)
+        }
+        (ParameterType::Int | ParameterType::Unused, _) => return Err(wrong("an integer")),
+    };
+    if !super::spark::accepts(p.id(), v.to_bits()) {
+        return Err(ctx.err(
+            &value.span(),
+            format!("`{name}` = {v}: a SPARK refuses this value (REV's result code 4, Invalid)"),
+        ));
+    }
+    Ok((p, v))
 }
 
 #[allow(clippy::too_many_lines)] // one arm per fault kind, each with its own checks
@@ -328,6 +450,16 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         f.ms.as_ref().map(Spanned::span),
         "ms",
         RawKind::BusSilentAfterMs,
+    )?;
+    only(
+        f.params.as_ref().map(Spanned::span),
+        "params",
+        RawKind::PersistedParams,
+    )?;
+    only(
+        f.role.as_ref().map(Spanned::span),
+        "role",
+        RawKind::PersistedParams,
     )?;
 
     if let (Some(d), Some(_)) = (&f.device, &f.corners) {
@@ -466,6 +598,44 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         RawKind::LegacyFirmware => {
             motor_target(&target)?;
             FaultKind::LegacyFirmware
+        }
+        RawKind::PersistedParams => {
+            motor_target(&target)?;
+            let spin = match &f.role {
+                None => None,
+                Some(r) if matches!(target, Target::Device(_)) => {
+                    return Err(ctx.err(
+                        &r.span(),
+                        "`role` picks motors of `corners`; a `device` is one SPARK already",
+                    ));
+                }
+                Some(r) => match r.get_ref().as_str() {
+                    "spin" => Some(true),
+                    "drive" => Some(false),
+                    other => {
+                        return Err(ctx.err(
+                            &r.span(),
+                            format!("`role` = \"{other}\": expected \"spin\" or \"drive\""),
+                        ));
+                    }
+                },
+            };
+            let raw = f.params.as_ref().ok_or_else(|| {
+                ctx.err(
+                    &kspan,
+                    "kind \"persisted_params\" needs `params` (e.g. `params = { p_0 = 0.0, \
+                     inverted = true }`)",
+                )
+            })?;
+            if raw.get_ref().is_empty() {
+                return Err(ctx.err(&raw.span(), "`params` is empty"));
+            }
+            let params = raw
+                .get_ref()
+                .iter()
+                .map(|(k, v)| persisted_param(ctx, k, v))
+                .collect::<Result<Vec<_>, _>>()?;
+            FaultKind::PersistedParams { params, spin }
         }
     };
     let target_span = f

@@ -134,8 +134,14 @@ pub mod param {
     pub const CLOSED_LOOP_SENSOR: u8 = 9;
     pub const P0: u8 = 13;
     pub const INVERTED: u8 = 45;
+    pub const SMART_CURRENT_STALL_LIMIT: u8 = 59;
+    pub const SMART_CURRENT_FREE_LIMIT: u8 = 60;
+    pub const SMART_CURRENT_CONFIG: u8 = 61;
+    pub const VOLTAGE_COMP_MODE: u8 = 74;
+    pub const COMPENSATED_NOMINAL_VOLTAGE: u8 = 75;
     pub const POSITION_FACTOR: u8 = 112;
     pub const VELOCITY_FACTOR: u8 = 113;
+    pub const CLOSED_LOOP_RAMP_RATE: u8 = 114;
     pub const ANALOG_POSITION_FACTOR: u8 = 119;
     pub const ANALOG_VELOCITY_FACTOR: u8 = 120;
     pub const ANALOG_INVERTED: u8 = 123;
@@ -342,6 +348,8 @@ pub struct SparkSim {
     pending_can_id: Option<u8>,
     pub sensors: AttachedSensors,
     applied_duty: f64,
+    /// The closed-loop output after the ramp (the ramp's memory).
+    ramped_duty: f64,
     bus_voltage: f64,
     output_live: bool,
     /// Frames sent, for tests and status lines.
@@ -390,21 +398,24 @@ impl SparkSim {
             pending_can_id: None,
             sensors: AttachedSensors::default(),
             applied_duty: 0.0,
+            ramped_duty: 0.0,
             bus_voltage: 12.0,
             output_live: false,
             frames_sent: 0,
         }
     }
 
-    /// Sets a parameter as if configured and persisted earlier (the robot as the team left it).
-    pub fn configure(&mut self, id: u8, value: u32) {
+    /// Sets a parameter as if written and persisted before this power-up (what the last robot
+    /// code, or `swerve offsets --write-device`, left in flash). Only the simulator's setup and
+    /// scenario faults use this; the tool must go through the bus.
+    pub fn left_persisted(&mut self, id: u8, value: u32) {
         self.params[id as usize] = value;
         self.persisted[id as usize] = value;
     }
 
-    /// Sets a float parameter as if configured and persisted earlier.
-    pub fn configure_f32(&mut self, id: u8, value: f32) {
-        self.configure(id, value.to_bits());
+    /// [`Self::left_persisted`] for a float parameter.
+    pub fn left_persisted_f32(&mut self, id: u8, value: f32) {
+        self.left_persisted(id, value.to_bits());
     }
 
     #[must_use]
@@ -853,21 +864,80 @@ impl SparkSim {
     }
 
     /// Runs the SPARK's control loop for `dt` (1 ms steps), driving the NEO.
+    ///
+    /// What the parameters do to the output, in order: the control mode's duty (closed loop
+    /// through the slot's gains on the sensor parameter 9 selects, nothing with `NONE`); the
+    /// closed-loop ramp (114, duty cycle per second; 0 = none); nominal voltage compensation
+    /// (74 = 2: duty × 75 / bus voltage); Inverted (45) flips it; the smart current limit
+    /// (59–61) caps the winding current, and so the torque, by capping the voltage across the
+    /// winding; a NEO on a SPARK set to a brushed Motor Type (2 = 0) is not commutated and does
+    /// not turn. Neutral output brakes or coasts per Idle Mode (6).
     pub fn control_step(&mut self, now: Duration, dt: f64, bus_voltage: f64) {
         let live = self.heartbeat_fresh(now) && !self.firmware.is_legacy();
         if !live && self.output_live {
             self.pid.reset();
         }
         self.output_live = live;
-        let duty = match (live, self.setpoint) {
+        let mut duty = match (live, self.setpoint) {
             (true, Some(sp)) => self.compute_duty(&sp, bus_voltage),
             _ => 0.0,
         };
+        let closed_loop = self
+            .setpoint
+            .is_some_and(|sp| matches!(sp.control, ControlType::Position | ControlType::Velocity));
+        let ramp = self.pf(param::CLOSED_LOOP_RAMP_RATE);
+        if live && closed_loop && ramp > 0.0 {
+            let step = ramp * dt;
+            duty = duty.clamp(self.ramped_duty - step, self.ramped_duty + step);
+        }
+        self.ramped_duty = if live { duty } else { 0.0 };
+        let nominal = self.pf(param::COMPENSATED_NOMINAL_VOLTAGE);
+        if self.params[param::VOLTAGE_COMP_MODE as usize] == 2 && nominal > 0.0 && bus_voltage > 0.0
+        {
+            duty = (duty * nominal / bus_voltage).clamp(-1.0, 1.0);
+        }
+        if self.params[param::MOTOR_TYPE as usize] == 0 {
+            duty = 0.0;
+        }
         let brake = self.params[param::IDLE_MODE as usize] == 1;
-        self.applied_duty = duty;
         self.bus_voltage = bus_voltage;
-        let voltage = (live && duty != 0.0).then(|| self.sign() * duty * bus_voltage);
+        let voltage =
+            (live && duty != 0.0).then(|| self.limit_current(self.sign() * duty * bus_voltage));
+        self.applied_duty = voltage.map_or(0.0, |v| self.sign() * v / bus_voltage);
         self.motor.step(dt, voltage, brake);
+    }
+
+    /// The smart current limit at the rotor's speed, A: the stall limit (59) below the speed in
+    /// Smart Current Config (61), then linearly to the free limit (60) at free speed (REVLib,
+    /// `setSmartCurrentLimit(stallLimit, freeLimit, limitRPM)`: "RPM less than this value will
+    /// be set to the stallLimit, RPM values greater than limitRPM will scale linearly to
+    /// freeLimit"). A free limit of 0 is taken as the stall limit.
+    #[must_use]
+    pub fn current_limit_a(&self) -> f64 {
+        let stall = f64::from(self.params[param::SMART_CURRENT_STALL_LIMIT as usize]);
+        let free = match self.params[param::SMART_CURRENT_FREE_LIMIT as usize] {
+            0 => stall,
+            f => f64::from(f),
+        };
+        let limit_rpm = f64::from(self.params[param::SMART_CURRENT_CONFIG as usize]);
+        let free_rpm = self.motor.params.free_speed_rpm;
+        let rpm = self.motor.velocity_rpm.abs();
+        if rpm <= limit_rpm || limit_rpm >= free_rpm {
+            stall
+        } else {
+            let k = ((rpm - limit_rpm) / (free_rpm - limit_rpm)).min(1.0);
+            stall + (free - stall) * k
+        }
+    }
+
+    /// Caps the voltage across the winding so the current `(V − back-EMF) / R` stays within
+    /// [`Self::current_limit_a`] (the NEO model's resistance and back-EMF, motor frame).
+    fn limit_current(&self, volts: f64) -> f64 {
+        let p = self.motor.params;
+        let resistance = p.nominal_voltage / p.stall_current;
+        let back_emf = self.motor.velocity_rpm * p.nominal_voltage / p.free_speed_rpm;
+        let headroom = self.current_limit_a() * resistance;
+        volts.clamp(back_emf - headroom, back_emf + headroom)
     }
 
     fn compute_duty(&mut self, sp: &Setpoint, vbus: f64) -> f64 {
@@ -898,11 +968,16 @@ impl SparkSim {
                 (sp.value * resistance + back_emf) / vbus + ff
             }
             ControlType::Velocity => {
-                let err = sp.value - self.encoder_velocity();
+                let Some(measured) = self.closed_loop_velocity() else {
+                    return 0.0;
+                };
+                let err = sp.value - measured;
                 self.pid.update(&g, sp.value, err) + ff
             }
             ControlType::Position => {
-                let measured = self.closed_loop_position();
+                let Some(measured) = self.closed_loop_position() else {
+                    return 0.0;
+                };
                 let err = if self.pb(param::POSITION_WRAP_ENABLE) {
                     wrapped_error(
                         sp.value,
@@ -919,14 +994,29 @@ impl SparkSim {
         duty.clamp(-1.0, 1.0)
     }
 
-    /// The position the PID reads: parameter 9 selects ANALOG (2) or DUTY_CYCLE (4); anything
-    /// else uses the primary encoder.
-    fn closed_loop_position(&self) -> f64 {
-        match self.params[param::CLOSED_LOOP_SENSOR as usize] {
+    /// The position the PID reads: parameter 9 (REV's `Sensor` enum) selects MAIN_ENCODER (1),
+    /// ANALOG (2), ALT_ENCODER (3: none is fitted here, so it reads 0) or DUTY_CYCLE (4).
+    /// NONE (0, REV's factory value) gives the loop nothing to close on: `None`, and the
+    /// closed-loop modes output nothing.
+    fn closed_loop_position(&self) -> Option<f64> {
+        Some(match self.params[param::CLOSED_LOOP_SENSOR as usize] {
+            1 => self.encoder_position(),
             2 => self.analog_sensor().map_or(0.0, |a| a.2),
             4 => self.duty_cycle_encoder().map_or(0.0, |d| d.0),
-            _ => self.encoder_position(),
-        }
+            3 => 0.0,
+            _ => return None,
+        })
+    }
+
+    /// The velocity the PID reads, from the same sensor as [`Self::closed_loop_position`].
+    fn closed_loop_velocity(&self) -> Option<f64> {
+        Some(match self.params[param::CLOSED_LOOP_SENSOR as usize] {
+            1 => self.encoder_velocity(),
+            2 => self.analog_sensor().map_or(0.0, |a| a.1),
+            4 => self.duty_cycle_encoder().map_or(0.0, |d| d.1),
+            3 => 0.0,
+            _ => return None,
+        })
     }
 
     fn period(&self, schedule: usize) -> Duration {
@@ -1085,12 +1175,20 @@ impl SparkSim {
         self.primary_lock = false;
         self.setpoint = None;
         self.pid.reset();
+        self.ramped_duty = 0.0;
         self.encoder_zero = self.sign() * self.motor.position_rot;
         self.identify_until = None;
         self.has_reset = true;
         self.persist_due = None;
         self.pending_can_id = None;
     }
+}
+
+/// Whether a SPARK takes `bits` for parameter `id` (REV's table: a defined, writable parameter,
+/// and a value in range), i.e. whether PARAMETER_WRITE would answer Success.
+#[must_use]
+pub fn accepts(id: u8, bits: u32) -> bool {
+    param_def(id).is_some_and(|d| d.writable && valid_value(id, d.ty, bits))
 }
 
 /// Range checks a real SPARK applies (enumerations, booleans, CAN IDs, finite floats).
@@ -1505,8 +1603,9 @@ mod tests {
     #[test]
     fn position_control_with_seed_kp_converges_and_reports_converted_units() {
         let mut s = spark();
-        s.configure_f32(param::P0, 0.25);
-        s.configure_f32(param::POSITION_FACTOR, 2.0);
+        s.left_persisted_f32(param::P0, 0.25);
+        s.left_persisted_f32(param::POSITION_FACTOR, 2.0);
+        s.left_persisted(param::CLOSED_LOOP_SENSOR, 1);
         let mut out = Vec::new();
         // Target 10 converted units = 5 rotor rotations.
         s.handle(
@@ -1541,9 +1640,10 @@ mod tests {
     #[test]
     fn velocity_control_and_inversion() {
         let mut s = spark();
-        s.configure_f32(param::P0, 0.0002);
-        s.configure_f32(param::P0 + 3, 1.0 / 5676.0);
-        s.configure(param::INVERTED, 1);
+        s.left_persisted_f32(param::P0, 0.0002);
+        s.left_persisted_f32(param::P0 + 3, 1.0 / 5676.0);
+        s.left_persisted(param::INVERTED, 1);
+        s.left_persisted(param::CLOSED_LOOP_SENSOR, 1);
         let mut out = Vec::new();
         s.handle(
             Duration::ZERO,
@@ -1560,6 +1660,144 @@ mod tests {
             s.motor.velocity_rpm < -2900.0,
             "inverted: the rotor turns the other way"
         );
+    }
+
+    /// REV's factory column (SparkParameters-v0.1.2): P 0 = 0 and Closed Loop Control Sensor =
+    /// NONE. A position setpoint on a SPARK out of the box moves nothing; it takes both the
+    /// gain and the sensor.
+    #[test]
+    fn factory_fresh_position_control_does_not_move_until_configured() {
+        let mut s = spark();
+        let mut out = Vec::new();
+        s.handle(
+            Duration::ZERO,
+            &setpoint(api::POSITION_SETPOINT, 5.0),
+            &mut out,
+        );
+        run(&mut s, Duration::ZERO, 500, Some(MS * 500));
+        assert!(s.motor.position_rot.abs() < 1e-9, "factory P 0 = 0");
+        // A gain but no sensor: still nothing to close the loop on.
+        s.left_persisted_f32(param::P0, 0.25);
+        run(&mut s, MS * 500, 500, Some(MS * 1000));
+        assert!(s.motor.position_rot.abs() < 1e-9, "sensor NONE");
+        s.left_persisted(param::CLOSED_LOOP_SENSOR, 1);
+        run(&mut s, MS * 1000, 1500, Some(MS * 2500));
+        assert!(
+            (s.motor.position_rot - 5.0).abs() < 0.05,
+            "{}",
+            s.motor.position_rot
+        );
+    }
+
+    #[test]
+    fn smart_current_limit_caps_the_winding_current() {
+        let mut s = spark();
+        let mut out = Vec::new();
+        s.handle(
+            Duration::ZERO,
+            &setpoint(api::DUTY_CYCLE_SETPOINT, 1.0),
+            &mut out,
+        );
+        // Factory limit 80 A, below the NEO's 105 A stall current.
+        run(&mut s, Duration::ZERO, 1, Some(MS));
+        assert!(
+            (70.0..=80.0).contains(&s.motor.current_a),
+            "{}",
+            s.motor.current_a
+        );
+        assert!(s.applied_output() < 0.8, "{}", s.applied_output());
+        let mut t = spark();
+        t.left_persisted(param::SMART_CURRENT_STALL_LIMIT, 20);
+        t.left_persisted(param::SMART_CURRENT_FREE_LIMIT, 20);
+        t.handle(
+            Duration::ZERO,
+            &setpoint(api::DUTY_CYCLE_SETPOINT, 1.0),
+            &mut out,
+        );
+        let mut peak: f64 = 0.0;
+        for k in 0..300 {
+            run(&mut t, MS * k, 1, Some(MS * 300));
+            peak = peak.max(t.motor.current_a);
+        }
+        assert!(peak <= 20.0 + 1e-6, "peak {peak} A");
+        assert!(
+            t.motor.velocity_rpm > 5000.0,
+            "it still reaches speed, more slowly"
+        );
+        // Limited torque: slower to speed than with the factory limit.
+        let mut u = spark();
+        u.handle(
+            Duration::ZERO,
+            &setpoint(api::DUTY_CYCLE_SETPOINT, 1.0),
+            &mut out,
+        );
+        let mut t = spark();
+        t.left_persisted(param::SMART_CURRENT_STALL_LIMIT, 20);
+        t.handle(
+            Duration::ZERO,
+            &setpoint(api::DUTY_CYCLE_SETPOINT, 1.0),
+            &mut out,
+        );
+        run(&mut u, Duration::ZERO, 20, Some(MS * 20));
+        run(&mut t, Duration::ZERO, 20, Some(MS * 20));
+        assert!(
+            t.motor.velocity_rpm < u.motor.velocity_rpm * 0.5,
+            "{} vs {}",
+            t.motor.velocity_rpm,
+            u.motor.velocity_rpm
+        );
+    }
+
+    #[test]
+    fn closed_loop_ramp_and_voltage_compensation_shape_the_output() {
+        // Ramp 2 duty cycle per second: a big position error reaches full output after 0.5 s.
+        let mut s = spark();
+        s.left_persisted_f32(param::P0, 1.0);
+        s.left_persisted(param::CLOSED_LOOP_SENSOR, 1);
+        s.left_persisted_f32(param::CLOSED_LOOP_RAMP_RATE, 2.0);
+        let mut out = Vec::new();
+        s.handle(
+            Duration::ZERO,
+            &setpoint(api::POSITION_SETPOINT, 100.0),
+            &mut out,
+        );
+        run(&mut s, Duration::ZERO, 100, Some(MS * 100));
+        assert!(
+            (s.applied_output() - 0.2).abs() < 0.01,
+            "{}",
+            s.applied_output()
+        );
+        // Duty setpoints are open loop: no ramp (that is Open Loop Ramp Rate, not set here).
+        let mut v = spark();
+        v.left_persisted_f32(param::CLOSED_LOOP_RAMP_RATE, 2.0);
+        v.left_persisted(param::VOLTAGE_COMP_MODE, 2);
+        v.left_persisted_f32(param::COMPENSATED_NOMINAL_VOLTAGE, 6.0);
+        v.handle(
+            Duration::ZERO,
+            &setpoint(api::DUTY_CYCLE_SETPOINT, 0.5),
+            &mut out,
+        );
+        run(&mut v, Duration::ZERO, 200, Some(MS * 200));
+        // Half of 6 V on a 12 V bus: a quarter of the bus.
+        assert!(
+            (v.applied_output() - 0.25).abs() < 1e-9,
+            "{}",
+            v.applied_output()
+        );
+    }
+
+    #[test]
+    fn a_neo_on_a_spark_set_to_brushed_does_not_turn() {
+        let mut s = spark();
+        s.left_persisted(param::MOTOR_TYPE, 0);
+        let mut out = Vec::new();
+        s.handle(
+            Duration::ZERO,
+            &setpoint(api::DUTY_CYCLE_SETPOINT, 0.5),
+            &mut out,
+        );
+        run(&mut s, Duration::ZERO, 200, Some(MS * 200));
+        assert!(s.motor.velocity_rpm.abs() < 1e-9);
     }
 
     #[test]

@@ -113,19 +113,19 @@ impl MotorSpec {
     /// REV NEO (REV-21-1650 datasheet: 5676 rpm, 105 A).
     pub const NEO: Self = Self {
         name: "NEO",
-        free_speed_rpm: 5676.0,
+        free_speed_rpm: Motor::Neo.free_speed_rpm(),
         stall_current: 105.0,
     };
     /// REV NEO 550 (REV-21-1651 datasheet: 11000 rpm, 100 A).
     pub const NEO_550: Self = Self {
         name: "NEO 550",
-        free_speed_rpm: 11000.0,
+        free_speed_rpm: Motor::Neo550.free_speed_rpm(),
         stall_current: 100.0,
     };
     /// REV NEO Vortex (REV-21-1652 datasheet: 6784 rpm, 211 A).
     pub const NEO_VORTEX: Self = Self {
         name: "NEO Vortex",
-        free_speed_rpm: 6784.0,
+        free_speed_rpm: Motor::NeoVortex.free_speed_rpm(),
         stall_current: 211.0,
     };
 }
@@ -143,8 +143,6 @@ pub struct SimSpec {
     pub wheel_diameter_m: f64,
     /// Battery (bus) voltage the SPARKs report, V.
     pub bus_voltage: f64,
-    /// Spin SPARKs' slot-0 P as configured on the robot (the seed's 0.25).
-    pub spin_kp: f64,
     pub drive_motor: MotorSpec,
     pub spin_motor: MotorSpec,
 }
@@ -182,7 +180,6 @@ impl SimSpec {
             drive_ratio: 6.75,
             wheel_diameter_m: 0.1016,
             bus_voltage: 12.0,
-            spin_kp: 0.25,
             drive_motor: MotorSpec::NEO,
             spin_motor: MotorSpec::NEO,
         }
@@ -258,7 +255,6 @@ impl SimSpec {
                 drive_ratio: d.drive_ratio,
                 wheel_diameter_m: d.wheel_diameter_m,
                 bus_voltage: 12.0,
-                spin_kp: d.spin_kp,
                 drive_motor,
                 spin_motor,
             },
@@ -315,10 +311,7 @@ mod tests {
         assert!(warnings.is_empty(), "{warnings:?}");
         let seed = SimSpec::seed_robot();
         assert_eq!(spec.gyro, seed.gyro);
-        assert_eq!(
-            (spec.steer_ratio, spec.drive_ratio, spec.spin_kp),
-            (12.8, 6.75, 0.25)
-        );
+        assert_eq!((spec.steer_ratio, spec.drive_ratio), (12.8, 6.75));
         for m in &seed.modules {
             let p = spec.module(m.corner).unwrap();
             assert_eq!(

@@ -154,3 +154,45 @@ impl Rng {
 pub fn close(a: f64, b: f64) -> bool {
     a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
 }
+
+/// Configures SPARK `id` for position control over the bus, the way `swerve configure` does
+/// before any motion (REV's factory P 0 is 0 and its Closed Loop Control Sensor NONE, so a
+/// position setpoint moves nothing until then): P 0 = the seed's 0.25 and the sensor = the
+/// primary encoder, each `PARAMETER_WRITE` answered with result Success.
+pub fn configure_position_control(bus: &mut dyn swerve_bringup::can::Bus, id: u8) {
+    use swerve_bringup::devices::rev::{
+        self, ParamValue, Parameter, ParameterWriteResult, Sensor, SparkMessage,
+    };
+    for (p, v) in [
+        (Parameter::P0, ParamValue::Float(0.25)),
+        (
+            Parameter::ClosedLoopControlSensor,
+            ParamValue::Uint(Sensor::MainEncoder as u32),
+        ),
+    ] {
+        let frame = SparkMessage::write_parameter(p, v)
+            .unwrap()
+            .encode(id)
+            .unwrap();
+        bus.send(&frame).unwrap();
+        let deadline = bus.now() + std::time::Duration::from_millis(100);
+        loop {
+            let left = deadline.saturating_sub(bus.now());
+            assert!(
+                !left.is_zero(),
+                "SPARK {id}: no PARAMETER_WRITE_RESPONSE for {p}"
+            );
+            let Some(f) = bus.recv(left).unwrap() else {
+                continue;
+            };
+            if let Ok(d) = rev::decode(&f)
+                && d.device == id
+                && let SparkMessage::ParameterWriteResponse(r) = d.message
+                && r.parameter_id == p.id()
+            {
+                assert_eq!(r.result, ParameterWriteResult::Success, "SPARK {id}: {p}");
+                break;
+            }
+        }
+    }
+}

@@ -30,7 +30,7 @@ use crate::devices::signal::{FrameSpec, Payload, PayloadWriter, SignalValue, Val
 
 pub use params::{
     Access, ControlType, DutyCycleMode, IdleMode, MotorType, ParamError, ParamValue, Parameter,
-    ParameterType, Sensor,
+    ParameterType, Sensor, VoltageCompMode,
 };
 use spec::api;
 

@@ -159,6 +159,11 @@ macro_rules! parameters {
             pub const fn from_id(id: u8) -> Option<Self> {
                 match id { $( $id => Some(Parameter::$variant), )* _ => None }
             }
+            /// The parameter whose [`Parameter::key_name`] is `key`.
+            #[must_use]
+            pub fn from_key_name(key: &str) -> Option<Self> {
+                Self::ALL.iter().copied().find(|p| p.key_name() == key)
+            }
         }
     };
 }
@@ -182,9 +187,17 @@ parameters! {
     OutputMin0 = 19, Float, ReadWrite, "Output Min 0";
     OutputMax0 = 20, Float, ReadWrite, "Output Max 0";
     Inverted = 45, Bool, ReadWrite, "Inverted";
+    SoftLimitFwdEn = 54, Bool, ReadWrite, "Soft Limit Fwd En";
+    SoftLimitRevEn = 55, Bool, ReadWrite, "Soft Limit Rev En";
     OpenLoopRampRate = 56, Float, ReadWrite, "Open Loop Ramp Rate";
+    /// Amps at 0 rpm (up to the RPM in [`Parameter::SmartCurrentConfig`]).
     SmartCurrentStallLimit = 59, Uint, ReadWrite, "Smart Current Stall Limit";
+    /// Amps at free speed.
     SmartCurrentFreeLimit = 60, Uint, ReadWrite, "Smart Current Free Limit";
+    /// The speed (rpm) below which the stall limit holds; above it the limit goes linearly to
+    /// the free limit at free speed (REVLib `setSmartCurrentLimit(stall, free, limitRPM)`).
+    SmartCurrentConfig = 61, Uint, ReadWrite, "Smart Current Config";
+    /// [`VoltageCompMode`].
     VoltageCompensationMode = 74, Uint, ReadWrite, "Voltage Compensation Mode";
     CompensatedNominalVoltage = 75, Float, ReadWrite, "Compensated Nominal Voltage";
     PositionConversionFactor = 112, Float, ReadWrite, "Position Conversion Factor";
@@ -225,6 +238,59 @@ parameters! {
 }
 
 impl Parameter {
+    /// REV's name lower-cased with spaces as underscores (`P 0` → `p_0`, `Position Conversion
+    /// Factor` → `position_conversion_factor`): how scenario files and reports spell it.
+    #[must_use]
+    pub fn key_name(self) -> String {
+        self.name().to_ascii_lowercase().replace(' ', "_")
+    }
+
+    /// For an enumerated parameter, its values in order (REV's enum names lower-cased), so
+    /// value `i` is `enum_values()[i]`.
+    #[must_use]
+    pub const fn enum_values(self) -> Option<&'static [&'static str]> {
+        Some(match self {
+            Self::InputMode => &["pwm", "can", "usb"],
+            Self::MotorType => &["brushed", "brushless"],
+            Self::IdleMode => &["coast", "brake"],
+            Self::ClosedLoopControlSensor => &[
+                "none",
+                "main_encoder",
+                "analog",
+                "alt_encoder",
+                "duty_cycle",
+            ],
+            Self::ControlType => &[
+                "duty_cycle",
+                "velocity",
+                "voltage",
+                "position",
+                "smartmotion",
+                "smartvelocity",
+                "maxmotion_position",
+                "maxmotion_velocity",
+            ],
+            Self::VoltageCompensationMode => &[
+                "no_voltage_comp",
+                "closed_loop_voltage_output",
+                "nominal_voltage_comp",
+            ],
+            Self::DutyCycleSensorMode => &["absolute", "relative", "relative_starting_offset"],
+            _ => return None,
+        })
+    }
+
+    /// A value of this parameter as a person reads it (`brake`, `main_encoder`, `0.25`).
+    #[must_use]
+    pub fn describe(self, v: ParamValue) -> String {
+        match (self.enum_values(), v) {
+            (Some(names), ParamValue::Uint(i)) => names
+                .get(i as usize)
+                .map_or_else(|| format!("{i} (unknown)"), |n| (*n).to_string()),
+            _ => v.to_string(),
+        }
+    }
+
     /// `Status{n}Period` for `n` in 0..=7.
     #[must_use]
     pub const fn status_period(n: u8) -> Option<Self> {
@@ -312,6 +378,14 @@ rev_enum!(
     }
 );
 rev_enum!(
+    /// Parameter 74.
+    VoltageCompMode {
+        NoVoltageComp = 0, "no voltage compensation",
+        ClosedLoopVoltageOutput = 1, "closed-loop voltage output",
+        NominalVoltageComp = 2, "nominal voltage compensation"
+    }
+);
+rev_enum!(
     /// Parameter 142.
     DutyCycleMode {
         Absolute = 0, "absolute", Relative = 1, "relative",
@@ -343,6 +417,22 @@ mod tests {
             Some(Parameter::ForceEnableStatus2)
         );
         assert_eq!(Parameter::status_period(8), None);
+    }
+
+    #[test]
+    fn key_names_are_revs_names_lower_cased_with_underscores() {
+        assert_eq!(Parameter::P0.key_name(), "p_0");
+        assert_eq!(
+            Parameter::PositionConversionFactor.key_name(),
+            "position_conversion_factor"
+        );
+        assert_eq!(
+            Parameter::from_key_name("closed_loop_control_sensor"),
+            Some(Parameter::ClosedLoopControlSensor)
+        );
+        assert_eq!(Parameter::from_key_name("P 0"), None);
+        assert_eq!(Parameter::IdleMode.describe(ParamValue::Uint(1)), "brake");
+        assert_eq!(Parameter::P0.describe(ParamValue::Float(0.25)), "0.25");
     }
 
     #[test]
