@@ -9,7 +9,7 @@ use swerve_bringup::bringup::probe::{self, ProbeOptions, Status};
 use swerve_bringup::bringup::rig::Rig;
 use swerve_bringup::bringup::safety::{ArmGuard, StopFlag};
 use swerve_bringup::bringup::step::{self, StepOptions};
-use swerve_bringup::bringup::{Quiet, align, check};
+use swerve_bringup::bringup::{Quiet, align, check, configure};
 use swerve_bringup::cli::common::sim_spec;
 use swerve_bringup::profile::{self, Profile};
 use swerve_bringup::sim::{self, Corner, InProcessSim, Scenario};
@@ -42,12 +42,45 @@ fn with_rig<T>(p: &Profile, s: &mut InProcessSim, f: impl FnOnce(&mut Rig<'_>) -
     f(&mut rig)
 }
 
+/// Probes the robot after `swerve configure` (the bring-up order: probe, configure, probe
+/// again; a factory-fresh robot's drift is `probe_reports_a_factory_fresh_robots_drift`).
 fn probe_scenario(name: &str) -> probe::ProbeReport {
     let p = seed_profile();
     let mut s = robot(&p, name);
     with_rig(&p, &mut s, |rig| {
+        configure::configure(rig, &configure::ConfigureOptions::default(), &mut Quiet).unwrap();
         probe::probe(rig, &ProbeOptions::default(), &mut Quiet).unwrap()
     })
+}
+
+#[test]
+fn probe_reports_a_factory_fresh_robots_drift() {
+    let p = seed_profile();
+    let mut s = robot(&p, "healthy");
+    let r = with_rig(&p, &mut s, |rig| {
+        probe::probe(rig, &ProbeOptions::default(), &mut Quiet).unwrap()
+    });
+    assert!(r.devices.iter().all(|d| d.status == Status::Present));
+    assert!(!r.ok());
+    // REV's factory column: no closed-loop sensor anywhere, no P gain on the spin motors.
+    for d in r.devices.iter().filter(|d| d.kind == "REV SPARK") {
+        let names: Vec<&str> = d
+            .config_drift
+            .as_ref()
+            .unwrap()
+            .iter()
+            .map(|e| e.name)
+            .collect();
+        let spin = d.role.as_deref().unwrap().ends_with(".spin");
+        let want: &[&str] = if spin {
+            &["Closed Loop Control Sensor", "P 0"]
+        } else {
+            &["Closed Loop Control Sensor"]
+        };
+        assert_eq!(names, want, "{d:#?}");
+    }
+    assert_eq!(r.problems.len(), 2, "spin and drive: {:#?}", r.problems);
+    assert!(r.problems.iter().all(|p| p.contains("swerve configure")));
 }
 
 fn device<'r>(r: &'r probe::ProbeReport, role: &str) -> &'r probe::DeviceReport {
@@ -233,6 +266,9 @@ fn probe_lists_other_devices_and_flags_only_drivetrain_kinds() {
     use swerve_bringup::can::{Bus, Frame, FrcId};
     let p = seed_profile();
     let mut s = robot(&p, "healthy");
+    with_rig(&p, &mut s, |rig| {
+        configure::configure(rig, &configure::ConfigureOptions::default(), &mut Quiet).unwrap()
+    });
     let mut other = s.hub.endpoint("other-devices");
     for _ in 0..5 {
         // REV PDH: device type 8 (power distribution), manufacturer 5; CTRE CANcoder: 7, 4.
@@ -548,9 +584,9 @@ fn check_passes_on_a_healthy_calibrated_robot() {
     );
     let v = serde_json::to_value(&r).unwrap();
     assert_eq!(v["schema"], 1);
-    assert_eq!(v["checks"][0]["name"], "probe");
-    assert_eq!(v["checks"][0]["status"], "pass");
-    assert!(v["checks"][0]["detail"].is_string());
+    assert_eq!(v["checks"][1]["name"], "probe");
+    assert_eq!(v["checks"][1]["status"], "pass");
+    assert!(v["checks"][1]["detail"].is_string());
 }
 
 #[test]
@@ -606,13 +642,21 @@ fn check_without_arm_skips_motion_and_moves_nothing() {
     let mut s = robot(&p, "healthy");
     let before = s.sim.truth();
     let opts = check::CheckOptions::default();
+    // Not armed, check configures nothing: on factory-fresh SPARKs the probe finds the drift.
     let r = with_rig(&p, &mut s, |rig| {
+        check::check(rig, &opts, &mut Quiet).unwrap()
+    });
+    assert_eq!(status_of(&r, "probe"), check::CheckStatus::Fail);
+    assert!(r.checks.iter().all(|c| c.name != "configure"), "{r:#?}");
+    // Configured (as `swerve configure` leaves it), everything that runs passes.
+    let r = with_rig(&p, &mut s, |rig| {
+        configure::configure(rig, &configure::ConfigureOptions::default(), &mut Quiet).unwrap();
         check::check(rig, &opts, &mut Quiet).unwrap()
     });
     for name in ["step", "drive_direction", "module_order", "gyro_sign"] {
         assert_eq!(status_of(&r, name), check::CheckStatus::Skip);
     }
-    assert!(r.ok());
+    assert!(r.ok(), "{r:#?}");
     let after = s.sim.truth();
     for (a, b) in before.modules.iter().zip(&after.modules) {
         assert!((a.angle_rad - b.angle_rad).abs() < 1e-9);

@@ -35,12 +35,18 @@ fn json(out: &[u8]) -> Value {
 
 #[test]
 fn probe_sim_text_and_json() {
+    // The simulated SPARKs come as REV ships them: every device is there, and probe says the
+    // motor controllers need configuring (no closed-loop sensor, no spin gain), exit 1.
     swerve()
         .args(["probe", "--sim"])
         .assert()
-        .code(0)
+        .code(1)
         .stdout(predicate::str::contains("front_left.spin"))
-        .stdout(predicate::str::contains("every expected device is present"));
+        .stdout(predicate::str::contains("every expected device is present"))
+        .stdout(predicate::str::contains(
+            "Closed Loop Control Sensor is 0 (none) (the tool expects 1 (main_encoder))",
+        ))
+        .stdout(predicate::str::contains("Run `swerve configure`"));
     let out = swerve()
         .args([
             "probe",
@@ -336,12 +342,15 @@ fn check_sim_json_junit_and_faults() {
         .code(1)
         .stdout(predicate::str::contains("FAIL  drive_direction.back_right"));
 
-    // Without --arm the motion checks are skipped and nothing fails.
+    // Without --arm the motion checks are skipped and nothing is configured, so the probe
+    // check finds the factory-fresh SPARKs' drift.
     swerve()
         .args(["check", "--sim"])
         .assert()
-        .code(0)
-        .stdout(predicate::str::contains("skip  step"));
+        .code(1)
+        .stdout(predicate::str::contains("skip  step"))
+        .stdout(predicate::str::contains("FAIL  probe"))
+        .stdout(predicate::str::contains("swerve configure"));
 
     // A plan selects checks; a bad plan is exit 2 with its location.
     let plan = dir.path().join("plan.toml");
@@ -351,11 +360,19 @@ fn check_sim_json_junit_and_faults() {
             .args(["check", "--sim", "--json", "--plan"])
             .arg(&plan)
             .assert()
-            .code(0)
+            .code(1)
             .get_output()
             .stdout,
     );
     assert_eq!(v["checks"].as_array().unwrap().len(), 1);
+    assert_eq!(v["checks"][0]["name"], "probe");
+    assert!(
+        v["checks"][0]["detail"]
+            .as_str()
+            .unwrap()
+            .contains("Closed Loop Control Sensor"),
+        "{v}"
+    );
     std::fs::write(&plan, "checks = [\"probe\"]\nlisten = 2\n").unwrap();
     swerve()
         .args(["check", "--sim", "--plan"])
@@ -373,7 +390,7 @@ fn record_writes_a_candump_log() {
         .args(["probe", "--sim", "--listen", "0.5", "--record"])
         .arg(&log)
         .assert()
-        .code(0);
+        .code(1); // the factory-fresh SPARKs' drift
     let text = std::fs::read_to_string(&log).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert!(lines.len() > 100, "{} lines", lines.len());

@@ -21,7 +21,7 @@ use swerve_bringup::can::Frame;
 use swerve_bringup::devices::rev::{self, Parameter, ParameterType, SparkMessage, spec};
 use swerve_bringup::devices::signal::{ByteOrder, FrameSpec, SignalKind, SignalSpec};
 
-use support::{Rng, close, reference};
+use support::{Rng, close, json_value, reference};
 
 fn load() -> Option<Json> {
     let path = reference("rev/spark-frames-2.0.0-dev.11.json")?;
@@ -169,40 +169,6 @@ fn every_defined_frame_matches_revs_json_and_every_json_frame_is_defined() {
     }
     // 55 fixed frames + 128 reads + 128 writes + 16 type queries.
     assert_eq!(checked, spec::FIXED_FRAMES.len() + 128 + 128 + 16);
-}
-
-/// Independent extraction of a JSON signal's physical value from a payload.
-fn json_value(s: &Json, data: &[u8; 8]) -> f64 {
-    let pos = s["bitPosition"].as_u64().unwrap() as u32;
-    let len = s["lengthBits"].as_u64().unwrap() as u32;
-    let mask = if len == 64 {
-        u64::MAX
-    } else {
-        (1u64 << len) - 1
-    };
-    let raw = if s["isBigEndian"].as_bool().unwrap() {
-        let first = (pos / 8) as usize;
-        data[first..first + (len / 8) as usize]
-            .iter()
-            .fold(0u64, |a, &b| a << 8 | u64::from(b))
-    } else {
-        (u64::from_le_bytes(*data) >> pos) & mask
-    };
-    let scale = s["decodeScaleFactor"].as_f64().unwrap();
-    let offset = s["offset"].as_f64().unwrap();
-    let base = match s["type"].as_str().unwrap() {
-        "int" => {
-            let sign = 1u64 << (len - 1);
-            (if raw & sign != 0 {
-                (raw | !mask) as i64
-            } else {
-                raw as i64
-            }) as f64
-        }
-        "float" => f64::from(f32::from_bits(raw as u32)),
-        _ => raw as f64,
-    };
-    base * scale + offset
 }
 
 /// The typed fields of a decoded message, keyed by REV's signal names (written from the

@@ -169,6 +169,7 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             "legacy_firmware",
             "missing",
             "noisy_encoder",
+            "persisted_params",
             "roborio_present",
             "slipping_magnet",
             "swapped_corners"
@@ -669,7 +670,7 @@ fn a_duplicate_can_be_readdressed_by_unique_id() {
 fn events_tell_what_the_robot_is_doing() {
     use swerve_bringup::sim::SimEvent;
     use swerve_bringup::sim::spark::SparkEvent;
-    let mut s = start(SimSpec::seed_robot(), "healthy");
+    let mut s = start_fresh(SimSpec::seed_robot(), "healthy");
     let ups: Vec<String> = s
         .sim
         .take_events()

@@ -741,6 +741,7 @@ mod tests {
                 unique_ids: Vec::new(),
                 detail: None,
                 cancoder: None,
+                config_drift: None,
             };
         s.probe = Some(ProbeReport {
             schema: 1,

@@ -150,6 +150,42 @@ impl Rng {
     }
 }
 
+/// Independent extraction of a REV-JSON signal's physical value from a payload (zero-padded to
+/// 8 bytes): the signal's bit position, length, byte order, type, scale and offset as REV's
+/// `spark-frames` JSON gives them.
+pub fn json_value(s: &serde_json::Value, data: &[u8; 8]) -> f64 {
+    let pos = s["bitPosition"].as_u64().unwrap() as u32;
+    let len = s["lengthBits"].as_u64().unwrap() as u32;
+    let mask = if len == 64 {
+        u64::MAX
+    } else {
+        (1u64 << len) - 1
+    };
+    let raw = if s["isBigEndian"].as_bool().unwrap() {
+        let first = (pos / 8) as usize;
+        data[first..first + (len / 8) as usize]
+            .iter()
+            .fold(0u64, |a, &b| a << 8 | u64::from(b))
+    } else {
+        (u64::from_le_bytes(*data) >> pos) & mask
+    };
+    let scale = s["decodeScaleFactor"].as_f64().unwrap();
+    let offset = s["offset"].as_f64().unwrap();
+    let base = match s["type"].as_str().unwrap() {
+        "int" => {
+            let sign = 1u64 << (len - 1);
+            (if raw & sign != 0 {
+                (raw | !mask) as i64
+            } else {
+                raw as i64
+            }) as f64
+        }
+        "float" => f64::from(f32::from_bits(raw as u32)),
+        _ => raw as f64,
+    };
+    base * scale + offset
+}
+
 /// Relative float comparison for spec scales written with different digit counts.
 pub fn close(a: f64, b: f64) -> bool {
     a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
