@@ -132,3 +132,49 @@ fn positions_follow_corner_order_and_calibration_is_reported() {
     assert!(!q.all_calibrated());
     assert_eq!(r.warnings().count(), 1);
 }
+
+/// `[spin]` and `[drive]`: every key optional, the defaults as `MotorDefaults` cites them (the
+/// seed's Kp 0.25; REV's MAXSwerve template for the rest, converted to motor units), and the
+/// older `drivetrain.spin_kp` still read as `[spin] kp`.
+#[test]
+fn motor_settings_defaults_and_the_older_spin_kp() {
+    use swerve_bringup::profile::IdleMode;
+    let text = include_str!("fixtures/profiles/valid/minimal-two-corners.toml");
+    assert!(text.contains("spin_kp = 0.25") && !text.contains("[spin]"));
+    let (p, report) = profile::check_text(text, "min.toml");
+    let p = p.unwrap_or_else(|| panic!("{}", report.render()));
+    assert_eq!(p.spin.kp, 0.25);
+    assert_eq!((p.spin.ki, p.spin.kd, p.spin.kv), (0.0, 0.0, 0.0));
+    assert_eq!(p.spin.idle_mode, IdleMode::Brake);
+    assert_eq!(
+        (p.spin.current_limit_a, p.spin.free_current_limit_a),
+        (20, 20)
+    );
+    assert_eq!(
+        (p.drive.current_limit_a, p.drive.free_current_limit_a),
+        (50, 50)
+    );
+    assert_eq!(p.drive.status_period_ms, 20);
+    // 0.04 duty per m/s of wheel speed (REV template), per motor rotation per second.
+    let m_per_rot = std::f64::consts::PI * p.drivetrain.wheel_diameter_m / p.drivetrain.drive_ratio;
+    assert!((p.drive.kp - 0.04 * m_per_rot).abs() < 1e-15);
+    // Full output at the NEO's free speed (5676 rpm).
+    assert!((p.drive.kv - 60.0 / 5676.0).abs() < 1e-15);
+    // Given explicitly, a key wins; free_current_limit_a follows current_limit_a.
+    let text2 = text.replace("spin_kp = 0.25\n", "")
+        + "\n[spin]\nkp = 0.4\ncurrent_limit_a = 30\nidle_mode = \"coast\"\n";
+    let (p2, report) = profile::check_text(&text2, "min2.toml");
+    let p2 = p2.unwrap_or_else(|| panic!("{}", report.render()));
+    assert_eq!(p2.spin.kp, 0.4);
+    assert_eq!(
+        (p2.spin.current_limit_a, p2.spin.free_current_limit_a),
+        (30, 30)
+    );
+    assert_eq!(p2.spin.idle_mode, IdleMode::Coast);
+    // Without either, the seed's 0.25.
+    let text3 = text.replace("spin_kp = 0.25\n", "");
+    assert_eq!(
+        profile::check_text(&text3, "min3.toml").0.unwrap().spin.kp,
+        0.25
+    );
+}

@@ -794,9 +794,8 @@ impl Walker {
             "voltage_compensation_v",
             "status_period_ms",
         ];
-        if role == Role::Drive {
-            keys.push("kv");
-        }
+        // kv is read for both, so a spin kv gets its own message below instead of "unknown".
+        keys.push("kv");
         let unit = role.gain_units();
         let gain = |w: &mut Self, key: &str, hint: &str, default: f64| -> f64 {
             let Some(t) = t else { return default };
@@ -847,6 +846,15 @@ impl Walker {
         let kv = if role == Role::Drive {
             gain(self, "kv", unit[3], d.kv)
         } else {
+            if let Some((_, span)) = t.and_then(|t| Self::get(t, "kv")) {
+                self.error(
+                    "spin.kv",
+                    "`spin.kv`: a velocity feedforward, but the spin motors run a position loop"
+                        .into(),
+                    span,
+                    Some("remove it (only [drive] takes kv)".into()),
+                );
+            }
             0.0
         };
         let idle_mode = match t.and_then(|t| self.choice(t, p, "idle_mode", IdleMode::NAMES, false))

@@ -87,7 +87,13 @@ impl fmt::Display for SimEvent {
                     sp.arb_ff
                 ),
                 SparkEvent::ParameterWritten { param, result } => {
-                    write!(f, "spark:{id}: parameter {param} written, result {result}")
+                    let name = crate::devices::rev::Parameter::from_id(*param)
+                        .map_or_else(String::new, |p| format!(" ({})", p.name()));
+                    write!(
+                        f,
+                        "spark:{id}: parameter {param}{name} written, result {result} ({})",
+                        crate::devices::rev::ParameterWriteResult::from_code(*result)
+                    )
                 }
                 SparkEvent::Persisted => write!(f, "spark:{id}: parameters persisted to flash"),
                 SparkEvent::Identify => write!(f, "spark:{id}: identify (LED blinking)"),

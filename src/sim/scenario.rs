@@ -766,6 +766,99 @@ kind = "roborio_present"
     }
 
     #[test]
+    fn persisted_params_take_revs_names_typed_and_checked() {
+        use crate::devices::rev::{ParamValue, Parameter};
+        let s = Scenario::parse(
+            "s.toml",
+            r#"
+[[fault]]
+kind = "persisted_params"
+device = "spark:8"
+params = { position_conversion_factor = 28.125, inverted = true, p_0 = 0, idle_mode = "brake", smart_current_stall_limit = 40 }
+[[fault]]
+kind = "persisted_params"
+corners = ["front_left"]
+role = "drive"
+params = { closed_loop_control_sensor = 1 }
+"#,
+        )
+        .unwrap();
+        let FaultKind::PersistedParams { params, spin } = &s.faults[0].kind else {
+            panic!("{:?}", s.faults[0]);
+        };
+        assert_eq!(*spin, None);
+        assert!(params.contains(&(
+            Parameter::PositionConversionFactor,
+            ParamValue::Float(28.125)
+        )));
+        assert!(params.contains(&(Parameter::Inverted, ParamValue::Bool(true))));
+        assert!(params.contains(&(Parameter::P0, ParamValue::Float(0.0))));
+        assert!(params.contains(&(Parameter::IdleMode, ParamValue::Uint(1))));
+        assert!(params.contains(&(Parameter::SmartCurrentStallLimit, ParamValue::Uint(40))));
+        assert_eq!(
+            s.faults[1].kind,
+            FaultKind::PersistedParams {
+                params: vec![(Parameter::ClosedLoopControlSensor, ParamValue::Uint(1))],
+                spin: Some(false),
+            }
+        );
+    }
+
+    #[test]
+    fn persisted_params_errors_name_line_and_column() {
+        let head = "[[fault]]\nkind = \"persisted_params\"\ndevice = \"spark:8\"\n";
+        // An unknown name, with a suggestion, at the key.
+        let e = err(&format!("{head}params = {{ position_conversion = 2.0 }}\n"));
+        assert!(e.starts_with("s.toml:4:12: "), "{e}");
+        assert!(
+            e.contains("unknown SPARK parameter `position_conversion`"),
+            "{e}"
+        );
+        assert!(
+            e.contains("did you mean `position_conversion_factor`?"),
+            "{e}"
+        );
+        // REV's spelling is not the key: lower case with underscores.
+        let e = err(&format!("{head}params = {{ \"P 0\" = 1.0 }}\n"));
+        assert!(e.contains("unknown SPARK parameter `P 0`"), "{e}");
+        // Wrong types, at the value.
+        let e = err(&format!("{head}params = {{ inverted = 1 }}\n"));
+        assert!(e.starts_with("s.toml:4:23: "), "{e}");
+        assert!(e.contains("takes true or false, not integer"), "{e}");
+        let e = err(&format!("{head}params = {{ p_0 = \"big\" }}\n"));
+        assert!(e.contains("`p_0` (P 0) takes a number, not string"), "{e}");
+        let e = err(&format!("{head}params = {{ idle_mode = \"park\" }}\n"));
+        assert!(e.contains("not one of coast, brake"), "{e}");
+        let e = err(&format!(
+            "{head}params = {{ smart_current_stall_limit = -5 }}\n"
+        ));
+        assert!(e.contains("an integer from 0"), "{e}");
+        // A value the SPARK would refuse, read-only parameters, the CAN ID.
+        let e = err(&format!("{head}params = {{ idle_mode = 7 }}\n"));
+        assert!(e.contains("refuses this value"), "{e}");
+        let e = err(&format!("{head}params = {{ product_id = 1 }}\n"));
+        assert!(e.contains("read-only"), "{e}");
+        let e = err(&format!("{head}params = {{ can_id = 3 }}\n"));
+        assert!(e.contains("`can_id`"), "{e}");
+        // The fault's own shape.
+        let e = err("[[fault]]\nkind = \"persisted_params\"\ndevice = \"spark:8\"\n");
+        assert!(e.contains("needs `params`"), "{e}");
+        let e = err(&format!("{head}params = {{}}\n"));
+        assert!(e.contains("`params` is empty"), "{e}");
+        let e = err(&format!("{head}role = \"spin\"\nparams = {{ p_0 = 1 }}\n"));
+        assert!(e.starts_with("s.toml:4:8: ") && e.contains("`role`"), "{e}");
+        let e = err(
+            "[[fault]]\nkind = \"persisted_params\"\ncorners = [\"front_left\"]\nrole = \"steer\"\nparams = { p_0 = 1 }\n",
+        );
+        assert!(e.contains("expected \"spin\" or \"drive\""), "{e}");
+        let e = err("[[fault]]\nkind = \"missing\"\ndevice = \"spark:8\"\nparams = { p_0 = 1 }\n");
+        assert!(
+            e.contains("only applies to kind = \"persisted_params\""),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn syntax_errors_name_the_position() {
         let e = err("seed = \n");
         assert!(e.starts_with("s.toml:1:"), "{e}");
