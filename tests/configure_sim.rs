@@ -484,3 +484,36 @@ fn a_refused_write_reports_revs_result_code() {
         "the drive motors were fine"
     );
 }
+
+/// A SPARK that has seen a roboRIO reports PRIMARY_HEARTBEAT_LOCK in STATUS_0; when one also
+/// stops answering, the reason says it is locked (REV-Specs: "will ignore the Secondary
+/// Heartbeat until it is power cycled").
+#[test]
+fn a_silent_spark_locked_to_a_roborio_is_reported_as_locked() {
+    let p = seed_profile();
+    let sc = Scenario::parse(
+        "locked.toml",
+        "[[fault]]\nkind = \"roborio_present\"\n[[fault]]\nkind = \"bus_silent_after_ms\"\ndevice = \"spark:8\"\nms = 500\n",
+    )
+    .unwrap();
+    let mut s = sim::in_process(sim_spec(&p).unwrap(), &sc).unwrap();
+    let r = with_rig(&p, &mut s, |rig| {
+        // Hear it (locked) before it falls silent.
+        rig.pump(Duration::from_millis(600)).unwrap();
+        assert!(
+            rig.telemetry.sparks[&8]
+                .status0
+                .is_some_and(|(st, _)| st.primary_heartbeat_lock)
+        );
+        configure::configure(rig, &ConfigureOptions::default(), &mut Quiet)
+    })
+    .unwrap();
+    let c = controller(&r, "front_left.spin");
+    assert!(!c.ok);
+    assert!(
+        c.problems
+            .iter()
+            .any(|p| p.contains("no response") && p.contains("PRIMARY_HEARTBEAT_LOCK")),
+        "{c:#?}"
+    );
+}

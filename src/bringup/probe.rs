@@ -518,9 +518,10 @@ pub fn probe(
         devices.push(rep);
     }
     // Configuration drift: what the present motor controllers hold that would change the
-    // meaning of the tool's setpoints.
+    // meaning of the tool's setpoints (for the kinds this tool can read a configuration from).
     let wants: Vec<Want<'_>> = configure::wants(profile)
         .into_iter()
+        .filter(|w| configure::controllers_for(w.controller).is_some())
         .filter(|w| {
             devices.iter().any(|d| {
                 d.id == w.id

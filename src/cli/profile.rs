@@ -439,6 +439,30 @@ pub fn show_text(p: &Profile, origin: &str) -> String {
         "  geometry:   wheelbase {} m x track width {} m, max speed {} m/s",
         p.robot.wheelbase_m, p.robot.track_width_m, p.robot.max_speed_mps
     );
+    for (role, m) in [("spin", &p.spin), ("drive", &p.drive)] {
+        let _ = writeln!(
+            s,
+            "  {role:<6}      kp {} ki {} kd {}{}, {}, {} A ({} A free), ramp {} s, {}, status {} ms",
+            m.kp,
+            m.ki,
+            m.kd,
+            if role == "drive" {
+                format!(" kv {}", m.kv)
+            } else {
+                String::new()
+            },
+            m.idle_mode.name(),
+            m.current_limit_a,
+            m.free_current_limit_a,
+            m.closed_loop_ramp_s,
+            if m.voltage_compensation_v > 0.0 {
+                format!("voltage compensation {} V", m.voltage_compensation_v)
+            } else {
+                "no voltage compensation".to_string()
+            },
+            m.status_period_ms
+        );
+    }
     let gyro = match p.gyro.kind.can_device() {
         Some((_, id)) => format!("{} (CAN {id})", p.gyro.kind.name()),
         None => p.gyro.kind.name().to_string(),

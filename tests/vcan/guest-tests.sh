@@ -17,7 +17,7 @@
 
 # The tests, in the order they run. Add a test: write `t_name()` below and list it here.
 TESTS="vcan_interface_up cansend_candump_roundtrip cangen_burst socketcan_bus swerve_version swerve_help \
-dump_decodes_cansend sim_traffic dump_live dump_log probe probe_finds_faults offsets step \
+dump_decodes_cansend sim_traffic dump_live dump_log configure probe probe_finds_faults offsets step \
 step_finds_fault check check_finds_fault check_finds_swapped_corners drive"
 
 # Seconds one test may take before it is killed and counted as failed.
@@ -435,16 +435,33 @@ t_dump_log() {
     note "$frames frames decoded"
 }
 
+# probe against the simulated robot over the real bus, in the bring-up order: its SPARKs come as
+# REV ships them, so the first probe reports configuration drift (exit 1); after `swerve
+# configure` every device is present and nothing is wrong (exit 0).
 t_probe() {
-    need_cmd sim probe
+    need_cmd sim probe configure
     need_profile
     start_sim
     json=$OUT/logs/$CURRENT.json
+    "$SWERVE" probe -i "$IFACE" --profile "$PROFILE" --json >"$json.fresh" 2>"$json.fresh.err"
+    rc_fresh=$?
+    "$SWERVE" configure -i "$IFACE" --profile "$PROFILE" >"$json.configure" 2>&1
+    rc_configure=$?
     "$SWERVE" probe -i "$IFACE" --profile "$PROFILE" --json >"$json" 2>"$json.err"
     rc=$?
     stop_sim
+    echo "--- first probe (factory-fresh SPARKs): exit $rc_fresh"
+    cat "$json.fresh" "$json.fresh.err"
+    echo "--- configure: exit $rc_configure"
+    cat "$json.configure"
+    echo "--- probe after configure: exit $rc"
     cat "$json" "$json.err"
-    [ $rc -eq 0 ] || fail "swerve probe exited $rc against the simulator"
+    [ $rc_fresh -eq 1 ] || fail "probe exited $rc_fresh on factory-fresh SPARKs, expected 1 (drift)"
+    json_flat "$json.fresh" | grep -q '"config_drift":\[{' ||
+        fail "the first probe reported no config_drift on factory-fresh SPARKs"
+    [ $rc_configure -eq 0 ] || fail "swerve configure exited $rc_configure"
+    [ $rc -eq 0 ] || fail "swerve probe exited $rc against the configured simulator"
+    json_flat "$json" | grep -q '"config_drift":\[{' && fail "drift left after configure"
     flat=$(json_flat "$json")
     echo "$flat" | grep -q '"status":"present"' || fail "probe reported no device present"
     for bad in missing duplicate unexpected wrong_type; do
@@ -452,6 +469,48 @@ t_probe() {
     done
     echo "$flat" | grep -q '"roborio":false' || fail "probe did not report roborio:false"
     note "$(echo "$flat" | grep -o '"status":"present"' | grep -c .) devices present"
+}
+
+# swerve configure over the real bus against `swerve sim -i IFACE`: on factory-fresh SPARKs
+# --dry-run finds differences and writes nothing (exit 1); configure writes them, waits for
+# every PARAMETER_WRITE_RESPONSE and verifies (exit 0); a second dry run finds nothing to change
+# (the SPARKs kept it); --persist is confirmed by every SPARK. The time configure took for all
+# 8 SPARKs (its duration_s, on the bus clock) is noted: a benchmark figure, not a limit.
+t_configure() {
+    need_cmd sim configure
+    need_profile
+    start_sim
+    out=$OUT/logs/$CURRENT
+    "$SWERVE" configure -i "$IFACE" --profile "$PROFILE" --dry-run --json >"$out.dry.json" 2>"$out.dry.err"
+    rc_dry=$?
+    "$SWERVE" configure -i "$IFACE" --profile "$PROFILE" --json >"$out.json" 2>"$out.err"
+    rc=$?
+    "$SWERVE" configure -i "$IFACE" --profile "$PROFILE" --dry-run --json >"$out.again.json" 2>"$out.again.err"
+    rc_again=$?
+    "$SWERVE" configure -i "$IFACE" --profile "$PROFILE" --persist --json >"$out.persist.json" 2>"$out.persist.err"
+    rc_persist=$?
+    stop_sim
+    for f in dry "" again persist; do
+        echo "--- configure ${f:-(write)}:"
+        cat "$out${f:+.$f}.json" "$out${f:+.$f}.err"
+    done
+    [ $rc_dry -eq 1 ] || fail "configure --dry-run exited $rc_dry on factory-fresh SPARKs, expected 1"
+    json_flat "$out.dry.json" | grep -q '"status":"differs"' || fail "the dry run found nothing to change"
+    json_flat "$out.dry.json" | grep -q '"written":0,"duration_s"' || fail "the dry run wrote something"
+    [ $rc -eq 0 ] || fail "swerve configure exited $rc against the simulator"
+    flat=$(json_flat "$out.json")
+    echo "$flat" | grep -q '"status":"failed"' && fail "a parameter failed to configure"
+    echo "$flat" | grep -q '"status":"written"' || fail "configure wrote nothing to factory-fresh SPARKs"
+    n=$(echo "$flat" | grep -o '"ok":true' | grep -c .)
+    [ "$n" -eq 8 ] || fail "$n SPARKs hold the configuration, expected 8"
+    [ $rc_again -eq 0 ] || fail "a second --dry-run exited $rc_again: the SPARKs did not keep the configuration"
+    json_flat "$out.again.json" | grep -q '"status":"written"' && fail "the second dry run reports writes"
+    [ $rc_persist -eq 0 ] || fail "configure --persist exited $rc_persist"
+    json_flat "$out.persist.json" | grep -q '"persisted":true,"written"' || fail "not every SPARK confirmed the persist"
+    written=$(echo "$flat" | sed -n 's/.*"written":\([0-9]*\),.*/\1/p')
+    secs=$(echo "$flat" | sed -n 's/.*"duration_s":\([0-9.eE+-]*\).*/\1/p')
+    again=$(json_flat "$out.again.json" | sed -n 's/.*"duration_s":\([0-9.eE+-]*\).*/\1/p')
+    note "8 SPARKs configured ($written parameters written, verified) in ${secs} s; verify-only dry run ${again} s"
 }
 
 # probe finds, over the real bus, a missing device, two SPARKs sharing an ID (told apart by their

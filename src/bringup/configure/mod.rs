@@ -257,6 +257,28 @@ pub fn controllers_for(c: MotorController) -> Option<Box<dyn MotorControllers>> 
     }
 }
 
+/// Controller models that share one implementation (a SPARK MAX and a SPARK Flex) are one
+/// family, so all of them are talked to at once.
+fn merge_families(
+    families: Vec<(MotorController, Vec<usize>)>,
+) -> Vec<(MotorController, Vec<usize>)> {
+    let kind = |c: MotorController| controllers_for(c).map(|f| f.kind());
+    let mut out: Vec<(MotorController, Vec<usize>)> = Vec::new();
+    for (c, members) in families {
+        match out
+            .iter_mut()
+            .find(|(o, _)| kind(*o).is_some() && kind(*o) == kind(c))
+        {
+            Some((_, m)) => {
+                m.extend(members);
+                m.sort_unstable();
+            }
+            None => out.push((c, members)),
+        }
+    }
+    out
+}
+
 /// Options.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ConfigureOptions {
@@ -390,7 +412,7 @@ pub fn configure(
         });
     }
     let mut written = 0;
-    for (controller, members) in families {
+    for (controller, members) in merge_families(families) {
         let Some(mut family) = controllers_for(controller) else {
             for &i in &members {
                 reports[i].problems.push(format!(
@@ -501,11 +523,44 @@ pub fn configure(
                 }
             }
         }
-        // Verify: read every setting back, written or not (a device can also have been reset
-        // or been written by someone else since the first read).
-        let after = family.read(rig, &jobs)?;
-        for (&i, outcomes) in members.iter().zip(&after) {
-            for (p, o) in reports[i].params.iter_mut().zip(outcomes) {
+        // Verify: read back what was written (and what could not be read the first time);
+        // what already held the wanted value was just read.
+        let recheck: Vec<(usize, Job)> = members
+            .iter()
+            .zip(&jobs)
+            .filter_map(|(&i, job)| {
+                let settings: Vec<Setting> = reports[i]
+                    .params
+                    .iter()
+                    .filter(|p| {
+                        p.status == ParamStatus::Differs
+                            || (p.status == ParamStatus::Failed && p.before.is_none())
+                            || p.problem
+                                .as_deref()
+                                .is_some_and(|w| w.starts_with("write failed"))
+                    })
+                    .map(|p| p.setting.clone())
+                    .collect();
+                (!settings.is_empty()).then(|| {
+                    (
+                        i,
+                        Job {
+                            device: job.device,
+                            settings,
+                        },
+                    )
+                })
+            })
+            .collect();
+        let verify_jobs: Vec<Job> = recheck.iter().map(|(_, j)| j.clone()).collect();
+        let after = family.read(rig, &verify_jobs)?;
+        for ((i, job), outcomes) in recheck.iter().zip(&after) {
+            for (s, o) in job.settings.iter().zip(outcomes) {
+                let p = reports[*i]
+                    .params
+                    .iter_mut()
+                    .find(|p| p.id == s.id)
+                    .expect("verified settings come from the plan");
                 match o {
                     Ok(v) => {
                         p.after = Some(*v);
@@ -752,7 +807,7 @@ pub fn drift(
             None => families.push((w.controller, vec![i])),
         }
     }
-    for (controller, members) in families {
+    for (controller, members) in merge_families(families) {
         let Some(mut family) = controllers_for(controller) else {
             for &i in &members {
                 out[i] = Err(format!(
@@ -800,7 +855,10 @@ pub fn drift(
     Ok(out)
 }
 
-/// How long one request may go unanswered before it is sent again.
-pub const REQUEST_TIMEOUT: Duration = Duration::from_millis(50);
-/// Attempts per request before the device counts as not answering.
-pub const ATTEMPTS: u32 = 3;
+/// How long one request may go unanswered before it is sent again. A SPARK answers within a few
+/// milliseconds; the margin is for a loaded bus or host (a simulator in a TCG virtual machine
+/// answers 100 ms late and more).
+pub const REQUEST_TIMEOUT: Duration = Duration::from_millis(250);
+/// Attempts per request before the device counts as not answering (so a silent device is given
+/// up after about a second, and its remaining requests at once).
+pub const ATTEMPTS: u32 = 4;
