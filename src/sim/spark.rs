@@ -20,9 +20,15 @@
 //!   after which only the roboRIO's `System watchdog` bit enables; the FRC broadcast Disable
 //!   (arb ID 0) disables at once. Otherwise the output is neutral (brake or coast per
 //!   parameter 6);
+//! * every parameter starts at REV's default column (P 0 = 0, Closed Loop Control Sensor = NONE,
+//!   Idle Mode = COAST, Smart Current Stall Limit 80 A, conversion factors 1, not inverted);
+//!   writes last until [`SparkSim::power_cycle`], PERSIST_PARAMETERS keeps them across it;
 //! * duty-cycle, velocity, position, voltage (and current, approximated) setpoints run through
-//!   slot 0–3 PID at 1 kHz on the NEO model; STATUS_2 reports the primary encoder with the
-//!   conversion factors (112/113) applied; STATUS_5/STATUS_6 carry an attached duty-cycle
+//!   slot 0–3 PID at 1 kHz on the NEO model, closed on the sensor parameter 9 selects (NONE: no
+//!   loop, no output), then the closed-loop ramp (114), nominal voltage compensation (74/75),
+//!   Inverted (45, output and encoder) and the smart current limit (59–61, which caps the winding
+//!   current and so the torque); a brushed Motor Type (2) does not turn a NEO; STATUS_2 reports
+//!   the primary encoder with the conversion factors (112/113) applied; STATUS_5/STATUS_6 carry an attached duty-cycle
 //!   absolute encoder (factors 139/140, inverted 141, offset 154) and STATUS_3 an analog sensor
 //!   (factors 119/120).
 //!
