@@ -71,7 +71,7 @@ fn probe_reports_a_factory_fresh_robots_drift() {
             .iter()
             .map(|e| e.name)
             .collect();
-        let spin = d.role.as_deref().unwrap().ends_with(".spin");
+        let spin = d.role.as_deref().unwrap().split('.').nth(1) == Some("spin");
         let want: &[&str] = if spin {
             &["Closed Loop Control Sensor", "P 0"]
         } else {

@@ -180,7 +180,9 @@ fn calibrated_seed_profile(dir: &std::path::Path) -> String {
         };
         match offset {
             Some(o) if line.starts_with("offset_rotations = ") => {
-                out.push_str(&format!("offset_rotations = {o}\n"));
+                out.push_str("offset_rotations = ");
+                out.push_str(o);
+                out.push('\n');
             }
             _ => {
                 out.push_str(line);

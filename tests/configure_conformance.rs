@@ -5,6 +5,7 @@
 //! layout, carries what the configuration meant (parameter IDs and values of the plan, REV's
 //! type code for each parameter, result codes 0, the persist magic number). Skips (saying so)
 //! without `../shared`; under `CI` it must run.
+#![allow(clippy::float_cmp)] // integer-valued signals, compared exactly on purpose
 
 mod support;
 

@@ -4,6 +4,7 @@
 //! what survives a power cycle, what `probe` calls drift, and that the moving procedures behave
 //! on a drifted robot exactly as on a clean one once they have configured it.
 #![allow(clippy::float_cmp)] // parameter values compared as the f32 bits the SPARK stores
+#![allow(clippy::many_single_char_names)] // p profile, s sim, r report, c controller, v JSON
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -26,7 +27,7 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The seed robot's profile, calibrated to the true offsets the healthy and persisted_params
+/// The seed robot's profile, calibrated to the true offsets the `healthy` and `persisted_params`
 /// scenarios share (so the wheels point where the tool thinks and every check can pass).
 fn seed_profile() -> Profile {
     let mut p = profile::load(&root().join("profiles/a05annex-mk4-2022.toml"))
@@ -485,7 +486,7 @@ fn a_refused_write_reports_revs_result_code() {
     );
 }
 
-/// A SPARK that has seen a roboRIO reports PRIMARY_HEARTBEAT_LOCK in STATUS_0; when one also
+/// A SPARK that has seen a roboRIO reports `PRIMARY_HEARTBEAT_LOCK` in `STATUS_0`; when one also
 /// stops answering, the reason says it is locked (REV-Specs: "will ignore the Secondary
 /// Heartbeat until it is power cycled").
 #[test]

@@ -134,7 +134,7 @@ fn positions_follow_corner_order_and_calibration_is_reported() {
 }
 
 /// `[spin]` and `[drive]`: every key optional, the defaults as `MotorDefaults` cites them (the
-/// seed's Kp 0.25; REV's MAXSwerve template for the rest, converted to motor units), and the
+/// seed's Kp 0.25; REV's `MAXSwerve` template for the rest, converted to motor units), and the
 /// older `drivetrain.spin_kp` still read as `[spin] kp`.
 #[test]
 fn motor_settings_defaults_and_the_older_spin_kp() {

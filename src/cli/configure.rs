@@ -59,12 +59,12 @@ pub fn run(args: &ConfigureArgs) -> Result<u8> {
     if s.output.is_json() {
         print_json(&report)?;
     } else {
-        print_text(&report, &opts);
+        print_text(&report, opts);
     }
     Ok(status(report.ok()))
 }
 
-fn print_text(report: &ConfigureReport, opts: &ConfigureOptions) {
+fn print_text(report: &ConfigureReport, opts: ConfigureOptions) {
     for c in &report.sparks {
         let verdict = if c.ok {
             if opts.dry_run {
@@ -79,10 +79,7 @@ fn print_text(report: &ConfigureReport, opts: &ConfigureOptions) {
         };
         println!("{} ({} {}): {verdict}", c.role, c.kind, c.id);
         if !c.params.is_empty() {
-            println!(
-                "  {:<28} {:>20}    {:<20} {}",
-                "PARAMETER", "BEFORE", "AFTER", ""
-            );
+            println!("  {:<28} {:>20}    {:<20}", "PARAMETER", "BEFORE", "AFTER");
         }
         for p in &c.params {
             let show = |v: Option<_>| v.map_or_else(|| "?".to_string(), |v| p.setting.describe(v));

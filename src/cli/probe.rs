@@ -37,6 +37,7 @@ pub struct ProbeArgs {
     pub listen: f64,
 }
 
+#[allow(clippy::too_many_lines)] // the report table, then the CANcoder lines and the problems
 pub fn run(args: &ProbeArgs) -> Result<u8> {
     if !(args.listen.is_finite() && args.listen > 0.0 && args.listen <= 600.0) {
         bail!(

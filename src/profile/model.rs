@@ -154,7 +154,7 @@ impl Drivetrain {
     }
 }
 
-/// What the neutral output does (SPARK "Idle Mode", TalonFX "NeutralMode").
+/// What the neutral output does (SPARK "Idle Mode", `TalonFX` `NeutralMode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum IdleMode {
@@ -201,7 +201,7 @@ pub struct MotorSettings {
     /// Velocity feedforward (drive only; 0 for spin motors).
     pub kv: f64,
     pub idle_mode: IdleMode,
-    /// Current limit at stall, A (SPARK "Smart Current Stall Limit"; a TalonFX's stator limit).
+    /// Current limit at stall, A (SPARK "Smart Current Stall Limit"; a `TalonFX`'s stator limit).
     pub current_limit_a: u32,
     /// Current limit at free speed, A (SPARK "Smart Current Free Limit").
     pub free_current_limit_a: u32,

@@ -63,7 +63,7 @@ impl Role {
 
 /// Where each default of `[spin]` and `[drive]` comes from:
 /// * spin `kp` 0.25 — the seed ("We set the Kp to 0.25 and the spin was very snappy");
-/// * drive `kp` — REV's MAXSwerve template (`Configs.java`: `drivingConfig.closedLoop.pid(0.04,
+/// * drive `kp` — REV's `MAXSwerve` template (`Configs.java`: `drivingConfig.closedLoop.pid(0.04,
 ///   0, 0)` with the encoder in metres per second), 0.04 duty per m/s of wheel speed, i.e.
 ///   0.04 × the wheel travel per motor rotation;
 /// * drive `kv` — the same template's `velocityFF(1 / kDriveWheelFreeSpeedRps)`: full output at
@@ -71,10 +71,10 @@ impl Role {
 /// * `ki`, `kd` 0 — both template loops are P(F) only;
 /// * `idle_mode` brake — the template's `idleMode(IdleMode.kBrake)` on both motors;
 /// * `current_limit_a` 20 (spin) and 50 (drive) — the template's `smartCurrentLimit(20)` and
-///   `smartCurrentLimit(50)`; `free_current_limit_a` the same (REVLib's one-argument
+///   `smartCurrentLimit(50)`; `free_current_limit_a` the same (`REVLib`'s one-argument
 ///   `smartCurrentLimit` sets one limit at every speed);
 /// * `closed_loop_ramp_s` 0, `voltage_compensation_v` 0 (off) — REV's factory values
-///   (SparkParameters: Closed Loop Ramp Rate 0, NO_VOLTAGE_COMP), which the template keeps;
+///   (`SparkParameters`: Closed Loop Ramp Rate 0, `NO_VOLTAGE_COMP`), which the template keeps;
 /// * `status_period_ms` 20 — REV's default `STATUS_2` period (spark-frames JSON).
 #[derive(Debug, Clone, Copy)]
 struct MotorDefaults;

@@ -1,6 +1,6 @@
 //! Test support shared by the conformance tests: locating `../shared`, a small DBC parser, and
 //! a deterministic byte generator.
-#![allow(dead_code, clippy::float_cmp)]
+#![allow(dead_code, clippy::float_cmp, clippy::trivially_copy_pass_by_ref)]
 
 use std::path::PathBuf;
 

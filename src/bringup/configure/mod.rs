@@ -17,7 +17,7 @@
 //! response and its result), read everything back and verify; with `persist`, ask each device
 //! to keep it across power cycles. The procedure talks to the devices only through the
 //! [`MotorControllers`] seam, which a vendor implements: [`spark`] translates the wants into REV
-//! SPARK parameters. A vendor without an implementation (TalonFX until it has one) is reported,
+//! SPARK parameters. A vendor without an implementation (a `TalonFX` until it has one) is reported,
 //! not guessed at.
 //!
 //! [`before_motion`] is what `step`, `align`, `check --arm` and `drive` (at arm) call before
@@ -54,7 +54,7 @@ impl SettingValue {
         match (self, other) {
             (Self::Float(a), Self::Float(b)) => {
                 let (a, b) = (a as f32, b as f32);
-                a == b || (a - b).abs() <= 1e-6 * a.abs().max(b.abs())
+                a.to_bits() == b.to_bits() || (a - b).abs() <= 1e-6 * a.abs().max(b.abs())
             }
             (a, b) => a == b,
         }
@@ -384,6 +384,9 @@ impl ConfigureReport {
 }
 
 /// Configures every motor controller of the profile (see the [module documentation](self)).
+///
+/// # Panics
+/// Never: every setting written or verified comes from the plan it is looked up in.
 #[allow(clippy::too_many_lines)] // read, diff, write, verify, persist: one pass each
 pub fn configure(
     rig: &mut Rig<'_>,
@@ -541,15 +544,13 @@ pub fn configure(
                     })
                     .map(|p| p.setting.clone())
                     .collect();
-                (!settings.is_empty()).then(|| {
-                    (
-                        i,
-                        Job {
-                            device: job.device,
-                            settings,
-                        },
-                    )
-                })
+                (!settings.is_empty()).then_some((
+                    i,
+                    Job {
+                        device: job.device,
+                        settings,
+                    },
+                ))
             })
             .collect();
         let verify_jobs: Vec<Job> = recheck.iter().map(|(_, j)| j.clone()).collect();

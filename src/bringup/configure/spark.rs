@@ -482,19 +482,19 @@ fn exchange(
             lane.inflight = None;
         }
         let now = rig.now();
-        for i in 0..lanes.len() {
-            let Some((req, sent, tries)) = lanes[i].inflight else {
+        for lane in lanes.iter_mut() {
+            let Some((req, sent, tries)) = lane.inflight else {
                 continue;
             };
             if now < sent + req.timeout() {
                 continue;
             }
             if tries < req.attempts() {
-                rig.send_spark(lanes[i].device, req.message())?;
-                lanes[i].inflight = Some((req, now, tries + 1));
+                rig.send_spark(lane.device, req.message())?;
+                lane.inflight = Some((req, now, tries + 1));
             } else {
-                let why = silence(rig, lanes[i].device, req, tries);
-                lanes[i].fail(&why);
+                let why = silence(rig, lane.device, req, tries);
+                lane.fail(&why);
             }
         }
     }

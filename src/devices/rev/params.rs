@@ -195,7 +195,7 @@ parameters! {
     /// Amps at free speed.
     SmartCurrentFreeLimit = 60, Uint, ReadWrite, "Smart Current Free Limit";
     /// The speed (rpm) below which the stall limit holds; above it the limit goes linearly to
-    /// the free limit at free speed (REVLib `setSmartCurrentLimit(stall, free, limitRPM)`).
+    /// the free limit at free speed (`REVLib` `setSmartCurrentLimit(stall, free, limitRPM)`).
     SmartCurrentConfig = 61, Uint, ReadWrite, "Smart Current Config";
     /// [`VoltageCompMode`].
     VoltageCompensationMode = 74, Uint, ReadWrite, "Voltage Compensation Mode";
