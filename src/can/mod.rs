@@ -1,5 +1,6 @@
 //! CAN: the FRC 29-bit ID codec, frames, the [`Bus`] trait and its implementations, candump
-//! logs. This is the only layer that touches the `socketcan` crate (in [`socketcan`] alone).
+//! logs. This is the only layer that touches the `socketcan` crate (in [`socketcan`] and
+//! [`netlink`]).
 //!
 //! * [`id`] — [`FrcId`] and the device-type / manufacturer tables; [`frame`] — [`Frame`].
 //! * [`bus`] — the [`Bus`] trait and [`BusError`]; every implementation below owns its clock.
@@ -10,6 +11,9 @@
 //! * [`log`] — candump logs: [`LogReader`], [`LogWriter`], [`Recorder`] (tee a bus into a log),
 //!   [`LogBus`] (replay a log as a bus); [`errframe`] — error-frame decoding shared by both.
 //! * [`load`] — worst-case bus-load estimates.
+//! * [`netlink`] — what the kernel says about an interface (kind, up, bit rate, `restart-ms`,
+//!   txqueuelen, controller state, error counters, overruns) and the settings `doctor --fix`
+//!   changes.
 
 pub mod bus;
 pub mod clock;
@@ -20,6 +24,7 @@ pub mod id;
 pub mod load;
 pub mod log;
 pub mod mem;
+pub mod netlink;
 pub mod socketcan;
 
 pub use self::socketcan::{InterfaceInfo, SocketCanBus, SocketCanOptions};
