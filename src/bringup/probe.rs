@@ -14,7 +14,7 @@ use crate::devices::ctre_phoenix::{CancoderBackend, SensorDirection, model};
 use crate::devices::{self as dev, rev::SparkMessage};
 use crate::profile::{CanDevice, Corner, DeviceKind, DeviceRole, OffsetConvention, Profile};
 
-use super::rig::{Rig, RigError};
+use super::rig::{Rig, RigError, Telemetry};
 use super::{Event, Observer};
 
 /// Default passive listening time.
@@ -277,6 +277,65 @@ fn vendor_name(v: dev::Vendor) -> String {
     }
 }
 
+/// What a passive listen heard: `probe`'s first phase, and `doctor`'s look at the bus.
+#[derive(Debug, Clone)]
+pub struct Heard {
+    /// Everything heard during the listen (and only that).
+    pub telemetry: Telemetry,
+    /// Bus time the listen started, and when it was planned to end.
+    pub start: Duration,
+    pub end: Duration,
+    /// How long it listened (at least 1 ms).
+    pub listened: Duration,
+    /// Bus load over the listen at `bitrate`, fraction of capacity (worst-case bit stuffing).
+    pub bus_load: f64,
+}
+
+/// Listens passively for `duration` on the rig's bus, reporting progress; sends nothing. The
+/// rig's telemetry restarts with the listen.
+pub fn listen(
+    rig: &mut Rig<'_>,
+    duration: Duration,
+    bitrate: u32,
+    obs: &mut dyn Observer,
+) -> Result<Heard, RigError> {
+    obs.event(&Event::Phase {
+        name: "listening",
+        detail: format!(
+            "{:.1} s on {} (passive)",
+            duration.as_secs_f64(),
+            rig.guard.name()
+        ),
+    });
+    let start = rig.now();
+    rig.telemetry = Telemetry::default();
+    let end = start + duration;
+    while rig.now() < end {
+        let step = (end.saturating_sub(rig.now())).min(Duration::from_millis(100));
+        rig.pump(step)?;
+        let t = &rig.telemetry;
+        obs.event(&Event::Listening {
+            elapsed: rig.now().saturating_sub(start),
+            total: duration,
+            frames: t.frames,
+            devices: t.sparks.len() + t.others.len() + usize::from(t.roborio.is_some()),
+        });
+    }
+    let listened = rig
+        .now()
+        .saturating_sub(start)
+        .max(Duration::from_millis(1));
+    let telemetry = rig.telemetry.clone();
+    let bus_load = load::load_fraction(telemetry.load_bits, listened, bitrate);
+    Ok(Heard {
+        telemetry,
+        start,
+        end,
+        listened,
+        bus_load,
+    })
+}
+
 /// Runs the probe on `rig`.
 #[allow(clippy::too_many_lines)] // one pass per device family; splitting scatters the report
 pub fn probe(
@@ -286,35 +345,14 @@ pub fn probe(
 ) -> Result<ProbeReport, RigError> {
     let profile: &Profile = rig.profile;
     let expected = profile.can_devices();
-    obs.event(&Event::Phase {
-        name: "listening",
-        detail: format!(
-            "{:.1} s on {} (passive)",
-            opts.listen.as_secs_f64(),
-            rig.guard.name()
-        ),
-    });
-    let start = rig.now();
-    rig.telemetry = super::rig::Telemetry::default();
-    let end = start + opts.listen;
-    while rig.now() < end {
-        let step = (end.saturating_sub(rig.now())).min(Duration::from_millis(100));
-        rig.pump(step)?;
-        let t = &rig.telemetry;
-        obs.event(&Event::Listening {
-            elapsed: rig.now().saturating_sub(start),
-            total: opts.listen,
-            frames: t.frames,
-            devices: t.sparks.len() + t.others.len() + usize::from(t.roborio.is_some()),
-        });
-    }
-    let listened = rig
-        .now()
-        .saturating_sub(start)
-        .max(Duration::from_millis(1));
+    let Heard {
+        telemetry: passive,
+        start,
+        end,
+        listened,
+        bus_load,
+    } = listen(rig, opts.listen, profile.bus.bitrate_bps, obs)?;
     let secs = listened.as_secs_f64();
-    let passive = rig.telemetry.clone();
-    let bus_load = load::load_fraction(passive.load_bits, listened, profile.bus.bitrate_bps);
 
     // Ask firmware of every SPARK seen or expected.
     let mut ask: BTreeSet<u8> = passive.sparks.keys().copied().collect();
