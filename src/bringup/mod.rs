@@ -4,7 +4,8 @@
 //!
 //! * [`probe`] — who is on the bus; [`offsets`] — absolute-encoder offsets (and `--write`);
 //!   [`step`] — spin step responses; [`align`] — every wheel to 0, and `identify`; [`check`] —
-//!   the headless bring-up (pass / fail / skip, `JUnit`); the drive loop is in `drive`.
+//!   the headless bring-up (pass / fail / skip, `JUnit`); the drive loop is in `drive`;
+//!   [`doctor`] — the laptop and the bus before bring-up, each problem with its fix.
 //! * [`rig`] — the robot as procedures see it (telemetry, absolute-encoder reads with the
 //!   fresh-sample wait, commands in the software sense); [`motion`] — seeding and one control
 //!   cycle, shared by everything that moves; [`safety`] — the [`safety::ArmGuard`].
@@ -37,6 +38,7 @@
 
 pub mod align;
 pub mod check;
+pub mod doctor;
 pub mod drive;
 pub mod motion;
 pub mod offsets;

@@ -185,9 +185,57 @@ impl Search {
     }
 }
 
+impl Source {
+    /// How the source is named in messages.
+    #[must_use]
+    pub fn describe(&self) -> &'static str {
+        match self {
+            Self::Env => "SWERVE_PHOENIX_LIB",
+            Self::PythonPackage => "the phoenix6 Python package",
+            Self::System => "CTRE's system install",
+        }
+    }
+}
+
+/// The version of the runtime whose library is `library` (as [`Search::locate`] found it), where
+/// it can be told without loading it: the `Version:` of the `phoenix6` Python package's
+/// `phoenix6-*.dist-info/METADATA` beside the package (`<site>/phoenix6/lib/<library>`), else
+/// the `phoenix6` entry of dpkg's status file for a system install. `None` when neither says.
+#[must_use]
+pub fn runtime_version(library: &Path) -> Option<String> {
+    let site = library.parent()?.parent()?.parent()?;
+    if let Ok(dir) = std::fs::read_dir(site) {
+        for e in dir.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with("phoenix6-") && name.ends_with(".dist-info") {
+                let meta = std::fs::read_to_string(e.path().join("METADATA")).ok()?;
+                return field(&meta, "Version");
+            }
+        }
+    }
+    if SYSTEM_DIRS.iter().any(|d| library.starts_with(d)) {
+        let status = std::fs::read_to_string("/var/lib/dpkg/status").ok()?;
+        return status
+            .split("\n\n")
+            .find(|stanza| field(stanza, "Package").as_deref() == Some("phoenix6"))
+            .and_then(|stanza| field(stanza, "Version"));
+    }
+    None
+}
+
+/// The value of `Key: value` in an RFC 822-style block (Python's METADATA, dpkg's status).
+fn field(text: &str, key: &str) -> Option<String> {
+    text.lines().find_map(|l| {
+        l.strip_prefix(key)
+            .and_then(|r| r.strip_prefix(':'))
+            .map(|v| v.trim().to_string())
+    })
+}
+
 fn unavailable(detail: &str) -> CtreError {
     CtreError::RuntimeUnavailable(format!(
-        "CANcoders need CTRE's Phoenix 6 runtime: {detail}. To fix: {HOW_TO_INSTALL}."
+        "CANcoders need CTRE's Phoenix 6 runtime: {detail}. To fix: {HOW_TO_INSTALL} \
+         (`swerve doctor` checks it with the rest of the setup)."
     ))
 }
 
@@ -594,7 +642,9 @@ impl PhoenixBackend {
             if let Some(missing) = self.missing_interface() {
                 detail += "; this machine has no network interface `";
                 detail += &missing;
-                detail += "` (see `ip -br link`)";
+                detail += "` (`swerve doctor -i ";
+                detail += &missing;
+                detail += "` lists the CAN interfaces here)";
             }
             CtreError::NotResponding {
                 id,
@@ -1066,5 +1116,25 @@ mod tests {
         assert!(is_no_response(1000));
         assert!(!is_no_response(-1002));
         assert_eq!(status_name(-10044), "InvalidDeviceId");
+    }
+
+    /// The version comes from the pip package's METADATA beside the package (as pip installs
+    /// `phoenix6==26.3.0`: `site-packages/phoenix6/lib/…` and `site-packages/phoenix6-26.3.0.dist-info`).
+    #[test]
+    fn the_python_package_version_is_read_from_its_metadata() {
+        let site = tempfile::tempdir().unwrap();
+        let lib = site.path().join("phoenix6/lib");
+        std::fs::create_dir_all(&lib).unwrap();
+        std::fs::write(lib.join(Target::Hardware.library_file()), b"").unwrap();
+        let lib = lib.join(Target::Hardware.library_file());
+        assert_eq!(runtime_version(&lib), None, "no METADATA yet");
+        let info = site.path().join("phoenix6-26.3.0.dist-info");
+        std::fs::create_dir_all(&info).unwrap();
+        std::fs::write(
+            info.join("METADATA"),
+            "Metadata-Version: 2.4\nName: phoenix6\nVersion: 26.3.0\nSummary: Phoenix 6 Libraries\n",
+        )
+        .unwrap();
+        assert_eq!(runtime_version(&lib).as_deref(), Some("26.3.0"));
     }
 }
