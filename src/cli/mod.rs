@@ -8,10 +8,13 @@
 pub mod align;
 pub mod check;
 pub mod common;
+pub mod completions;
+pub mod doctor;
 pub mod drive;
 pub mod dump;
 pub mod identify;
 pub mod kinematics;
+pub mod man;
 pub mod offsets;
 pub mod probe;
 pub mod profile;
@@ -46,6 +49,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    // The help text of doctor, completions and man is on their Args structs.
+    Doctor(doctor::DoctorArgs),
     /// Inspect the swerve math: module speeds and angles for a chassis command, or back.
     Kinematics(kinematics::KinematicsArgs),
     // The help text is on `profile::ProfileArgs`.
@@ -64,6 +69,8 @@ pub enum Command {
     /// Play a simulated robot on a CAN interface (vcan0) until Ctrl-C, with a scenario's faults.
     #[command(long_about = sim::LONG_ABOUT)]
     Sim(sim::SimArgs),
+    Completions(completions::CompletionsArgs),
+    Man(man::ManArgs),
 }
 
 /// Parses the command line and runs the subcommand, mapping every outcome to an exit status.
@@ -91,6 +98,9 @@ pub fn run() -> ExitCode {
         Command::Drive(args) => drive::run(args),
         Command::Dump(args) => return ExitCode::from(dump::run(args)),
         Command::Sim(args) => sim::run(args),
+        Command::Doctor(args) => doctor::run(args),
+        Command::Completions(args) => completions::run(args),
+        Command::Man(args) => man::run(args),
     };
     match outcome {
         Ok(code) => ExitCode::from(code),
