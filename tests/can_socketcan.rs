@@ -27,7 +27,7 @@ fn opening_a_missing_interface_names_it() {
     assert!(matches!(e, BusError::Gone { .. }), "{e:?}");
     let msg = e.to_string();
     assert!(msg.starts_with("nosuchcan9:"), "{msg}");
-    assert!(msg.contains("ip -br link"), "{msg}");
+    assert!(msg.contains("swerve doctor -i nosuchcan9"), "{msg}");
 }
 
 #[test]
@@ -39,6 +39,7 @@ fn opening_a_non_can_interface_says_so() {
     let e = SocketCanBus::open("lo").unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("lo: not a CAN interface"), "{msg}");
+    assert!(msg.contains("swerve doctor"), "{msg}");
 }
 
 /// The vcan tests share one interface, where every socket sees every test's frames: run them

@@ -138,7 +138,7 @@ pub enum SafetyError {
     #[error(
         "refusing to arm: a roboRIO heartbeat (0x01011840) is on the bus. SPARKs that have seen \
          it ignore the bench heartbeat until power-cycled: unplug or power off the roboRIO, \
-         then power-cycle the SPARKs"
+         then power-cycle the SPARKs (`swerve doctor` listens for one before you start)"
     )]
     RoborioPresent,
     /// The stop flag (Ctrl-C, SIGTERM, e-stop) is set.

@@ -13,18 +13,24 @@ use super::frame::Frame;
 #[derive(Debug, thiserror::Error)]
 pub enum BusError {
     /// The transmit queue is full (ENOBUFS). Count it and drop the frame; never busy-retry.
-    #[error("{iface}: transmit queue full (ENOBUFS); frame dropped")]
+    #[error(
+        "{iface}: transmit queue full (ENOBUFS); frame dropped (`swerve doctor -i {iface}` checks txqueuelen and the bus)"
+    )]
     QueueFull { iface: String },
     /// The interface is down (ENETDOWN).
     #[error(
-        "{iface}: interface is down; bring it up with `sudo ip link set {iface} up` (a real adapter first needs `sudo ip link set {iface} type can bitrate 1000000 restart-ms 100`)"
+        "{iface}: interface is down; bring it up with `sudo ip link set {iface} up` (a real adapter first needs `sudo ip link set {iface} type can bitrate 1000000 restart-ms 100`); `swerve doctor -i {iface}` checks the whole setup"
     )]
     Down { iface: String },
     /// The interface no longer exists (ENODEV): an unplugged adapter, or a wrong name.
-    #[error("{iface}: no such CAN interface (unplugged, or a different name? see `ip -br link`)")]
+    #[error(
+        "{iface}: no such CAN interface (unplugged, or a different name? `swerve doctor -i {iface}` lists the CAN interfaces here and what to do)"
+    )]
     Gone { iface: String },
     /// The controller reported bus-off (only when error frames were requested).
-    #[error("{iface}: controller is bus-off (check wiring, termination and bit rate)")]
+    #[error(
+        "{iface}: controller is bus-off (check wiring, termination and bit rate; `swerve doctor -i {iface}` shows its state and error counts)"
+    )]
     BusOff { iface: String },
     /// Any other error frame the controller reported (only when error frames were requested).
     #[error("{iface}: CAN error frame: {detail}")]

@@ -338,7 +338,7 @@ fn check_sysfs(iface: &str) -> Result<(), BusError> {
             iface: iface.to_owned(),
             source: io::Error::new(
                 io::ErrorKind::InvalidInput,
-                "not a CAN interface (see `ip -br link` for CAN interfaces such as can0)",
+                "not a CAN interface (`swerve doctor` lists the CAN interfaces here, such as can0)",
             ),
         });
     }
