@@ -373,7 +373,9 @@ pub fn render(report: &Report, fixes: &[FixOutcome], fixing: bool, out: &mut Str
             let _ = writeln!(out, "checked again after the fixes:");
         }
     }
-    // Consecutive skips for the same reason share a line.
+    // Consecutive skips for the same reason share a line; a fix already shown is named, not
+    // repeated.
+    let mut shown: Vec<(&[String], &str)> = Vec::new();
     let mut i = 0;
     while i < report.checks.len() {
         let c = &report.checks[i];
@@ -390,7 +392,10 @@ pub fn render(report: &Report, fixes: &[FixOutcome], fixing: bool, out: &mut Str
             let names: Vec<&str> = report.checks[i..j].iter().map(|c| c.name).collect();
             let _ = writeln!(out, "skip  {}: {}", names.join(", "), c.summary);
         } else {
-            line(c, out);
+            line(c, &shown, out);
+            if let Some(f) = c.fix.as_ref().filter(|_| c.status.is_problem()) {
+                shown.push((&f.commands, c.name));
+            }
         }
         i = j;
     }
@@ -461,7 +466,7 @@ fn wrap(text: &str, width: usize) -> Vec<String> {
     lines
 }
 
-fn line(c: &Check, out: &mut String) {
+fn line(c: &Check, shown: &[(&[String], &str)], out: &mut String) {
     use std::fmt::Write as _;
     let tag = match c.status {
         Status::Pass => "PASS",
@@ -481,6 +486,13 @@ fn line(c: &Check, out: &mut String) {
         }
     }
     if let Some(f) = &c.fix {
+        if let Some((_, first)) = shown
+            .iter()
+            .find(|(cmds, _)| *cmds == f.commands.as_slice())
+        {
+            let _ = writeln!(out, "      fix: the same as for {first} above");
+            return;
+        }
         for (i, cmd) in f.commands.iter().enumerate() {
             let _ = writeln!(out, "      {} {cmd}", if i == 0 { "fix:" } else { "    " });
         }

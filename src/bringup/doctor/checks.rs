@@ -302,7 +302,7 @@ fn restart_ms(l: &LinkDescription, bitrate: u32) -> Check {
             format!("restart-ms {r}: a bus-off controller restarts itself"),
         ),
         r => {
-            let bitrate = l.can.and_then(|c| c.bitrate).unwrap_or(bitrate);
+            // The profile's bit rate, as the bit-rate check's fix sets it: the two fixes are one.
             Check::new(
                 "restart_ms",
                 Status::Warn,
@@ -638,7 +638,11 @@ fn traffic(inp: &Inputs, link: Option<&LinkDescription>) -> Check {
             None => Check::new(
                 "traffic",
                 Status::Skip,
-                "not listened: the interface is not a CAN interface that is up",
+                match link {
+                    None => "not listened: no such interface".to_string(),
+                    Some(l) if !l.is_can() => format!("not listened: {} is not CAN", l.name),
+                    Some(l) => format!("not listened: {} is down", l.name),
+                },
             ),
         };
     };

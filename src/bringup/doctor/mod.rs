@@ -525,8 +525,9 @@ impl Report {
         self.checks.iter().find(|c| c.name == name)
     }
 
-    /// The fixes `--fix` could apply, deduplicated, in the order to apply them. Setting the bit
-    /// rate also brings the interface up, so it stands in for a plain bring-up.
+    /// The fixes `--fix` could apply, one of each kind (the first check's), in the order to apply
+    /// them. Setting the bit rate also brings the interface up, so it stands in for a plain
+    /// bring-up.
     #[must_use]
     pub fn actions(&self) -> Vec<(FixAction, Vec<String>)> {
         let mut out: Vec<(FixAction, Vec<String>)> = Vec::new();
@@ -535,7 +536,9 @@ impl Report {
                 action: Some(a),
                 commands,
             }) = &c.fix
-                && !out.iter().any(|(b, _)| b == a)
+                && !out
+                    .iter()
+                    .any(|(b, _)| std::mem::discriminant(b) == std::mem::discriminant(a))
             {
                 out.push((*a, commands.clone()));
             }
