@@ -18,7 +18,8 @@
 # The tests, in the order they run. Add a test: write `t_name()` below and list it here.
 TESTS="vcan_interface_up cansend_candump_roundtrip cangen_burst socketcan_bus swerve_version swerve_help \
 dump_decodes_cansend sim_traffic dump_live dump_log probe probe_finds_faults offsets step \
-step_finds_fault check check_finds_fault check_finds_swapped_corners drive"
+step_finds_fault check check_finds_fault check_finds_swapped_corners drive doctor_vcan doctor_not_can \
+doctor_fixes"
 
 # Seconds one test may take before it is killed and counted as failed.
 TEST_TIMEOUT=${VCAN_TEST_TIMEOUT:-240}
@@ -649,6 +650,124 @@ t_step_finds_fault() {
     json_flat "$json" | grep -q '"direction_ok":false' ||
         fail "step did not report direction_ok:false for front_left"
     note "front_left's inverted spin motor found"
+}
+
+# json_check FILE NAME: the status of doctor's check NAME in its --json report FILE.
+json_check() {
+    json_flat "$1" | sed -n "s/.*\"name\":\"$2\",\"status\":\"\([a-z]*\)\".*/\1/p"
+}
+
+# doctor reads the interface through netlink as the kernel has it: the vcan's kind, up, its
+# txqueuelen (compared with sysfs) and no controller state (a vcan has none); listening, it hears
+# the simulated robot. The first run's inputs are kept (tests/fixtures/doctor/vm-vcan0.json).
+t_doctor_vcan() {
+    need_cmd doctor sim
+    need_profile
+    export SWERVE_STATE_DIR="$OUT/logs/$CURRENT.state"
+    json=$OUT/logs/$CURRENT.json
+    "$SWERVE" doctor -i "$IFACE" --profile "$PROFILE" --json --listen 0.5 \
+        --save-inputs "$OUT/logs/$CURRENT.inputs.json" >"$json" 2>"$json.err"
+    rc=$?
+    cat "$json" "$json.err"
+    [ $rc -le 1 ] || fail "swerve doctor -i $IFACE exited $rc"
+    flat=$(json_flat "$json")
+    q=$(cat "/sys/class/net/$IFACE/tx_queue_len")
+    for want in "\"name\":\"$IFACE\"" '"link_type":280' '"kind":"vcan"' '"up":true' \
+        "\"txqueuelen\":$q," '"can":null'; do
+        echo "$flat" | grep -q "$want" || fail "doctor's link has no $want (sysfs txqueuelen $q)"
+    done
+    [ "$(json_check "$json" interface)" = pass ] || fail "interface: $(json_check "$json" interface)"
+    [ "$(json_check "$json" up)" = pass ] || fail "up: $(json_check "$json" up)"
+    [ "$(json_check "$json" controller_state)" = skip ] || fail "a vcan has no controller state"
+    tq=$(json_check "$json" txqueuelen)
+    if [ "$q" -ge 225 ]; then want_tq=pass; else want_tq=warn; fi
+    [ "$tq" = "$want_tq" ] || fail "txqueuelen $q: check $tq, expected $want_tq"
+    [ "$(json_check "$json" traffic)" = warn ] || fail "an idle vcan: traffic should warn"
+    # With the simulated robot playing, the listen hears its SPARKs and no roboRIO.
+    start_sim
+    "$SWERVE" doctor -i "$IFACE" --profile "$PROFILE" --json --listen 0.5 >"$json.sim" 2>"$json.sim.err"
+    stop_sim
+    cat "$json.sim" "$json.sim.err"
+    [ "$(json_check "$json.sim" traffic)" = pass ] || fail "traffic with the sim: $(json_check "$json.sim" traffic)"
+    [ "$(json_check "$json.sim" roborio)" = pass ] || fail "roborio with the sim: $(json_check "$json.sim" roborio)"
+    json_flat "$json.sim" | grep -q '"sparks":\[[0-9]' || fail "the listen heard no SPARK"
+    note "$IFACE: vcan, up, txqueuelen $q ($tq); sim heard"
+}
+
+# Not CAN, and not there: `-i lo` fails as "not a CAN interface", `-i nope0` with the command
+# to find the adapter (the CAN interfaces there are).
+t_doctor_not_can() {
+    need_cmd doctor
+    export SWERVE_STATE_DIR="$OUT/logs/$CURRENT.state"
+    json=$OUT/logs/$CURRENT.lo.json
+    "$SWERVE" doctor -i lo --json --listen 0.5 >"$json" 2>"$json.err"
+    rc=$?
+    cat "$json" "$json.err"
+    [ $rc -eq 1 ] || fail "doctor -i lo exited $rc, expected 1"
+    [ "$(json_check "$json" interface)" = fail ] || fail "lo's interface check did not fail"
+    json_flat "$json" | grep -q 'lo:notaCANinterface' || fail "doctor -i lo does not say 'not a CAN interface'"
+    json=$OUT/logs/$CURRENT.nope.json
+    "$SWERVE" doctor -i nope0 --json --listen 0.5 >"$json" 2>"$json.err"
+    rc=$?
+    cat "$json" "$json.err"
+    [ $rc -eq 1 ] || fail "doctor -i nope0 exited $rc, expected 1"
+    flat=$(json_flat "$json")
+    echo "$flat" | grep -q '"link":null' || fail "doctor -i nope0 found a link"
+    echo "$flat" | grep -q 'nope0:nosuchinterface' || fail "doctor -i nope0 does not say 'no such interface'"
+    echo "$flat" | grep -q "\"commands\":\[\"swervedoctor-i$IFACE\"\]" ||
+        fail "doctor -i nope0 does not point at $IFACE"
+    "$SWERVE" doctor -i nope0 --listen 0.5 >"$json.txt" 2>&1
+    cat "$json.txt"
+    grep -q "fix: swerve doctor -i $IFACE" "$json.txt" || fail "the text report has no fix line"
+    note "lo: not CAN; nope0: pointed at $IFACE"
+}
+
+# --fix on an interface of this test's own (so the other tests' vcan0 and the capture are left
+# alone): a short txqueuelen is raised, a down interface brought up, a missing vcan created; each
+# time doctor first reports the problem with its command, and sysfs confirms the fix.
+t_doctor_fixes() {
+    need_cmd doctor
+    [ "$(id -u)" = 0 ] || skip "needs root (CAP_NET_ADMIN) to change interfaces"
+    export SWERVE_STATE_DIR="$OUT/logs/$CURRENT.state"
+    d=vcandoc0
+    n=vcandoc1
+    "$IP" link del "$d" 2>/dev/null; "$IP" link del "$n" 2>/dev/null
+    "$IP" link add dev "$d" type vcan && "$IP" link set "$d" up || fail "cannot create $d"
+    "$IP" link set "$d" txqueuelen 10 || fail "cannot set $d's txqueuelen"
+    json=$OUT/logs/$CURRENT.q.json
+    "$SWERVE" doctor -i "$d" --json --listen 0.2 >"$json" 2>"$json.err"
+    cat "$json" "$json.err"
+    [ "$(json_check "$json" txqueuelen)" = warn ] || fail "txqueuelen 10 did not warn"
+    json_flat "$json" | grep -q "\"sudoiplinkset${d}txqueuelen1000\"" || fail "no txqueuelen fix command"
+    "$SWERVE" doctor -i "$d" --json --fix --listen 0.2 >"$json.fix" 2>"$json.fix.err"
+    cat "$json.fix" "$json.fix.err"
+    json_flat "$json.fix" | grep -q '"result":"applied"' || fail "--fix applied nothing"
+    q=$(cat "/sys/class/net/$d/tx_queue_len")
+    [ "$q" -eq 1000 ] || fail "after --fix $d's txqueuelen is $q, expected 1000"
+    [ "$(json_check "$json.fix" txqueuelen)" = pass ] || fail "txqueuelen after --fix: $(json_check "$json.fix" txqueuelen)"
+
+    "$IP" link set "$d" down || fail "cannot take $d down"
+    json=$OUT/logs/$CURRENT.down.json
+    "$SWERVE" doctor -i "$d" --json --listen 0.2 >"$json" 2>"$json.err"
+    cat "$json" "$json.err"
+    json_flat "$json" | grep -q '"up":false' || fail "doctor did not see $d down"
+    [ "$(json_check "$json" up)" = fail ] || fail "a down interface did not fail 'up'"
+    "$SWERVE" doctor -i "$d" --json --fix --listen 0.2 >"$json.fix" 2>"$json.fix.err"
+    cat "$json.fix" "$json.fix.err"
+    flags=$(cat "/sys/class/net/$d/flags")
+    [ $((flags & 1)) -eq 1 ] || fail "after --fix $d is still down (flags $flags)"
+    [ "$(json_check "$json.fix" up)" = pass ] || fail "up after --fix: $(json_check "$json.fix" up)"
+
+    json=$OUT/logs/$CURRENT.new.json
+    "$SWERVE" doctor -i "$n" --json --listen 0.2 >"$json" 2>"$json.err"
+    cat "$json" "$json.err"
+    json_flat "$json" | grep -q "\"sudoiplinkadddev${n}typevcan\"" || fail "no command to create $n"
+    "$SWERVE" doctor -i "$n" --json --fix --listen 0.2 >"$json.fix" 2>"$json.fix.err"
+    cat "$json.fix" "$json.fix.err"
+    [ -e "/sys/class/net/$n" ] || fail "--fix did not create $n"
+    [ "$(json_check "$json.fix" interface)" = pass ] || fail "$n after --fix: $(json_check "$json.fix" interface)"
+    "$IP" link del "$d"; "$IP" link del "$n"
+    note "txqueuelen 10 -> 1000, down -> up, $n created"
 }
 
 # ---------------------------------------------------------------------------------------------
