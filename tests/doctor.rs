@@ -11,6 +11,8 @@
 
 use std::path::PathBuf;
 
+use std::process::Command as Process;
+
 use assert_cmd::Command;
 use serde_json::Value;
 use swerve_bringup::bringup::doctor::{
@@ -686,4 +688,74 @@ fn bad_replays_and_flags_exit_2() {
         let out = swerve().arg("doctor").args(bad).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{bad:?}");
     }
+}
+
+/// Without `CAP_NET_ADMIN` (as an ordinary user) `--fix` tries nothing: it says the fix needs
+/// root and prints the `sudo` command. A missing `vcan9` is a fix doctor would apply, so this
+/// runs on any machine; util-linux's `setpriv` drops to `nobody` (CI runs as root and has it).
+#[test]
+fn fix_without_cap_net_admin_says_so_and_prints_sudo() {
+    let root = Process::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| o.stdout.starts_with(b"0\n"));
+    let setpriv = Process::new("setpriv")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !(root && setpriv) {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI runs as root with util-linux's setpriv"
+        );
+        eprintln!("SKIPPED: needs root and setpriv to run doctor as an ordinary user");
+        return;
+    }
+    let bin = assert_cmd::cargo::cargo_bin("swerve");
+    let state = tempfile::tempdir().unwrap();
+    std::fs::set_permissions(
+        state.path(),
+        std::os::unix::fs::PermissionsExt::from_mode(0o777),
+    )
+    .unwrap();
+    let run = |json: bool| {
+        let mut c = Process::new("setpriv");
+        c.args(["--reuid=65534", "--regid=65534", "--clear-groups"])
+            .arg(&bin)
+            .args(["doctor", "-i", "vcan9", "--fix", "--listen", "0.1"])
+            .env("SWERVE_STATE_DIR", state.path())
+            .env("SWERVE_QUIET", "1")
+            .env_remove("SWERVE_PROFILE")
+            .env_remove("SWERVE_IFACE");
+        if json {
+            c.arg("--json");
+        }
+        c.output().unwrap()
+    };
+    let out = run(true);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let fixes = v["fixes"].as_array().unwrap();
+    assert_eq!(fixes.len(), 1, "{fixes:?}");
+    assert_eq!(fixes[0]["action"]["kind"], "create_vcan");
+    assert_eq!(fixes[0]["result"], "needs_root");
+    assert!(
+        !std::path::Path::new("/sys/class/net/vcan9").exists(),
+        "nothing was created"
+    );
+    let out = run(false);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("not applied (needs CAP_NET_ADMIN): sudo modprobe vcan"),
+        "{text}"
+    );
+    assert!(
+        text.contains(&format!("`sudo {} doctor -i vcan9 --fix`", bin.display())),
+        "{text}"
+    );
 }

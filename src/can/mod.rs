@@ -1,6 +1,6 @@
 //! CAN: the FRC 29-bit ID codec, frames, the [`Bus`] trait and its implementations, candump
-//! logs. This is the only layer that touches the `socketcan` crate (in [`socketcan`] and
-//! [`netlink`]).
+//! logs. This is the only layer that touches the `socketcan` crate (in [`socketcan`] alone) and
+//! rtnetlink (`neli`, in [`netlink`]).
 //!
 //! * [`id`] — [`FrcId`] and the device-type / manufacturer tables; [`frame`] — [`Frame`].
 //! * [`bus`] — the [`Bus`] trait and [`BusError`]; every implementation below owns its clock.

@@ -18,10 +18,10 @@
 //!
 //! Changing an interface (`RTM_NEWLINK`) needs `CAP_NET_ADMIN`; without it the kernel answers
 //! `EPERM`, reported as [`NetlinkError::PermissionDenied`] so callers can print the `sudo` command
-//! instead. Reading needs no privilege. The writes reuse the `socketcan` crate's netlink support
-//! for the CAN settings (bit rate, `restart-ms`, up/down, vcan creation); the transmit queue length
-//! is a generic link attribute it does not cover, sent here with `neli` (the netlink crate it is
-//! built on).
+//! instead. Reading needs no privilege. Every write is one `RTM_NEWLINK` sent with `neli` (the
+//! netlink crate the `socketcan` crate's own netlink support is built on) and its acknowledgement
+//! read back, so a refusal keeps the kernel's errno (`EPERM`, `EBUSY`, `EOPNOTSUPP` for a kernel
+//! without vcan) where `socketcan`'s setters report only "no ack".
 
 use std::fmt;
 use std::io;
@@ -33,7 +33,7 @@ use neli::consts::socket::NlFamily;
 use neli::nl::{NlPayload, NlmsghdrBuilder};
 use neli::rtnl::{Ifinfomsg, IfinfomsgBuilder, RtattrBuilder};
 use neli::socket::synchronous::NlSocketHandle;
-use neli::types::RtBuffer;
+use neli::types::{Buffer, RtBuffer};
 use neli::utils::Groups;
 use serde::{Deserialize, Serialize};
 
@@ -53,6 +53,7 @@ const IFLA_CAN_CLOCK: u16 = 3;
 const IFLA_CAN_STATE: u16 = 4;
 const IFLA_CAN_CTRLMODE: u16 = 5;
 const IFLA_CAN_RESTART_MS: u16 = 6;
+const IFLA_CAN_RESTART: u16 = 7;
 const IFLA_CAN_BERR_COUNTER: u16 = 8;
 /// The kernel marks nested attributes with `NLA_F_NESTED` in the type (linux/netlink.h).
 const NLA_TYPE_MASK: u16 = 0x3fff;
@@ -61,6 +62,7 @@ const NLA_TYPE_MASK: u16 = 0x3fff;
 const EPERM: i32 = 1;
 const ENODEV: i32 = 19;
 const EACCES: i32 = 13;
+const EOPNOTSUPP: i32 = 95;
 
 /// A CAN controller's error state (`enum can_state`, linux/can/netlink.h): how many errors its
 /// transmit and receive error counters hold (ISO 11898-1: warning at 96, passive at 128, bus-off
@@ -327,18 +329,6 @@ impl NetlinkError {
     fn protocol(e: impl fmt::Display) -> Self {
         Self::Protocol(e.to_string())
     }
-
-    fn from_socketcan(what: &str, e: &socketcan::Error) -> Self {
-        match e {
-            socketcan::Error::Io(io) => io
-                .raw_os_error()
-                .map_or_else(|| Self::protocol(io), |n| Self::from_errno(what, n)),
-            socketcan::Error::Nl(nl) => nl
-                .errno()
-                .map_or_else(|| Self::protocol(nl), |n| Self::from_errno(what, n)),
-            other => Self::protocol(other),
-        }
-    }
 }
 
 /// Every network interface on this machine, as the kernel describes it (one `RTM_GETLINK` dump),
@@ -597,9 +587,72 @@ pub fn set_txqueuelen(link: &LinkDescription, len: u32) -> Result<(), NetlinkErr
         .rtattrs(attrs)
         .build()
         .map_err(NetlinkError::protocol)?;
+    newlink(info, NlmF::empty(), &what)
+}
+
+/// Creates a virtual CAN interface with a transmit queue of `txqueuelen`, up, in one message
+/// (`ip link add dev NAME txqueuelen N type vcan`, then up); the kernel loads the `vcan` module
+/// when it is installed. Needs `CAP_NET_ADMIN`.
+pub fn create_vcan(name: &str, txqueuelen: u32) -> Result<(), NetlinkError> {
+    let what = format!("{name}: creating a vcan");
+    let mut attrs = RtBuffer::new();
+    attrs.push(
+        RtattrBuilder::default()
+            .rta_type(Ifla::Ifname)
+            .rta_payload(name)
+            .build()
+            .map_err(NetlinkError::protocol)?,
+    );
+    attrs.push(
+        RtattrBuilder::default()
+            .rta_type(Ifla::Txqlen)
+            .rta_payload(txqueuelen)
+            .build()
+            .map_err(NetlinkError::protocol)?,
+    );
+    attrs.push(
+        RtattrBuilder::default()
+            .rta_type(Ifla::Linkinfo)
+            .rta_payload(Vec::<u8>::new())
+            .build()
+            .map_err(NetlinkError::protocol)?
+            .nest(
+                &RtattrBuilder::default()
+                    .rta_type(IflaInfo::Kind)
+                    .rta_payload("vcan")
+                    .build()
+                    .map_err(NetlinkError::protocol)?,
+            )
+            .map_err(NetlinkError::protocol)?,
+    );
+    let info = IfinfomsgBuilder::default()
+        .ifi_family(RtAddrFamily::Unspecified)
+        .ifi_type(Arphrd::from(0))
+        .rtattrs(attrs)
+        .up()
+        .build()
+        .map_err(NetlinkError::protocol)?;
+    match newlink(info, NlmF::CREATE | NlmF::EXCL, &what) {
+        // No such link kind: the kernel has no vcan module to load.
+        Err(NetlinkError::Refused { source, .. }) if source.raw_os_error() == Some(EOPNOTSUPP) => {
+            Err(NetlinkError::Refused {
+                what,
+                source: io::Error::new(
+                    io::ErrorKind::Unsupported,
+                    "this kernel has no vcan module (`sudo modprobe vcan` fails too; on Ubuntu it \
+                     is in linux-modules-extra-$(uname -r))",
+                ),
+            })
+        }
+        r => r,
+    }
+}
+
+/// Sends one `RTM_NEWLINK` (with `flags` besides request and ack) and reads the kernel's answer.
+fn newlink(info: Ifinfomsg, flags: NlmF, what: &str) -> Result<(), NetlinkError> {
     let hdr = NlmsghdrBuilder::default()
         .nl_type(Rtm::Newlink)
-        .nl_flags(NlmF::REQUEST | NlmF::ACK)
+        .nl_flags(NlmF::REQUEST | NlmF::ACK | flags)
         .nl_payload(NlPayload::Payload(info))
         .build()
         .map_err(NetlinkError::protocol)?;
@@ -612,7 +665,7 @@ pub fn set_txqueuelen(link: &LinkDescription, len: u32) -> Result<(), NetlinkErr
     match msgs.next() {
         Some(Ok(m)) => match m.nl_payload() {
             NlPayload::Ack(_) => Ok(()),
-            NlPayload::Err(e) => Err(NetlinkError::from_errno(&what, -*e.error())),
+            NlPayload::Err(e) => Err(NetlinkError::from_errno(what, -*e.error())),
             other => Err(NetlinkError::Protocol(format!(
                 "{what}: unexpected answer {other:?}"
             ))),
@@ -622,10 +675,69 @@ pub fn set_txqueuelen(link: &LinkDescription, len: u32) -> Result<(), NetlinkErr
     }
 }
 
+/// An `RTM_NEWLINK` for `link`: its index, `attrs`, and `flags` (up or down) when given.
+fn link_msg(
+    link: &LinkDescription,
+    attrs: RtBuffer<Ifla, Buffer>,
+    up: Option<bool>,
+) -> Result<Ifinfomsg, NetlinkError> {
+    let mut b = IfinfomsgBuilder::default()
+        .ifi_family(RtAddrFamily::Unspecified)
+        .ifi_type(Arphrd::from(0))
+        .ifi_index(i32::try_from(link.index).map_err(NetlinkError::protocol)?)
+        .rtattrs(attrs);
+    b = match up {
+        Some(true) => b.up(),
+        Some(false) => b.down(),
+        None => b,
+    };
+    b.build().map_err(NetlinkError::protocol)
+}
+
+/// `IFLA_LINKINFO` { `IFLA_INFO_KIND` "can", `IFLA_INFO_DATA` { `data` } }: how CAN settings
+/// travel (`ip link set IFACE type can …`, linux/can/netlink.h).
+fn can_settings(data: &[(u16, Vec<u8>)]) -> Result<RtBuffer<Ifla, Buffer>, NetlinkError> {
+    let mut d = RtattrBuilder::default()
+        .rta_type(IflaInfo::Data)
+        .rta_payload(Buffer::new())
+        .build()
+        .map_err(NetlinkError::protocol)?;
+    for (ty, p) in data {
+        d = d
+            .nest(
+                &RtattrBuilder::default()
+                    .rta_type(*ty)
+                    .rta_payload(Buffer::from(p.as_slice()))
+                    .build()
+                    .map_err(NetlinkError::protocol)?,
+            )
+            .map_err(NetlinkError::protocol)?;
+    }
+    let info = RtattrBuilder::default()
+        .rta_type(Ifla::Linkinfo)
+        .rta_payload(Buffer::new())
+        .build()
+        .map_err(NetlinkError::protocol)?
+        .nest(
+            &RtattrBuilder::default()
+                .rta_type(IflaInfo::Kind)
+                .rta_payload("can")
+                .build()
+                .map_err(NetlinkError::protocol)?,
+        )
+        .map_err(NetlinkError::protocol)?
+        .nest(&d)
+        .map_err(NetlinkError::protocol)?;
+    let mut attrs = RtBuffer::new();
+    attrs.push(info);
+    Ok(attrs)
+}
+
 /// Sets a CAN adapter's bit rate and automatic restart delay: takes it down, sets both in one
-/// message (`ip link set IFACE type can bitrate B restart-ms R`), and brings it up again (the
-/// kernel refuses both while it is up). Needs `CAP_NET_ADMIN`. If setting fails after taking
-/// the interface down, it is brought up again as it was.
+/// message (`ip link set IFACE type can bitrate B restart-ms R`: a `struct can_bittiming` with
+/// only the bit rate, so the driver computes the timing, and `IFLA_CAN_RESTART_MS`), and brings
+/// it up again (the kernel refuses both while it is up). Needs `CAP_NET_ADMIN`. If setting fails
+/// after taking the interface down, it is brought up again as it was.
 pub fn configure_can(
     link: &LinkDescription,
     bitrate: u32,
@@ -635,53 +747,43 @@ pub fn configure_can(
         "{}: setting bitrate {bitrate} restart-ms {restart_ms}",
         link.name
     );
-    let iface = socketcan::CanInterface::open_iface(link.index);
     if link.up {
-        iface
-            .bring_down()
-            .map_err(|e| NetlinkError::from_socketcan(&what, &e))?;
+        newlink(
+            link_msg(link, RtBuffer::new(), Some(false))?,
+            NlmF::empty(),
+            &format!("{}: taking it down", link.name),
+        )?;
     }
-    let params = socketcan::InterfaceCanParams {
-        bit_timing: Some(socketcan::nl::CanBitTiming {
-            bitrate,
-            ..socketcan::nl::CanBitTiming::default()
-        }),
-        restart_ms: Some(restart_ms),
-        ..socketcan::InterfaceCanParams::default()
-    };
-    let set = iface
-        .set_can_params(&params)
-        .map_err(|e| NetlinkError::from_socketcan(&what, &e));
-    let up = iface
-        .bring_up()
-        .map_err(|e| NetlinkError::from_socketcan(&format!("{}: bringing it up", link.name), &e));
+    let mut timing = bitrate.to_ne_bytes().to_vec();
+    timing.resize(8 * 4, 0);
+    let settings = can_settings(&[
+        (IFLA_CAN_BITTIMING, timing),
+        (IFLA_CAN_RESTART_MS, restart_ms.to_ne_bytes().to_vec()),
+    ])?;
+    let set = newlink(link_msg(link, settings, None)?, NlmF::empty(), &what);
+    let up = bring_up(link);
     set.and(up)
 }
 
 /// Brings the interface up (`ip link set IFACE up`). Needs `CAP_NET_ADMIN`.
 pub fn bring_up(link: &LinkDescription) -> Result<(), NetlinkError> {
-    socketcan::CanInterface::open_iface(link.index)
-        .bring_up()
-        .map_err(|e| NetlinkError::from_socketcan(&format!("{}: bringing it up", link.name), &e))
+    newlink(
+        link_msg(link, RtBuffer::new(), Some(true))?,
+        NlmF::empty(),
+        &format!("{}: bringing it up", link.name),
+    )
 }
 
-/// Restarts a bus-off controller by hand (`ip link set IFACE type can restart`; only when
-/// `restart-ms` is 0). Needs `CAP_NET_ADMIN`.
+/// Restarts a bus-off controller by hand (`ip link set IFACE type can restart`, an
+/// `IFLA_CAN_RESTART`; the kernel allows it only when `restart-ms` is 0 and the controller is
+/// bus-off). Needs `CAP_NET_ADMIN`.
 pub fn restart_can(link: &LinkDescription) -> Result<(), NetlinkError> {
-    socketcan::CanInterface::open_iface(link.index)
-        .restart()
-        .map_err(|e| NetlinkError::from_socketcan(&format!("{}: restarting it", link.name), &e))
-}
-
-/// Creates a virtual CAN interface and brings it up (`ip link add dev NAME type vcan`, `ip link
-/// set NAME up`); the kernel loads the `vcan` module when it is installed. Needs `CAP_NET_ADMIN`.
-pub fn create_vcan(name: &str) -> Result<(), NetlinkError> {
-    let what = format!("{name}: creating a vcan");
-    let iface = socketcan::CanInterface::create_vcan(name, None)
-        .map_err(|e| NetlinkError::from_socketcan(&what, &e))?;
-    iface
-        .bring_up()
-        .map_err(|e| NetlinkError::from_socketcan(&format!("{name}: bringing it up"), &e))
+    let settings = can_settings(&[(IFLA_CAN_RESTART, 1u32.to_ne_bytes().to_vec())])?;
+    newlink(
+        link_msg(link, settings, None)?,
+        NlmF::empty(),
+        &format!("{}: restarting it", link.name),
+    )
 }
 
 /// Whether `e` means the interface does not exist.

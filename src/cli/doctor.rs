@@ -315,7 +315,9 @@ fn apply(report: &Report) -> Vec<FixOutcome> {
             // Re-read the interface: an earlier fix may have brought it up or down.
             let link = netlink::link(&link.name).unwrap_or(link);
             let r = match action {
-                FixAction::CreateVcan => netlink::create_vcan(&report.interface),
+                FixAction::CreateVcan => {
+                    netlink::create_vcan(&report.interface, doctor::RECOMMENDED_TXQUEUELEN)
+                }
                 FixAction::ConfigureCan {
                     bitrate,
                     restart_ms,
