@@ -298,16 +298,22 @@ pub fn map_io_error(iface: &str, e: io::Error) -> BusError {
     }
 }
 
-/// Checks the name is one the kernel could have (and safe to put in a `/sys` path).
-fn check_name(iface: &str) -> Result<(), BusError> {
-    let ok = !iface.is_empty()
+/// Whether `iface` is a name the kernel could give an interface (and safe in a `/sys` path):
+/// 1–15 bytes (`IFNAMSIZ` − 1), no `/`, blank or control character, not `.` or `..`.
+#[must_use]
+pub fn valid_name(iface: &str) -> bool {
+    !iface.is_empty()
         && iface.len() <= 15
         && iface != "."
         && iface != ".."
         && !iface
             .bytes()
-            .any(|b| b == b'/' || b.is_ascii_whitespace() || b.is_ascii_control());
-    if ok {
+            .any(|b| b == b'/' || b.is_ascii_whitespace() || b.is_ascii_control())
+}
+
+/// Checks the name is one the kernel could have (and safe to put in a `/sys` path).
+fn check_name(iface: &str) -> Result<(), BusError> {
+    if valid_name(iface) {
         Ok(())
     } else {
         Err(BusError::Io {

@@ -213,12 +213,7 @@ fn gather(
 }
 
 fn check_iface_name(iface: &str) -> Result<()> {
-    let ok = !iface.is_empty()
-        && iface.len() <= 15
-        && !iface
-            .bytes()
-            .any(|b| b == b'/' || b.is_ascii_whitespace() || b.is_ascii_control());
-    if ok {
+    if crate::can::socketcan::valid_name(iface) {
         Ok(())
     } else {
         bail!(

@@ -9,6 +9,19 @@ use crate::can::load::FRC_BITRATE;
 use crate::can::netlink::{CanState, LinkDescription};
 use crate::profile;
 
+/// The checks of a CAN interface's own settings and counters, in order (skipped together when
+/// there is no CAN interface to check).
+pub const INTERFACE_CHECKS: [&str; 8] = [
+    "up",
+    "bitrate",
+    "restart_ms",
+    "txqueuelen",
+    "controller_state",
+    "controller_mode",
+    "bus_errors",
+    "rx_overruns",
+];
+
 /// Runs every check over `inp`.
 #[must_use]
 pub fn diagnose(inp: &Inputs) -> Report {
@@ -28,16 +41,7 @@ pub fn diagnose(inp: &Inputs) -> Report {
             checks.push(rx_overruns(inp, l));
         }
         None => {
-            for name in [
-                "up",
-                "bitrate",
-                "restart_ms",
-                "txqueuelen",
-                "controller_state",
-                "controller_mode",
-                "bus_errors",
-                "rx_overruns",
-            ] {
+            for name in INTERFACE_CHECKS {
                 checks.push(Check::new(name, Status::Skip, "no CAN interface to check"));
             }
         }

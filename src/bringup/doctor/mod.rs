@@ -19,7 +19,7 @@
 mod checks;
 pub mod port;
 
-pub use checks::diagnose;
+pub use checks::{INTERFACE_CHECKS, diagnose};
 
 use std::time::Duration;
 
