@@ -18,8 +18,8 @@ use serde::Serialize;
 use super::common::{ProgressLines, SEED_PROFILE, SEED_PROFILE_NAME, print_json, status};
 use super::profile::DEFAULT_PROFILE;
 use crate::bringup::doctor::{
-    self, Check, Counters, FixAction, Inputs, ListenSummary, ProfileStatus, ProfileSummary, Report,
-    RuntimeLookup, Status, port,
+    self, Check, Counters, FixAction, Inputs, ListenSummary, ProfileSummary, Report, RuntimeLookup,
+    Status, port,
 };
 use crate::bringup::probe;
 use crate::bringup::rig::Rig;
@@ -189,10 +189,7 @@ fn gather(
 ) -> Result<Inputs> {
     let path = profile_path(args);
     let loaded = profile::load(&path);
-    let mut summary = ProfileSummary::from_load(&path, &loaded);
-    if args.profile.is_none() && summary.status == ProfileStatus::NotFound {
-        summary.path = Some(DEFAULT_PROFILE.to_string());
-    }
+    let summary = ProfileSummary::from_load(&path, &loaded);
     let profile = match loaded {
         Ok(l) => l.profile,
         Err(_) => profile::check_text(SEED_PROFILE, SEED_PROFILE_NAME)
@@ -282,8 +279,8 @@ fn listen_on(
     obs: &mut ProgressLines,
 ) -> Result<ListenSummary> {
     let mut bus = SocketCanBus::open(iface).map_err(|e| anyhow!("{e}"))?;
-    let sparks = Rig::profile_sparks(profile);
-    let guard = ArmGuard::new(&mut bus, &sparks, stop.clone());
+    // No SPARK may be enabled through this guard: doctor only listens.
+    let guard = ArmGuard::new(&mut bus, &[], stop.clone());
     let mut rig = Rig::new(guard, profile, None);
     let heard = probe::listen(&mut rig, listen, bitrate, obs).map_err(|e| anyhow!("{e}"))?;
     Ok(ListenSummary::from_heard(&heard, bitrate))

@@ -665,10 +665,16 @@ t_doctor_vcan() {
     need_profile
     export SWERVE_STATE_DIR="$OUT/logs/$CURRENT.state"
     json=$OUT/logs/$CURRENT.json
+    # doctor only listens: nothing of its own may appear on the idle bus.
+    candump -L -n 1 -T 4000 "$IFACE" >"$OUT/logs/$CURRENT.heard" 2>&1 &
+    spy=$!
+    sleep 0.5
     "$SWERVE" doctor -i "$IFACE" --profile "$PROFILE" --json --listen 0.5 \
         --save-inputs "$OUT/logs/$CURRENT.inputs.json" >"$json" 2>"$json.err"
     rc=$?
+    wait "$spy"
     cat "$json" "$json.err"
+    [ -s "$OUT/logs/$CURRENT.heard" ] && fail "doctor sent a frame: $(cat "$OUT/logs/$CURRENT.heard")"
     [ $rc -le 1 ] || fail "swerve doctor -i $IFACE exited $rc"
     flat=$(json_flat "$json")
     q=$(cat "/sys/class/net/$IFACE/tx_queue_len")
