@@ -418,6 +418,7 @@ fn corner_step<'r>(r: &'r step::StepReport, name: &str) -> &'r step::CornerStep 
 fn step_passes_on_a_healthy_robot() {
     let p = calibrated_profile("healthy");
     let r = step_on(&p, &p, "healthy");
+    assert_eq!(r.corners.len(), 4);
     for c in &r.corners {
         assert!(c.passed, "{c:#?}");
         assert_eq!(c.direction_ok, Some(true));
@@ -450,6 +451,7 @@ fn step_flags_a_wrong_ratio() {
     let mut tool_p = robot_p.clone();
     tool_p.drivetrain.steer_ratio = 150.0 / 7.0; // an MK4i's ratio on an MK4 robot
     let r = step_on(&robot_p, &tool_p, "healthy");
+    assert_eq!(r.corners.len(), 4);
     for c in &r.corners {
         assert_eq!(c.ratio_ok, Some(false), "{c:#?}");
         let m = c.measured_ratio.unwrap();

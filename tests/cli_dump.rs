@@ -109,15 +109,18 @@ fn json_dump_is_one_object_per_line() {
         .stdout
         .clone();
     let mut n = 0;
+    let mut status5 = 0;
     for line in String::from_utf8(out).unwrap().lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
         assert!(v["device"].is_string() && v["frame"].is_string() && v["t"].is_number());
         if v["frame"] == "STATUS_5" {
             assert_eq!(v["signals"]["DUTY_CYCLE_ENCODER_POSITION"], 0.25);
+            status5 += 1;
         }
         n += 1;
     }
     assert_eq!(n, 702);
+    assert_eq!(status5, 100, "SPARK #2 STATUS_5 every 20 ms for 2 s");
 }
 
 #[test]

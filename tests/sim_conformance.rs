@@ -379,5 +379,14 @@ fn encoder_faults_reach_a_spark_attached_encoder() {
     let before = positions(&frames, br);
     s.sim.lock().turn_module_by_hand(Corner::BackRight, 1.0);
     let after = positions(&collect(&mut s, MS * 100, &[]), br);
-    assert_eq!(before.last(), after.last());
+    assert!(
+        before.len() >= 49 && after.len() >= 4,
+        "STATUS_5 from BR: {} then {}",
+        before.len(),
+        after.len()
+    );
+    assert!(
+        after.iter().all(|p| *p == before[before.len() - 1]),
+        "a frozen encoder reads its last value: {before:?} then {after:?}"
+    );
 }

@@ -138,12 +138,14 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
     assert_eq!(
         kinds,
         [
+            "adapter_unplugged",
             "bus_silent_after_ms",
             "duplicate",
             "frozen_encoder",
             "healthy",
             "inverted_drive",
             "inverted_spin",
+            "laptop_freeze",
             "legacy_firmware",
             "missing",
             "noisy_encoder",
@@ -303,10 +305,26 @@ fn swapped_corners_move_the_other_module() {
 #[test]
 fn frozen_encoder_does_not_follow_the_module() {
     let mut s = start(wire_robot(), "frozen_encoder");
+    let before = s
+        .sim
+        .lock()
+        .module_truth(Corner::BackLeft)
+        .unwrap()
+        .angle_rad;
     let d = encoder_delta_for_spin_command(&mut s, 6, 22);
     assert!(d.abs() < 1e-9, "frozen BL encoder moved {d}");
-    let bl = s.sim.lock().module_truth(Corner::BackLeft).unwrap();
-    assert!(bl.angle_rad.abs() > 0.0, "the module itself turned");
+    let after = s
+        .sim
+        .lock()
+        .module_truth(Corner::BackLeft)
+        .unwrap()
+        .angle_rad;
+    // The module itself turned the commanded 0.1 rotation; only its encoder stood still.
+    let turned = wrap_half((after - before) / std::f64::consts::TAU);
+    assert!(
+        (turned - 0.1).abs() < 0.01,
+        "the module turned {turned} rot"
+    );
     let ok = encoder_delta_for_spin_command(&mut start(wire_robot(), "frozen_encoder"), 4, 21);
     assert!((ok - 0.1).abs() < 0.01);
 }
@@ -411,11 +429,19 @@ fn outputs_go_neutral_within_100_ms_of_the_last_heartbeat_on_the_bus() {
         ]) > 10_000
     );
     let after = run(&mut s, MS * 300, None);
-    for (t, f) in from(&after, arb_id(api::STATUS_0, 1)) {
-        let applied = i16::from_le_bytes([f.data()[0], f.data()[1]]);
-        if t >= last_hb + MS * 101 {
-            assert_eq!(applied, 0, "still driving at {t:?}");
-        }
+    let late: Vec<(Duration, i16)> = from(&after, arb_id(api::STATUS_0, 1))
+        .iter()
+        .filter(|(t, _)| *t >= last_hb + MS * 101)
+        .map(|(t, f)| (*t, i16::from_le_bytes([f.data()[0], f.data()[1]])))
+        .collect();
+    // STATUS_0 every 10 ms from 101 ms after the last heartbeat to the end of the window.
+    assert!(
+        late.len() >= 15,
+        "{} STATUS_0 frames after the timeout",
+        late.len()
+    );
+    for (t, applied) in late {
+        assert_eq!(applied, 0, "still driving at {t:?}");
     }
 }
 
@@ -574,9 +600,13 @@ fn odometry_from_the_bus_matches_the_true_pose() {
     let est = odo.pose();
     let travelled = (truth.x - truth0.x).hypot(truth.y - truth0.y);
     assert!(travelled > 1.0, "the robot drove {travelled} m");
+    // The direction of travel (forward, not backwards: atan2 keeps the quadrant) is the 30°
+    // the modules were steered to.
+    let course = (truth.y - truth0.y).atan2(truth.x - truth0.x);
     assert!(
-        (truth.y - truth0.y) / (truth.x - truth0.x) - target.tan() < 0.05,
-        "at 30 degrees"
+        (course - target).abs() < 2f64.to_radians(),
+        "drove at {:.2}°, steered to 30°",
+        course.to_degrees()
     );
     let err = (est.x() - truth.x).hypot(est.y() - truth.y);
     assert!(err < 0.03, "odometry {est:?} vs truth {truth:?}: {err} m");

@@ -227,9 +227,16 @@ proptest! {
         let mut k = SwerveKinematics::new(&modules).unwrap();
         let mut states = vec![SwerveModuleState::default(); modules.len()];
         k.to_module_states_about(s, Translation2d::new(cx, 0.0), &mut states);
-        let headings: Vec<_> = k.headings().to_vec();
-        for (st, h) in states.iter().zip(&headings) {
-            prop_assert!(st.angle.approx_eq(*h));
+        // Each module's angle, independently: the direction of v + ω × (p − cor), or the
+        // remembered heading (forward, for fresh kinematics) when the module barely moves.
+        for (st, p) in states.iter().zip(&modules) {
+            let (x, y) = (s.vx - s.omega * p.y, s.vy + s.omega * (p.x - cx));
+            let want = if x.hypot(y) > HEADING_HOLD_SPEED {
+                Rotation2d::from_radians(y.atan2(x))
+            } else {
+                Rotation2d::ZERO
+            };
+            prop_assert!(st.angle.approx_eq(want), "{:?} vs {:?}", st.angle, want);
         }
         let mut zero = vec![SwerveModuleState::default(); modules.len()];
         k.to_module_states(ChassisSpeeds::ZERO, &mut zero);
