@@ -1,6 +1,6 @@
 //! Export golden files: every shipped profile in every format, compared byte for byte with
-//! `tests/fixtures/export/`. Set `SWERVE_BLESS=1` to rewrite them after an intended change, then
-//! read the diff.
+//! `tests/fixtures/export/`. Set `SWERVE_BLESS=1` to rewrite the files that differ after an
+//! intended change (the run still fails, naming them: read the diff, then run again without it).
 #![allow(clippy::float_cmp)] // exported numbers are rounded to fixed places: exact by design
 
 use std::fs;
@@ -12,13 +12,20 @@ fn golden(name: &str, got: &str, failures: &mut Vec<String>) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/export")
         .join(name);
-    if std::env::var_os("SWERVE_BLESS").is_some() {
-        fs::create_dir_all(path.parent().unwrap()).unwrap();
-        fs::write(&path, got).unwrap();
+    let want = fs::read_to_string(&path);
+    if want.as_deref().is_ok_and(|w| w == got) {
         return;
     }
-    match fs::read_to_string(&path) {
-        Ok(want) if want == got => {}
+    if std::env::var_os("SWERVE_BLESS").is_some() {
+        // Blessing rewrites the file but never passes: the change must be read and re-run.
+        fs::create_dir_all(path.parent().unwrap()).unwrap();
+        fs::write(&path, got).unwrap();
+        failures.push(format!(
+            "{name}: rewritten (SWERVE_BLESS); read the diff, then run without SWERVE_BLESS"
+        ));
+        return;
+    }
+    match want {
         Ok(want) => failures.push(format!("{name} differs:\n--- want\n{want}\n--- got\n{got}")),
         Err(e) => failures.push(format!("{name}: {e}")),
     }

@@ -1,8 +1,9 @@
 //! Profile validation against fixture files.
 //!
 //! Every `tests/fixtures/profiles/invalid/NAME.toml` sits beside `NAME.expected`, the exact
-//! rendered diagnostics. Set `SWERVE_BLESS=1` to rewrite the expected files after an intended
-//! change to the messages, then read the diff before committing.
+//! rendered diagnostics. Set `SWERVE_BLESS=1` to rewrite the expected files that differ after an
+//! intended change to the messages (the run still fails, naming them: read the diff before
+//! committing, then run again without it).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -42,12 +43,18 @@ fn every_invalid_fixture_renders_exactly_its_expected_diagnostics() {
         assert!(report.has_errors(), "{name}: no errors reported");
         let rendered = report.render();
         let expected_path = path.with_extension("expected");
-        if bless {
+        let expected = fs::read_to_string(&expected_path);
+        if bless && expected.as_deref().ok() != Some(rendered.as_str()) {
+            // Blessing rewrites the file but never passes: the change must be read and re-run.
             fs::write(&expected_path, &rendered).unwrap();
+            failures.push(format!(
+                "{name}: {} rewritten (SWERVE_BLESS); read the diff, then run without it",
+                expected_path.display()
+            ));
             continue;
         }
-        let expected = fs::read_to_string(&expected_path)
-            .unwrap_or_else(|_| panic!("{name}: missing {}", expected_path.display()));
+        let expected =
+            expected.unwrap_or_else(|_| panic!("{name}: missing {}", expected_path.display()));
         if rendered != expected {
             failures.push(format!(
                 "--- {name}: expected\n{expected}\n--- {name}: got\n{rendered}"
