@@ -467,12 +467,28 @@ mod tests {
 
     #[test]
     fn estopped_on_a_real_bus() {
-        let mut s = screen(
-            snapshot(ArmState::Disarmed(DisarmReason::EStop), true),
-            false,
-        );
+        // What the loop reports after Space: disarmed, nothing commanded (the wheels keep their
+        // direction at zero speed), the sticks ignored, and the e-stop's warning as the message.
+        let mut snap = snapshot(ArmState::Disarmed(DisarmReason::EStop), true);
+        snap.chassis = [0.0; 3];
+        snap.sticks = [0.0; 3];
+        snap.measured = Some([0.0; 3]);
+        for m in &mut snap.modules {
+            m.cmd_speed_mps = 0.0;
+            m.speed_mps = Some(0.0);
+        }
+        snap.message =
+            Some("warning: EMERGENCY STOP latched: restart the tool to drive again".into());
+        let mut s = screen(snap, false);
         s.bus = "can0".into();
         let t = draw(&s);
+        let text = format!("{}", t.backend());
+        assert!(text.contains("E-STOP (latched"), "{text}");
+        assert!(text.contains("EMERGENCY STOP latched"), "{text}");
+        assert!(
+            !text.contains("ARMED"),
+            "an e-stopped screen never says ARMED: {text}"
+        );
         insta::assert_snapshot!(t.backend());
     }
 
