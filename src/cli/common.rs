@@ -227,7 +227,10 @@ impl Session {
             } else {
                 Some(Box::new(s.sim.cancoders()))
             };
-            (Box::new(s.bus), cancoders, None, Some(s.sim))
+            // The scenario's link faults (an unplugged adapter, a frozen laptop) wrap the
+            // tool's end of the bus.
+            let bus = sim::link::tool_bus(s.bus, &s.clock, &scenario);
+            (bus, cancoders, None, Some(s.sim))
         } else {
             let iface = args
                 .iface

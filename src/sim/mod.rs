@@ -64,6 +64,7 @@ pub mod chassis;
 pub mod ctre_cancoders;
 pub mod encoder;
 pub mod gyro;
+pub mod link;
 pub mod motor;
 pub mod node;
 pub mod rng;

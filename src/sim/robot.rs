@@ -556,6 +556,8 @@ impl SimRobot {
                     self.slots[s].spark.firmware = Firmware::LEGACY;
                 }
             }
+            // Faults of the tool's end of the bus: applied there (`sim::link`), not here.
+            FaultKind::AdapterUnplugged { .. } | FaultKind::LaptopFreeze { .. } => {}
         }
         Ok(())
     }

@@ -28,6 +28,11 @@
 //! | `roborio_present` | none | `after_ms` (default 0) |
 //! | `bus_silent_after_ms` | none (every device) or `device`/`corners` | `ms` (required) |
 //! | `legacy_firmware` | `device = "spark:N"` or `corners` (fw 24.x frame set) | |
+//! | `adapter_unplugged` | none (the tool's CAN adapter goes away: every send and receive fails with `ENODEV`) | `after_ms` (required) |
+//! | `laptop_freeze` | none (the tool's process stops running for a while: the bus clock moves on without it) | `after_ms`, `ms` (both required) |
+//!
+//! The last two are faults of the link between the tool and the robot, not of the robot: the
+//! in-process simulator applies them to the tool's end of the bus ([`super::link`]).
 //!
 //! Parsing is strict: an unknown key, kind, corner or device, or a key the kind does not take,
 //! is an error naming `file:line:column`.
@@ -105,11 +110,28 @@ pub enum FaultKind {
     InvertedDrive,
     SwappedCorners,
     FrozenEncoder,
-    NoisyEncoder { sigma_deg: f64 },
-    SlippingMagnet { drift_deg_per_s: f64 },
-    RoborioPresent { after_ms: u64 },
-    BusSilentAfterMs { ms: u64 },
+    NoisyEncoder {
+        sigma_deg: f64,
+    },
+    SlippingMagnet {
+        drift_deg_per_s: f64,
+    },
+    RoborioPresent {
+        after_ms: u64,
+    },
+    BusSilentAfterMs {
+        ms: u64,
+    },
     LegacyFirmware,
+    /// The tool's adapter is unplugged `after_ms` into the session.
+    AdapterUnplugged {
+        after_ms: u64,
+    },
+    /// The tool stops running for `ms`, `after_ms` into the session.
+    LaptopFreeze {
+        after_ms: u64,
+        ms: u64,
+    },
 }
 
 /// A fault with its target and where it was written.
@@ -182,6 +204,8 @@ enum RawKind {
     RoborioPresent,
     BusSilentAfterMs,
     LegacyFirmware,
+    AdapterUnplugged,
+    LaptopFreeze,
 }
 
 #[derive(Deserialize)]
@@ -290,6 +314,8 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::RoborioPresent => "roborio_present",
         RawKind::BusSilentAfterMs => "bus_silent_after_ms",
         RawKind::LegacyFirmware => "legacy_firmware",
+        RawKind::AdapterUnplugged => "adapter_unplugged",
+        RawKind::LaptopFreeze => "laptop_freeze",
     }
 }
 
@@ -299,12 +325,16 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
     let kspan = f.kind.span();
     let kname = kind_name(kind);
     // Keys that only some kinds take.
-    let only = |present: Option<Range<usize>>, key: &str, allowed: RawKind| match present {
-        Some(span) if kind != allowed => Err(ctx.err(
+    let only = |present: Option<Range<usize>>, key: &str, allowed: &[RawKind]| match present {
+        Some(span) if !allowed.contains(&kind) => Err(ctx.err(
             &span,
             format!(
-                "`{key}` only applies to kind = \"{}\", not \"{kname}\"",
-                kind_name(allowed)
+                "`{key}` only applies to kind = {}, not \"{kname}\"",
+                allowed
+                    .iter()
+                    .map(|k| format!("\"{}\"", kind_name(*k)))
+                    .collect::<Vec<_>>()
+                    .join(" or ")
             ),
         )),
         _ => Ok(()),
@@ -312,22 +342,26 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
     only(
         f.sigma_deg.as_ref().map(Spanned::span),
         "sigma_deg",
-        RawKind::NoisyEncoder,
+        &[RawKind::NoisyEncoder],
     )?;
     only(
         f.drift_deg_per_s.as_ref().map(Spanned::span),
         "drift_deg_per_s",
-        RawKind::SlippingMagnet,
+        &[RawKind::SlippingMagnet],
     )?;
     only(
         f.after_ms.as_ref().map(Spanned::span),
         "after_ms",
-        RawKind::RoborioPresent,
+        &[
+            RawKind::RoborioPresent,
+            RawKind::AdapterUnplugged,
+            RawKind::LaptopFreeze,
+        ],
     )?;
     only(
         f.ms.as_ref().map(Spanned::span),
         "ms",
-        RawKind::BusSilentAfterMs,
+        &[RawKind::BusSilentAfterMs, RawKind::LaptopFreeze],
     )?;
 
     if let (Some(d), Some(_)) = (&f.device, &f.corners) {
@@ -467,6 +501,24 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
             motor_target(&target)?;
             FaultKind::LegacyFirmware
         }
+        RawKind::AdapterUnplugged | RawKind::LaptopFreeze => {
+            if target != Target::Robot {
+                return Err(bad_target(
+                    "no `device` or `corners` (it happens to the tool's end of the bus)",
+                ));
+            }
+            let need = |v: Option<&Spanned<i64>>, key: &str, what: &str| {
+                v.ok_or_else(|| ctx.err(&kspan, format!("kind \"{kname}\" needs `{key}` ({what})")))
+                    .and_then(|v| positive_ms(v, key))
+            };
+            let after_ms = need(f.after_ms.as_ref(), "after_ms", "when it happens")?;
+            if kind == RawKind::AdapterUnplugged {
+                FaultKind::AdapterUnplugged { after_ms }
+            } else {
+                let ms = need(f.ms.as_ref(), "ms", "how long the tool stops running")?;
+                FaultKind::LaptopFreeze { after_ms, ms }
+            }
+        }
     };
     let target_span = f
         .device
@@ -489,6 +541,45 @@ mod tests {
 
     fn err(src: &str) -> String {
         Scenario::parse("s.toml", src).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn link_faults_take_their_times_and_no_target() {
+        let s = Scenario::parse(
+            "s.toml",
+            "[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 1500\n\
+             [[fault]]\nkind = \"laptop_freeze\"\nafter_ms = 700\nms = 150\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.faults[0].kind,
+            FaultKind::AdapterUnplugged { after_ms: 1500 }
+        );
+        assert_eq!(
+            s.faults[1].kind,
+            FaultKind::LaptopFreeze {
+                after_ms: 700,
+                ms: 150
+            }
+        );
+        assert!(s.faults.iter().all(|f| f.target == Target::Robot));
+        assert_eq!(
+            err("[[fault]]\nkind = \"adapter_unplugged\"\n"),
+            "s.toml:2:8: kind \"adapter_unplugged\" needs `after_ms` (when it happens)"
+        );
+        assert_eq!(
+            err("[[fault]]\nkind = \"laptop_freeze\"\nafter_ms = 5\n"),
+            "s.toml:2:8: kind \"laptop_freeze\" needs `ms` (how long the tool stops running)"
+        );
+        assert!(
+            err("[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 5\ndevice = \"gyro\"\n")
+                .starts_with("s.toml:4:10: kind \"adapter_unplugged\" needs no `device`")
+        );
+        assert_eq!(
+            err("[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 5\nms = 3\n"),
+            "s.toml:4:6: `ms` only applies to kind = \"bus_silent_after_ms\" or \
+             \"laptop_freeze\", not \"adapter_unplugged\""
+        );
     }
 
     #[test]
