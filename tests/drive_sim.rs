@@ -438,6 +438,45 @@ fn input_lost_disarms() {
 }
 
 #[test]
+fn a_signal_while_disarmed_still_ends_the_session_as_a_fault() {
+    let p = seed_profile();
+    let stop = StopFlag::new();
+    let flag = stop.clone();
+    let mut source = move |now: Duration| {
+        if now >= Duration::from_millis(500) {
+            flag.set();
+        }
+        Vec::new()
+    };
+    let mut s = robot(&p, "seed = 19");
+    let cfg = DriveConfig {
+        duration: Some(Duration::from_secs(5)),
+        ..DriveConfig::default()
+    };
+    let (report, _) = run_with(&p, &mut s, cfg, stop, &mut source);
+    assert_eq!(report.arms, 0);
+    assert_eq!(report.fault, Some(DisarmReason::Signal));
+    assert!(report.duration_s < 0.7, "{}", report.duration_s);
+}
+
+#[test]
+fn a_bus_that_fails_before_the_session_starts_is_an_error() {
+    use swerve_bringup::can::fault::{Failure, FaultBus, Faults};
+    let p = seed_profile();
+    let s = robot(&p, "seed = 20");
+    let sim = s.sim.clone();
+    let mut bus = FaultBus::new(
+        s.bus,
+        Faults::seeded(5).fail_after(Duration::ZERO, Failure::Down),
+    );
+    let err = run_on(&p, &sim, &mut bus, 1.0, FORWARD).unwrap_err();
+    assert!(
+        err.to_string().contains("sim"),
+        "names the interface: {err}"
+    );
+}
+
+#[test]
 fn a_signal_disarms_and_ends_the_session() {
     let p = seed_profile();
     let stop = StopFlag::new();
@@ -703,7 +742,7 @@ fn short_enobufs_bursts_skip_a_heartbeat_but_do_not_disarm() {
 }
 
 #[test]
-fn the_adapter_unplugged_while_armed_disarms_and_is_an_error() {
+fn the_adapter_unplugged_while_armed_disarms_and_ends_the_session_with_a_bus_fault() {
     use swerve_bringup::can::fault::{Failure, FaultBus, Faults};
     let p = seed_profile();
     let s = robot(&p, "seed = 18");
@@ -712,10 +751,23 @@ fn the_adapter_unplugged_while_armed_disarms_and_is_an_error() {
         s.bus,
         Faults::seeded(4).fail_after(Duration::from_millis(1500), Failure::Gone),
     );
-    let err = run_on(&p, &sim, &mut bus, 3.0, FORWARD).unwrap_err();
+    let report = run_on(&p, &sim, &mut bus, 3.0, FORWARD).unwrap();
+    assert_eq!(
+        report.fault,
+        Some(DisarmReason::BusError),
+        "{:?}",
+        report.events
+    );
+    assert_eq!(report.disarm_reason, Some(DisarmReason::BusError));
+    // It ended at the failure, not at the configured 3 s.
+    assert!(report.duration_s < 1.7, "{}", report.duration_s);
     assert!(
-        err.to_string().contains("sim"),
-        "names the interface: {err}"
+        report
+            .events
+            .iter()
+            .any(|e| e.contains("bus error") && e.contains("sim")),
+        "names the interface: {:?}",
+        report.events
     );
     // The simulated SPARKs stop on their own: no fresh heartbeat reaches them.
     let moving_at_fail = sim.truth().speeds.vx;

@@ -469,7 +469,11 @@ pub fn check(
                     }
                 }
             }
-            Err(e @ (RigError::Safety(_) | RigError::Stopped(_))) => return Err(e),
+            // A stop, a safety refusal or a dead bus ends the run (exit 2): they say nothing
+            // about the robot, so they are not a failed check.
+            Err(e @ (RigError::Safety(_) | RigError::Stopped(_) | RigError::Bus(_))) => {
+                return Err(e);
+            }
             Err(e) => r.push("step", CheckStatus::Fail, e.to_string(), Duration::ZERO),
         }
     }
@@ -482,7 +486,9 @@ pub fn check(
     }
     let mut modules = match motion::seed(rig, &[], r.obs) {
         Ok(m) => m,
-        Err(e @ (RigError::Safety(_) | RigError::Stopped(_))) => return Err(e),
+        Err(e @ (RigError::Safety(_) | RigError::Stopped(_) | RigError::Bus(_))) => {
+            return Err(e);
+        }
         Err(e) => {
             for c in &later {
                 r.push(

@@ -35,8 +35,9 @@
 //!   of commanding (the SPARKs would time out at 100 ms anyway).
 //! * A roboRIO heartbeat appearing while armed disarms at once (the guard watches every frame).
 //! * Ctrl-C / SIGTERM set the guard's [`StopFlag`](super::safety::StopFlag): the loop disarms
-//!   and returns. Every exit path — return, error, panic — drops the guard, which sends neutral
-//!   setpoints and a zero heartbeat.
+//!   and returns. So does a bus that fails mid-session (an adapter unplugged): the report's
+//!   `fault` says `signal` / `bus_error`, armed or not. Every exit path — return, error, panic —
+//!   drops the guard, which sends neutral setpoints and a zero heartbeat.
 //! * The loop never builds the roboRIO heartbeat (`0x01011840`); the guard refuses it anyway.
 
 use std::collections::VecDeque;
@@ -501,7 +502,8 @@ pub struct DriveReport {
     pub refused_arms: u32,
     /// Why the loop was disarmed at the end (or last disarmed).
     pub disarm_reason: Option<DisarmReason>,
-    /// A safety stop that was not asked for (stall, roboRIO, input lost, bus error, signal).
+    /// A safety stop that was not asked for (stall, roboRIO, input lost, bus error, signal);
+    /// a signal or a bus failure that ended the session is recorded here even while disarmed.
     pub fault: Option<DisarmReason>,
     pub estop: bool,
     pub timing: LoopTiming,
@@ -708,6 +710,15 @@ impl DriveLoop {
                 },
             );
         }
+    }
+
+    /// Ends the session on something the operator did not ask for (a signal, the bus failing):
+    /// disarms, and records it as the session's fault even when it was not armed, so the
+    /// session does not look like one that ended normally.
+    fn end_on(&mut self, obs: &mut dyn Observer, rig: &mut Rig<'_>, reason: DisarmReason) {
+        rig.guard.disarm(reason);
+        self.disarmed(obs, rig, reason);
+        self.fault.get_or_insert(reason);
     }
 
     /// Picks up a disarm the guard did by itself (a roboRIO frame seen while reading the bus).
@@ -1265,8 +1276,10 @@ impl DriveLoop {
     }
 
     /// Runs the session: [`Self::start`], then one period per deadline until [`Operator::Quit`],
-    /// the configured duration, or a stop signal; disarms before returning (and the guard's
-    /// `Drop` sends neutral again when the rig goes). `on_tick` sees every period's snapshot.
+    /// the configured duration, a stop signal or a bus failure (the last two end in a report
+    /// whose `fault` says so); disarms before returning (and the guard's `Drop` sends neutral
+    /// again when the rig goes). `on_tick` sees every period's snapshot. An error means the
+    /// session could not start (the bus failed before the first period).
     pub fn run(
         &mut self,
         rig: &mut Rig<'_>,
@@ -1281,14 +1294,15 @@ impl DriveLoop {
             match rig.pump_until(next) {
                 Ok(()) => {}
                 Err(RigError::Stopped(_)) => {
-                    rig.guard.disarm(DisarmReason::Signal);
-                    self.disarmed(obs, rig, DisarmReason::Signal);
+                    self.end_on(obs, rig, DisarmReason::Signal);
                     break;
                 }
                 Err(e) => {
-                    rig.guard.disarm(DisarmReason::BusError);
-                    self.disarmed(obs, rig, DisarmReason::BusError);
-                    return Err(e.into());
+                    // The bus failed mid-session (an adapter unplugged, the interface taken
+                    // down): a safety stop, reported like the others, not a failure to start.
+                    self.end_on(obs, rig, DisarmReason::BusError);
+                    self.warn(obs, rig, format!("bus error, session ended: {e}"));
+                    break;
                 }
             }
             let now = rig.now();
@@ -1302,8 +1316,7 @@ impl DriveLoop {
                 }
             }
             if rig.guard.stop_flag().is_set() {
-                rig.guard.disarm(DisarmReason::Signal);
-                self.disarmed(obs, rig, DisarmReason::Signal);
+                self.end_on(obs, rig, DisarmReason::Signal);
                 break;
             }
             let snap = self.tick(rig, obs);
