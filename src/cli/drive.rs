@@ -436,6 +436,23 @@ impl crate::bringup::drive::OperatorSource for ChannelSource {
     }
 }
 
+/// What the screen forwards for the gamepad each frame: its button commands, then its sticks
+/// while it is connected — or, once, input lost when it is gone (which disarms).
+fn pad_ops(
+    st: crate::tui::gamepad::PadState,
+    lost: &mut bool,
+) -> (Vec<Operator>, Option<crate::swerve::DriverInput>) {
+    let mut ops = st.pending.clone();
+    if st.connected {
+        return (ops, Some(st.sticks()));
+    }
+    if !*lost {
+        *lost = true;
+        ops.push(Operator::InputLost("gamepad disconnected".into()));
+    }
+    (ops, None)
+}
+
 fn ui_loop(
     mut term: crate::tui::Term,
     mut screen: DriveScreen,
@@ -491,19 +508,11 @@ fn ui_loop(
         let sticks = match gamepad {
             None => Some(kb.sticks(now)),
             Some(g) => {
-                let st = g.take();
-                for op in st.pending.iter().cloned() {
+                let (ops, sticks) = pad_ops(g.take(), &mut pad_lost);
+                for op in ops {
                     let _ = tx.send(op);
                 }
-                if st.connected {
-                    Some(st.sticks())
-                } else {
-                    if !pad_lost {
-                        pad_lost = true;
-                        let _ = tx.send(Operator::InputLost("gamepad disconnected".into()));
-                    }
-                    None
-                }
+                sticks
             }
         };
         if let Some(s) = sticks
@@ -545,6 +554,115 @@ mod tests {
         assert!(matches!(ops[1], Operator::InputLost(_)));
         assert_eq!(ops[2], Operator::Quit);
         assert!(src.poll(Duration::ZERO).is_empty());
+    }
+
+    /// The gamepad path end to end without hardware: a synthetic evdev stream (dead-man and
+    /// Start to arm, the left stick forward, then the pad unplugged) read by the pad's reader,
+    /// forwarded as the screen does, drives the loop on the simulated robot; the disconnect
+    /// disarms it.
+    #[test]
+    fn a_synthetic_gamepad_arms_drives_and_its_disconnect_disarms() {
+        use crate::tui::gamepad::{AxisRanges, EventSource, PadState, read_batch};
+        use evdev::{AbsoluteAxisCode, EventType, InputEvent, KeyCode};
+        struct Stream(Vec<(u32, std::io::Result<Vec<InputEvent>>)>, u32);
+        impl EventSource for Stream {
+            fn fetch(&mut self) -> std::io::Result<Vec<InputEvent>> {
+                self.1 += 1;
+                match self.0.iter().position(|(at, _)| *at == self.1) {
+                    Some(i) => self.0.remove(i).1,
+                    None => Ok(Vec::new()),
+                }
+            }
+        }
+        let key = |k: KeyCode, v| InputEvent::new(EventType::KEY.0, k.0, v);
+        let abs = |a: AbsoluteAxisCode, v| InputEvent::new(EventType::ABSOLUTE.0, a.0, v);
+        let mut stream = Stream(
+            vec![
+                (
+                    5,
+                    Ok(vec![key(KeyCode::BTN_TL, 1), key(KeyCode::BTN_START, 1)]),
+                ),
+                (20, Ok(vec![abs(AbsoluteAxisCode::ABS_Y, -32768)])),
+                (90, Err(std::io::Error::from_raw_os_error(19))),
+            ],
+            0,
+        );
+        let state = std::sync::Mutex::new(PadState {
+            connected: true,
+            ..PadState::default()
+        });
+        let mut lost = false;
+        let mut source = |_now: Duration| {
+            read_batch(&mut stream, &AxisRanges::default(), &state);
+            let st = {
+                let mut s = state.lock().unwrap();
+                let out = s.clone();
+                s.pending.clear();
+                out
+            };
+            let (mut ops, sticks) = pad_ops(st, &mut lost);
+            ops.extend(sticks.map(Operator::Sticks));
+            ops
+        };
+        let p = crate::profile::check_text(
+            crate::cli::common::SEED_PROFILE,
+            crate::cli::common::SEED_PROFILE_NAME,
+        )
+        .0
+        .unwrap();
+        let spec = crate::cli::common::sim_spec(&p).unwrap();
+        let mut s = crate::sim::in_process(spec, &crate::sim::Scenario::default()).unwrap();
+        let mut cc = s.sim.cancoders();
+        let sparks = Rig::profile_sparks(&p);
+        let guard = ArmGuard::new(&mut s.bus, &sparks, crate::bringup::safety::StopFlag::new());
+        let mut rig = Rig::new(guard, &p, Some(&mut cc));
+        let cfg = DriveConfig {
+            duration: Some(Duration::from_secs(3)),
+            ..DriveConfig::default()
+        };
+        let mut dl = DriveLoop::new(&p, cfg).unwrap();
+        let report = dl
+            .run(
+                &mut rig,
+                &mut source,
+                &mut crate::bringup::Quiet,
+                &mut |_| {},
+            )
+            .unwrap();
+        drop(rig);
+        assert_eq!(report.arms, 1, "{:?}", report.events);
+        assert_eq!(
+            report.fault,
+            Some(crate::bringup::safety::DisarmReason::InputLost),
+            "{:?}",
+            report.events
+        );
+        assert!(
+            report
+                .events
+                .iter()
+                .any(|e| e.contains("input lost: gamepad disconnected")),
+            "{:?}",
+            report.events
+        );
+        assert_eq!(
+            report
+                .events
+                .iter()
+                .filter(|e| e.contains("input lost: gamepad"))
+                .count(),
+            1,
+            "input lost once: {:?}",
+            report.events
+        );
+        let x = s.sim.truth().pose.x;
+        assert!(x > 0.3, "the left stick drove it forward: {x}");
+        // Armed at poll 5, unplugged at poll 90: about 1.7 s armed of the 3 s session.
+        assert!(
+            report.armed_s > 1.4 && report.armed_s < 2.0,
+            "{}",
+            report.armed_s
+        );
     }
 
     #[test]
