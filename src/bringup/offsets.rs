@@ -548,6 +548,47 @@ fn write_one(
     Ok(w)
 }
 
+/// `offsets --write [--write-device]`: with `write_device`, each measured corner's CANcoder
+/// first ([`write_device_offsets`], all or nothing), then the profile at `path` in one atomic
+/// edit ([`write_offsets_with`]). When the profile cannot be written, the CANcoders already
+/// written get their previous `MagnetOffset` back, so a device never keeps an offset the profile
+/// does not know about (it would be applied twice, or not at all).
+pub fn write_calibration(
+    mut cancoders: Option<&mut dyn CancoderBackend>,
+    profile: &Profile,
+    path: &Path,
+    report: &OffsetsReport,
+    write_device: bool,
+) -> Result<(Written, Vec<DeviceWritten>), String> {
+    let mut device_written = Vec::new();
+    if write_device {
+        let b = cancoders
+            .as_deref_mut()
+            .ok_or("--write-device: no CANcoder backend")?;
+        device_written =
+            write_device_offsets(b, profile, report).map_err(|e| format!("--write-device: {e}"))?;
+    }
+    let device_corners: Vec<String> = device_written.iter().map(|w| w.corner.clone()).collect();
+    match write_offsets_with(path, report, &device_corners) {
+        Ok(w) => Ok((w, device_written)),
+        Err(e) => {
+            let mut msg = e.to_string();
+            if let Some(b) = cancoders
+                && !device_written.is_empty()
+            {
+                let failed = restore_device_offsets(b, &device_written);
+                msg += if failed.is_empty() {
+                    "; the CANcoders' previous MagnetOffset was restored"
+                } else {
+                    "; could NOT restore the previous MagnetOffset of: "
+                };
+                msg += &failed.join("; ");
+            }
+            Err(msg)
+        }
+    }
+}
+
 /// Puts back each written CANcoder's previous `MagnetOffset`; returns what could not be restored.
 pub fn restore_device_offsets(
     b: &mut dyn CancoderBackend,

@@ -144,42 +144,25 @@ pub fn run(args: &OffsetsArgs) -> Result<u8> {
 }
 
 /// `--write` (and `--write-device`): the CANcoders first, then the profile; when the profile
-/// cannot be written the CANcoders get their previous `MagnetOffset` back.
+/// cannot be written the CANcoders get their previous `MagnetOffset` back
+/// ([`offsets::write_calibration`]).
 fn write(
     s: &mut Session,
     args: &OffsetsArgs,
     report: &offsets::OffsetsReport,
 ) -> Result<(Option<offsets::Written>, Vec<offsets::DeviceWritten>)> {
     let path = s.profile_path.clone().context("--write needs --profile")?;
-    let mut device_written = Vec::new();
-    if args.write_device {
-        let b = s.cancoders.as_deref_mut().context("no CANcoder backend")?;
-        device_written = offsets::write_device_offsets(b, &s.profile, report)
-            .map_err(|e| anyhow::anyhow!("--write-device: {e}"))?;
-    }
-    let device_corners: Vec<String> = device_written.iter().map(|w| w.corner.clone()).collect();
     if !args.write_device {
         warn_device_convention_left_behind(&s.profile, report);
     }
-    match offsets::write_offsets_with(&path, report, &device_corners) {
-        Ok(w) => Ok((Some(w), device_written)),
-        Err(e) => {
-            // The devices must not keep offsets the profile does not know about.
-            let mut msg = format!("{e}");
-            if let Some(b) = s.cancoders.as_deref_mut()
-                && !device_written.is_empty()
-            {
-                let failed = offsets::restore_device_offsets(b, &device_written);
-                msg += if failed.is_empty() {
-                    "; the CANcoders' previous MagnetOffset was restored"
-                } else {
-                    "; could NOT restore the previous MagnetOffset of: "
-                };
-                msg += &failed.join("; ");
-            }
-            bail!("{msg}")
-        }
-    }
+    let cancoders = s
+        .cancoders
+        .as_deref_mut()
+        .map(|b| b as &mut dyn crate::devices::ctre_phoenix::CancoderBackend);
+    let (w, device_written) =
+        offsets::write_calibration(cancoders, &s.profile, &path, report, args.write_device)
+            .map_err(|e| anyhow::anyhow!(e))?;
+    Ok((Some(w), device_written))
 }
 
 /// `--write-device` writes CANcoders only, and needs CTRE's runtime: refuse before measuring.
