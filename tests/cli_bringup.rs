@@ -7,6 +7,8 @@ use assert_cmd::Command;
 use predicates::prelude::*;
 use serde_json::Value;
 
+mod support;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -383,48 +385,232 @@ fn record_writes_a_candump_log() {
     // The firmware requests this tool sent are there, and never the roboRIO heartbeat.
     assert!(text.contains(" T"));
     assert!(!text.contains("01011840#"));
+    // Read back by the project's log reader, every line: what the tool sent is the firmware
+    // request to each of the eight SPARKs (remote frames), and what it heard decodes.
+    use swerve_bringup::can::log::Direction;
+    let recs = support::read_recording(&log);
+    assert_eq!(recs.len(), lines.len());
+    let sent: Vec<_> = recs
+        .iter()
+        .filter(|r| r.direction == Some(Direction::Tx))
+        .filter_map(|r| r.frame().copied())
+        .collect();
+    let mut asked: Vec<u32> = sent
+        .iter()
+        .filter(|f| f.is_remote())
+        .map(|f| f.id() & 0x3F)
+        .collect();
+    asked.sort_unstable();
+    asked.dedup();
+    assert_eq!(asked, [1, 2, 3, 4, 5, 6, 7, 8], "{sent:?}");
+    let heard = recs
+        .iter()
+        .filter(|r| r.direction == Some(Direction::Rx))
+        .filter_map(|r| r.frame())
+        .filter(|f| swerve_bringup::devices::describe(f).known)
+        .count();
+    assert!(heard > 100, "{heard} known frames heard");
+    // And by can-utils: every transmitted frame is there for log2asc too.
+    if let Some(n) = support::can_utils_tx_frames(&log) {
+        assert_eq!(n, sent.len());
+    }
 }
 
-/// SIGTERM (what `kill` and CI runners send) in the middle of a step run: the command stops,
-/// exits 2, and its last frames on the bus are neutral setpoints and an all-zero heartbeat.
-#[test]
-fn sigterm_mid_step_stops_with_neutral_frames() {
+/// Starts `swerve ARGS --record LOG` with progress lines on, waits (at most a minute) until its
+/// stderr says it is ARMED, sends `signal`, and returns its exit status, stderr and recording.
+fn signal_when_armed(
+    args: &[&str],
+    signal: &str,
+) -> (Option<i32>, String, Vec<swerve_bringup::can::LogRecord>) {
+    use std::io::{BufRead, BufReader};
     let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("step.log");
-    let child = std::process::Command::new(assert_cmd::cargo::cargo_bin("swerve"))
-        .args(["step", "--sim", "--arm", "--step-time", "10"])
-        .args(["--sequence", "0,90,-90,45,-45,0,90,-90,45,0", "--record"])
+    let log = dir.path().join("run.log");
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("swerve"))
+        .args(args)
+        .arg("--record")
         .arg(&log)
-        .env("SWERVE_QUIET", "1")
+        .env_remove("SWERVE_QUIET")
+        .env_remove("SWERVE_PROFILE")
+        .env_remove("SWERVE_IFACE")
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(700));
+    let stderr = child.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut seen = String::new();
+        for line in BufReader::new(stderr).lines() {
+            let Ok(line) = line else { break };
+            if line == "ARMED" {
+                let _ = tx.send(());
+            }
+            seen.push_str(&line);
+            seen.push('\n');
+        }
+        seen
+    });
+    let armed = rx.recv_timeout(std::time::Duration::from_secs(60));
     let killed = std::process::Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+        .args([signal, &child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("interrupted") || err.contains("stopped"),
-        "{err}"
+    let status = child.wait().unwrap();
+    let err = reader.join().unwrap();
+    assert!(armed.is_ok(), "{args:?} never armed: {err}");
+    (status.code(), err, support::read_recording(&log))
+}
+
+/// SIGTERM (what `kill` and CI runners send) in the middle of each moving procedure: it stops,
+/// exits 2 (it could not finish), and its last frames on the bus are neutral setpoints and an
+/// all-zero heartbeat.
+#[test]
+fn sigterm_mid_motion_stops_with_neutral_frames_and_exit_2() {
+    let plan = tempfile::NamedTempFile::new().unwrap();
+    std::fs::write(
+        plan.path(),
+        "checks = [\"step\"]\n[step]\nsequence_deg = [0, 90, -90, 45, -45, 0, 90, -90, 45, 0, \
+         90, -90, 45, -45, 0, 90, -90, 45, 0]\n",
+    )
+    .unwrap();
+    let plan = plan.path().display().to_string();
+    let runs: [&[&str]; 3] = [
+        &[
+            "step",
+            "--sim",
+            "--arm",
+            "--step-time",
+            "10",
+            "--sequence",
+            "0,90,-90,45,-45,0,90,-90,45,0",
+        ],
+        &["align", "--sim", "--arm", "--hold", "60"],
+        &["check", "--sim", "--arm", "--plan", &plan],
+    ];
+    for args in runs {
+        let (code, err, recs) = signal_when_armed(args, "-TERM");
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("interrupted") || err.contains("stopped"),
+            "{args:?}: {err}"
+        );
+        support::assert_ends_neutral(&recs, &[1, 2, 3, 4, 5, 6, 7, 8]);
+    }
+}
+
+/// The seed profile with module MK4-02 (back right) never calibrated.
+fn uncalibrated_profile(dir: &std::path::Path) -> String {
+    let text = std::fs::read_to_string(root().join("profiles/a05annex-mk4-2022.toml"))
+        .unwrap()
+        .replace(
+            "[modules.\"MK4-02\"]\noffset_rotations = 0.6211\n",
+            "[modules.\"MK4-02\"]\n",
+        )
+        .replace(
+            "[[modules.\"MK4-02\".history]]\nat = 2026-12-12T10:02:00Z\noffset_rotations = \
+             0.6211\nspread_deg = 0.05\ncorner = \"back_right\"\n",
+            "",
+        );
+    assert!(!text.contains("0.6211"), "the fixture edit must apply");
+    let path = dir.join("uncalibrated.toml");
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+/// `step` and `align` cannot run (exit 2) on an uncalibrated module, with a roboRIO on the bus,
+/// when the loop stalls, or when the adapter is unplugged mid-run; each says why.
+#[test]
+fn step_and_align_exit_2_on_every_stop_they_did_not_ask_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let uncal = uncalibrated_profile(dir.path());
+    for cmd in [
+        &["step", "--sim", "--arm"][..],
+        &["align", "--sim", "--arm", "--hold", "5"],
+    ] {
+        let cases: [(&[&str], &str); 4] = [
+            (
+                &["--profile", &uncal],
+                "back_right: module MK4-02 has no offset yet",
+            ),
+            (
+                &["--scenario", &scenario("roborio_present")],
+                "roboRIO heartbeat",
+            ),
+            (
+                &["--scenario", &scenario("laptop_freeze")],
+                "control loop stalled",
+            ),
+            (
+                &["--scenario", &scenario("adapter_unplugged")],
+                "no such CAN interface",
+            ),
+        ];
+        for (extra, says) in cases {
+            swerve()
+                .args(cmd)
+                .args(extra)
+                .assert()
+                .code(2)
+                .stderr(predicate::str::contains(says))
+                .stdout(predicate::str::is_empty());
+        }
+    }
+}
+
+/// `check --arm`: a robot problem (an uncalibrated module, a roboRIO) is a failed check (exit 1);
+/// a stop that says nothing about the robot (a stalled loop, an unplugged adapter) is exit 2.
+#[test]
+fn check_tells_robot_problems_from_a_run_that_could_not_finish() {
+    let dir = tempfile::tempdir().unwrap();
+    let uncal = uncalibrated_profile(dir.path());
+    let v = json(
+        &swerve()
+            .args(["check", "--sim", "--arm", "--json", "--profile", &uncal])
+            .assert()
+            .code(1)
+            .get_output()
+            .stdout,
     );
-    let text = std::fs::read_to_string(&log).unwrap();
-    let sent: Vec<&str> = text.lines().filter(|l| l.ends_with(" T")).collect();
-    let tail = &sent[sent.len().saturating_sub(9)..];
-    // The last thing sent: the all-zero secondary heartbeat (no SPARK enabled)...
-    assert!(
-        tail.last().unwrap().contains("02052C80#0000000000000000"),
-        "{tail:#?}"
-    );
-    // ...after a duty-cycle 0 setpoint to each of the eight SPARKs.
-    let neutral = tail
+    let failed: Vec<&str> = v["checks"]
+        .as_array()
+        .unwrap()
         .iter()
-        .filter(|l| l.contains(" 0205008") && l.contains("#00000000"))
-        .count();
-    assert_eq!(neutral, 8, "{tail:#?}");
+        .filter(|c| c["status"] == "fail")
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert!(failed.contains(&"offsets.back_right"), "{v:#}");
+    assert!(failed.contains(&"step"), "{v:#}");
+    swerve()
+        .args([
+            "check",
+            "--sim",
+            "--arm",
+            "--scenario",
+            &scenario("roborio_present"),
+        ])
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("FAIL  probe"))
+        .stdout(predicate::str::contains("skip  step"));
+    // Mid-way through the step test (after probe's listening and the offsets).
+    for (kind, says) in [
+        (
+            "kind = \"laptop_freeze\"\nafter_ms = 4500\nms = 150",
+            "control loop stalled",
+        ),
+        (
+            "kind = \"adapter_unplugged\"\nafter_ms = 4500",
+            "no such CAN interface",
+        ),
+    ] {
+        let sc = dir.path().join("link.toml");
+        std::fs::write(&sc, format!("[[fault]]\n{kind}\n")).unwrap();
+        swerve()
+            .args(["check", "--sim", "--arm", "--scenario"])
+            .arg(&sc)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(says));
+    }
 }

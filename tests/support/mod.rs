@@ -154,3 +154,93 @@ impl Rng {
 pub fn close(a: f64, b: f64) -> bool {
     a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
 }
+
+/// A `--record` file read back by the project's candump-log reader (every line must parse).
+pub fn read_recording(path: &std::path::Path) -> Vec<swerve_bringup::can::LogRecord> {
+    swerve_bringup::can::LogReader::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .collect::<Result<Vec<_>, _>>()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// How many transmitted (`Tx`) frames can-utils' `log2asc` finds in a candump log: an
+/// independent reader of the format. `None` (after saying so) when can-utils is not installed;
+/// under `CI` that is a failure.
+pub fn can_utils_tx_frames(path: &std::path::Path) -> Option<usize> {
+    let found = std::env::var_os("PATH").and_then(|p| {
+        std::env::split_paths(&p)
+            .map(|d| d.join("log2asc"))
+            .find(|p| p.is_file())
+    });
+    let Some(log2asc) = found else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must install the Debian package `can-utils` (provides `log2asc`)"
+        );
+        eprintln!("SKIPPED (can-utils check only): `log2asc` not found");
+        return None;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let asc = dir.path().join("rec.asc");
+    let st = std::process::Command::new(log2asc)
+        .arg("-I")
+        .arg(path)
+        .arg("-O")
+        .arg(&asc)
+        .arg("sim")
+        .status()
+        .unwrap();
+    assert!(st.success(), "log2asc failed on {}", path.display());
+    let text = std::fs::read_to_string(&asc).unwrap();
+    Some(
+        text.lines()
+            .filter(|l| l.split_whitespace().nth(3) == Some("Tx"))
+            .count(),
+    )
+}
+
+/// The end of a recording is safe: the tool's last transmitted frames are a duty-cycle 0
+/// setpoint to each of `sparks` and an all-zero heartbeat, and it never transmitted the roboRIO
+/// heartbeat. Returns how many enabling (non-zero) heartbeats it sent.
+pub fn assert_ends_neutral(recs: &[swerve_bringup::can::LogRecord], sparks: &[u8]) -> usize {
+    use swerve_bringup::can::log::Direction;
+    use swerve_bringup::devices::rev::{self, SetpointKind, SparkMessage};
+    use swerve_bringup::devices::roborio;
+    let sent: Vec<_> = recs
+        .iter()
+        .filter(|r| r.direction == Some(Direction::Tx))
+        .filter_map(|r| r.frame().copied())
+        .collect();
+    assert!(!sent.is_empty(), "the tool sent nothing");
+    assert!(
+        sent.iter().all(|f| !roborio::is_heartbeat_frame(f)),
+        "0x01011840 transmitted"
+    );
+    let heartbeat = |f: &swerve_bringup::can::Frame| match rev::decode(f).ok()?.message {
+        SparkMessage::SecondaryHeartbeat { enabled_sparks } => Some(enabled_sparks),
+        _ => None,
+    };
+    assert_eq!(
+        sent.last().and_then(heartbeat),
+        Some(0),
+        "the last frame sent is the all-zero heartbeat"
+    );
+    let tail = &sent[sent.len().saturating_sub(sparks.len() + 1)..];
+    let mut neutral: Vec<u8> = tail
+        .iter()
+        .filter_map(|f| match rev::decode(f).ok()? {
+            rev::SparkFrame {
+                device,
+                message: SparkMessage::Setpoint(sp),
+            } if sp.kind == SetpointKind::DutyCycle && sp.value == 0.0 => Some(device),
+            _ => None,
+        })
+        .collect();
+    neutral.sort_unstable();
+    let mut want = sparks.to_vec();
+    want.sort_unstable();
+    assert_eq!(neutral, want, "duty 0 to every SPARK just before: {tail:?}");
+    sent.iter()
+        .filter(|f| heartbeat(f).is_some_and(|m| m != 0))
+        .count()
+}
