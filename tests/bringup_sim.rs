@@ -169,7 +169,9 @@ fn probe_lists_sparks_the_profile_does_not_know() {
 #[test]
 fn probe_notices_a_bus_gone_silent() {
     let r = probe_scenario("bus_silent_after_ms");
-    for d in r.devices.iter().filter(|d| d.kind == "REV SPARK") {
+    let sparks: Vec<_> = r.devices.iter().filter(|d| d.kind == "REV SPARK").collect();
+    assert_eq!(sparks.len(), 8, "{:#?}", r.devices);
+    for d in sparks {
         assert_eq!(d.status, Status::Missing, "{d:#?}");
         assert!(
             d.detail.as_deref().unwrap().contains("then silent"),
@@ -344,6 +346,7 @@ fn offsets_warn_on_a_noisy_encoder_and_not_on_a_healthy_one() {
         .collect();
     assert!(!noisy.is_empty(), "{r:#?}");
     let (r, _) = offsets_scenario("healthy");
+    assert_eq!(r.corners.len(), 4);
     // The scenario's offsets differ from the profile's, so only "from the profile" warnings.
     for c in &r.corners {
         assert!(
@@ -698,6 +701,7 @@ fn every_shipped_profile_brings_up_cleanly() {
             });
             (o, s)
         };
+        assert_eq!(o.corners.len(), 4, "{file}: {o:#?}");
         for c in &o.corners {
             let err = circ_diff_deg(c.offset_rotations, true_offset(&s, &c.corner));
             assert!(err.abs() < 0.1, "{file} {}: {err}°", c.corner);

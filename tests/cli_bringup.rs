@@ -369,6 +369,7 @@ fn check_sim_json_junit_and_faults() {
 
 #[test]
 fn record_writes_a_candump_log() {
+    use swerve_bringup::can::log::Direction;
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("probe.log");
     swerve()
@@ -387,7 +388,6 @@ fn record_writes_a_candump_log() {
     assert!(!text.contains("01011840#"));
     // Read back by the project's log reader, every line: what the tool sent is the firmware
     // request to each of the eight SPARKs (remote frames), and what it heard decodes.
-    use swerve_bringup::can::log::Direction;
     let recs = support::read_recording(&log);
     assert_eq!(recs.len(), lines.len());
     let sent: Vec<_> = recs

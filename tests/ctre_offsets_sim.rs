@@ -481,7 +481,13 @@ fn offsets_measure_the_raw_reading_despite_an_unexpected_magnet_offset_and_warn(
         fl.warnings
     );
     // The other corners hold MagnetOffset 0, as the profile convention needs: no such warning.
-    for c in report.corners.iter().filter(|c| c.corner != "front_left") {
+    let others: Vec<_> = report
+        .corners
+        .iter()
+        .filter(|c| c.corner != "front_left")
+        .collect();
+    assert_eq!(others.len(), 3);
+    for c in others {
         assert!(
             !c.warnings.iter().any(|w| w.contains("MagnetOffset")),
             "{}: {:?}",

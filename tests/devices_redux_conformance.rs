@@ -106,6 +106,11 @@ fn common_frames_match_cananddevice_dbc() {
     let Some(msgs) = dbc("cananddevice.dbc") else {
         return;
     };
+    assert!(
+        msgs.len() >= 5,
+        "cananddevice.dbc: parsed {} messages",
+        msgs.len()
+    );
     // cananddevice.dbc is the template (device type 31); compare by API index.
     for m in &msgs {
         let api = ((m.id >> 6) & 0x3FF) as u16;

@@ -423,6 +423,7 @@ fn typed_decoder_agrees_with_an_independent_reading_of_the_json() {
     let Some(doc) = load() else { return };
     let mut rng = Rng(0x5EED_1234_ABCD_0001);
     let mut fields_checked = 0usize;
+    let mut reencoded = 0usize;
     for (name, theirs) in json_frames(&doc) {
         let base = theirs["arbId"].as_u64().unwrap() as u32;
         let dlc = theirs["lengthBytes"].as_u64().unwrap() as usize;
@@ -460,6 +461,7 @@ fn typed_decoder_agrees_with_an_independent_reading_of_the_json() {
             }
             // The typed message re-encodes to the same bytes in every specified field.
             if let Ok(again) = decoded.encode() {
+                reencoded += 1;
                 let again_data: [u8; 8] = {
                     let mut b = [0u8; 8];
                     b[..again.len()].copy_from_slice(again.data());
@@ -476,6 +478,9 @@ fn typed_decoder_agrees_with_an_independent_reading_of_the_json() {
         }
     }
     assert!(fields_checked > 10_000, "checked {fields_checked}");
+    // Random payloads may hold values an encoder refuses (a duty cycle above 1, say), but most
+    // frames must re-encode, or the re-encode check above checked nothing.
+    assert!(reencoded > 2_000, "re-encoded {reencoded} frames");
 }
 
 #[test]

@@ -4,6 +4,7 @@
 //! (README, "offsets --write --write-device"): if any CANcoder or the profile cannot be written,
 //! the CANcoders already written get their previous `MagnetOffset` back, and nothing is
 //! half-written.
+#![allow(clippy::float_cmp)] // a MagnetOffset read back is the value written, bit for bit
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -46,7 +47,7 @@ impl Faulty {
 }
 
 impl CancoderBackend for Faulty {
-    fn name(&self) -> &str {
+    fn name(&self) -> &'static str {
         "faulty sim"
     }
     fn now(&self) -> Duration {
@@ -241,20 +242,19 @@ fn offsets_warn_on_an_orange_or_red_magnet_and_on_an_offset_of_exactly_0() {
     let dir = tempfile::tempdir().unwrap();
     let (_, p) = seed_profile_at(dir.path());
     // front_left's encoder reads exactly 0 with the wheel forward.
-    let mut s = robot(
+    let mut sim = robot(
         &p,
         "seed = 5\n[true_offset_rotations]\nfront_left = 0.0\nfront_right = 0.3765\n\
          back_left = 0.8130\nback_right = 0.6211\n",
     );
-    let mut cc = Faulty::new(s.sim.cancoders());
-    let fl = offsets::device_offset_target(p.corner("front_left").unwrap()).unwrap();
-    let fr = offsets::device_offset_target(p.corner("front_right").unwrap()).unwrap();
-    let bl = offsets::device_offset_target(p.corner("back_left").unwrap()).unwrap();
-    cc.health.insert(fr, MagnetHealth::Orange);
-    cc.health.insert(bl, MagnetHealth::Red);
-    let r = measure(&p, &mut s, &mut cc);
+    let mut cc = Faulty::new(sim.sim.cancoders());
+    let id = |corner: &str| offsets::device_offset_target(p.corner(corner).unwrap()).unwrap();
+    cc.health.insert(id("front_right"), MagnetHealth::Orange);
+    cc.health.insert(id("back_left"), MagnetHealth::Red);
+    let report = measure(&p, &mut sim, &mut cc);
     let warnings = |corner: &str| {
-        r.corners
+        report
+            .corners
             .iter()
             .find(|c| c.corner == corner)
             .unwrap()
@@ -277,8 +277,11 @@ fn offsets_warn_on_an_orange_or_red_magnet_and_on_an_offset_of_exactly_0() {
             .all(|w| !w.contains("magnet") && !w.contains("exactly 0")),
         "a healthy corner: {br:?}"
     );
-    assert!(!r.ok());
-    let c = |name: &str| r.corners.iter().find(|c| c.corner == name).unwrap();
-    assert_eq!(c("front_right").magnet_health, Some(MagnetHealth::Orange));
-    assert_eq!(c("back_left").magnet_health, Some(MagnetHealth::Red));
+    assert!(!report.ok());
+    let corner = |name: &str| report.corners.iter().find(|c| c.corner == name).unwrap();
+    assert_eq!(
+        corner("front_right").magnet_health,
+        Some(MagnetHealth::Orange)
+    );
+    assert_eq!(corner("back_left").magnet_health, Some(MagnetHealth::Red));
 }

@@ -154,3 +154,97 @@ fn java_offsets_are_radians_and_translations_metres() {
         "public static final Module[] kModules = {kFrontLeft, kFrontRight, kBackLeft, kBackRight};"
     ));
 }
+
+/// An oracle the exporter does not share: each shipped profile read as plain TOML (not through
+/// `profile::load`), its corners' CAN IDs, modules, offsets and default positions (±wheelbase/2,
+/// ±track/2) recomputed here and compared with the JSON and YAGSL exports — so a golden file
+/// written wrong by the code under test cannot pass.
+#[test]
+fn exports_carry_the_profile_as_plain_toml_reads_it() {
+    for stem in [
+        "a05annex-mk4-2022",
+        "rev-maxswerve-example",
+        "redux-mk4i-example",
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("profiles/{stem}.toml"));
+        let raw: toml::Table = toml::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
+        let p = profile::load(&path).unwrap().profile;
+        let json = export::json(&p);
+        let yagsl = export::yagsl(&p).unwrap();
+        let robot = raw["robot"].as_table().unwrap();
+        let (wb, tw) = (
+            robot["wheelbase_m"].as_float().unwrap(),
+            robot["track_width_m"].as_float().unwrap(),
+        );
+        let corners = raw["corners"].as_table().unwrap();
+        assert_eq!(corners.len(), 4, "{stem}");
+        for (name, corner) in corners {
+            let corner = corner.as_table().unwrap();
+            let module = corner["module"].as_str().unwrap();
+            let offset = raw["modules"][module]["offset_rotations"]
+                .as_float()
+                .unwrap();
+            let (sx, sy) = match name.as_str() {
+                "front_left" => (1.0, 1.0),
+                "front_right" => (1.0, -1.0),
+                "back_left" => (-1.0, 1.0),
+                "back_right" => (-1.0, -1.0),
+                other => panic!("{stem}: corner {other}"),
+            };
+            let (x, y) = (sx * wb / 2.0, sy * tw / 2.0);
+            let at = format!("{stem} {name}");
+            let in_json = json["profile"]["corners"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|c| c["name"] == name.as_str())
+                .unwrap_or_else(|| panic!("{at}: not in the JSON export"));
+            assert_eq!(
+                in_json["drive_id"],
+                corner["drive_id"].as_integer().unwrap(),
+                "{at}"
+            );
+            assert_eq!(
+                in_json["spin_id"],
+                corner["spin_id"].as_integer().unwrap(),
+                "{at}"
+            );
+            assert_eq!(in_json["module"], module, "{at}");
+            let rad = in_json["calibration"]["offset_rad"].as_f64().unwrap();
+            assert!(
+                (rad - offset * std::f64::consts::TAU).abs() < 1e-9,
+                "{at}: {rad}"
+            );
+            assert!(
+                (in_json["position"]["x_m"].as_f64().unwrap() - x).abs() < 1e-12,
+                "{at}"
+            );
+            assert!(
+                (in_json["position"]["y_m"].as_f64().unwrap() - y).abs() < 1e-12,
+                "{at}"
+            );
+            let in_yagsl = &yagsl[&format!("modules/{}.json", name.replace('_', ""))];
+            assert_eq!(
+                in_yagsl["drive"]["id"],
+                corner["drive_id"].as_integer().unwrap(),
+                "{at}"
+            );
+            assert_eq!(
+                in_yagsl["angle"]["id"],
+                corner["spin_id"].as_integer().unwrap(),
+                "{at}"
+            );
+            let deg = in_yagsl["absoluteEncoderOffset"].as_f64().unwrap();
+            assert!((deg - offset * 360.0).abs() < 1e-3, "{at}: {deg}°");
+            let inch = |metres: f64| metres / 0.0254;
+            assert!(
+                (in_yagsl["location"]["front"].as_f64().unwrap() - inch(x)).abs() < 1e-3,
+                "{at}"
+            );
+            assert!(
+                (in_yagsl["location"]["left"].as_f64().unwrap() - inch(y)).abs() < 1e-3,
+                "{at}"
+            );
+        }
+    }
+}

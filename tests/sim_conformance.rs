@@ -386,7 +386,9 @@ fn encoder_faults_reach_a_spark_attached_encoder() {
         after.len()
     );
     assert!(
-        after.iter().all(|p| *p == before[before.len() - 1]),
+        after
+            .iter()
+            .all(|p| p.to_bits() == before[before.len() - 1].to_bits()),
         "a frozen encoder reads its last value: {before:?} then {after:?}"
     );
 }

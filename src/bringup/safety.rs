@@ -570,4 +570,187 @@ mod tests {
         ));
         assert!(matches!(g.arm(), Err(SafetyError::Stopped(_))));
     }
+
+    #[test]
+    fn only_can_ids_0_to_62_are_enabled_and_each_once() {
+        let (_hub, mut tool, mut spy) = hub();
+        // 63 is the broadcast device number and 64+ does not fit the 64-bit mask.
+        let mut g = ArmGuard::new(&mut tool, &[4, 62, 63, 70, 4, 0], StopFlag::new());
+        assert_eq!(g.sparks(), &[0, 4, 62]);
+        g.arm().unwrap();
+        let sent = drain(&mut spy);
+        assert_eq!(
+            sent.last().and_then(heartbeat_mask),
+            Some(1 | (1 << 4) | (1 << 62))
+        );
+        assert_eq!(g.heartbeats_sent(), 1);
+        assert_eq!(g.name(), "tool");
+    }
+
+    #[test]
+    fn a_heartbeat_exactly_at_the_stall_limit_is_still_on_time() {
+        let (hub, mut tool, _spy) = hub();
+        let clock = hub.clock().as_manual().unwrap().clone();
+        let mut g = ArmGuard::new(&mut tool, &[2], StopFlag::new());
+        g.arm().unwrap();
+        clock.advance(STALL_LIMIT);
+        g.heartbeat().unwrap();
+        assert!(g.is_armed());
+        assert_eq!(g.heartbeats_sent(), 2);
+        // Counted from the last heartbeat, not from arming.
+        clock.advance(STALL_LIMIT);
+        g.heartbeat().unwrap();
+        assert_eq!(g.heartbeats_sent(), 3);
+    }
+
+    /// What [`Full`] does next: refuse `full` sends with `ENOBUFS`, then fail with `fail`.
+    #[derive(Default)]
+    struct Ctl {
+        full: u32,
+        fail: Option<BusError>,
+    }
+
+    /// A bus whose sends the test controls through a shared [`Ctl`].
+    struct Full<'a> {
+        inner: &'a mut crate::can::MemBus,
+        ctl: Arc<std::sync::Mutex<Ctl>>,
+    }
+
+    impl Bus for Full<'_> {
+        fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
+            let mut c = self.ctl.lock().unwrap();
+            if let Some(e) = c.fail.take() {
+                return Err(e);
+            }
+            if c.full > 0 {
+                c.full -= 1;
+                return Err(BusError::QueueFull { iface: "t".into() });
+            }
+            self.inner.send(frame)
+        }
+        fn recv(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+            self.inner.recv(timeout)
+        }
+        fn now(&self) -> Duration {
+            self.inner.now()
+        }
+        fn name(&self) -> &'static str {
+            "full"
+        }
+    }
+
+    #[test]
+    fn a_full_queue_loses_one_heartbeat_but_a_dead_bus_disarms() {
+        let (hub, mut tool, _spy) = hub();
+        let clock = hub.clock().as_manual().unwrap().clone();
+        let ctl = Arc::new(std::sync::Mutex::new(Ctl::default()));
+        let mut bus = Full {
+            inner: &mut tool,
+            ctl: ctl.clone(),
+        };
+        let mut g = ArmGuard::new(&mut bus, &[2], StopFlag::new());
+        g.arm().unwrap();
+        assert_eq!(g.heartbeats_sent(), 1);
+        ctl.lock().unwrap().full = 1;
+        clock.advance(Duration::from_millis(20));
+        g.heartbeat().unwrap();
+        assert!(g.is_armed(), "ENOBUFS is not a failure");
+        assert_eq!(g.heartbeats_sent(), 1, "that heartbeat was not sent");
+        // The stall limit counts from that period, so the next one, 50 ms later, is on time.
+        clock.advance(Duration::from_millis(50));
+        g.heartbeat().unwrap();
+        assert_eq!(g.heartbeats_sent(), 2);
+        ctl.lock().unwrap().fail = Some(BusError::Gone { iface: "t".into() });
+        assert!(matches!(
+            g.heartbeat(),
+            Err(SafetyError::Bus(BusError::Gone { .. }))
+        ));
+        assert_eq!(g.state(), ArmState::Disarmed(DisarmReason::BusError));
+    }
+
+    #[test]
+    fn disarming_a_never_armed_guard_records_why_but_sends_nothing() {
+        let (_hub, mut tool, mut spy) = hub();
+        let mut g = ArmGuard::new(&mut tool, &[2], StopFlag::new());
+        g.disarm(DisarmReason::Dropped);
+        assert_eq!(g.state(), ArmState::Disarmed(DisarmReason::NotArmed));
+        g.disarm(DisarmReason::Signal);
+        assert_eq!(g.state(), ArmState::Disarmed(DisarmReason::Signal));
+        // The first reason stays.
+        g.disarm(DisarmReason::Stalled);
+        assert_eq!(g.state(), ArmState::Disarmed(DisarmReason::Signal));
+        assert_eq!(g.neutral_sent(), 0);
+        drop(g);
+        assert!(drain(&mut spy).is_empty());
+    }
+
+    #[test]
+    fn dropping_a_guard_that_was_armed_sends_neutral_once_more() {
+        let (_hub, mut tool, mut spy) = hub();
+        let mut g = ArmGuard::new(&mut tool, &[2, 4], StopFlag::new());
+        g.arm().unwrap();
+        g.disarm(DisarmReason::Requested);
+        assert_eq!(g.neutral_sent(), 1);
+        g.disarm(DisarmReason::Requested);
+        assert_eq!(g.neutral_sent(), 1, "disarming twice sends neutral once");
+        let before = drain(&mut spy).len();
+        assert_eq!(
+            before,
+            1 + 3,
+            "heartbeat, then 2 neutral setpoints and a zero heartbeat"
+        );
+        drop(g);
+        let sent = drain(&mut spy);
+        assert_eq!(sent.len(), 3, "neutral again on drop: {sent:?}");
+        assert_eq!(sent.last().and_then(heartbeat_mask), Some(0));
+    }
+
+    #[test]
+    fn the_first_roborio_sighting_is_kept() {
+        let (hub, mut tool, _spy) = hub();
+        let clock = hub.clock().as_manual().unwrap().clone();
+        let mut rio = hub.endpoint("rio");
+        let hb = Frame::extended(roborio::HEARTBEAT_ID, &[0, 0, 0, 0, 0x10, 0, 0, 0]).unwrap();
+        let mut g = ArmGuard::new(&mut tool, &[2], StopFlag::new());
+        clock.advance(Duration::from_millis(7));
+        rio.send(&hb).unwrap();
+        assert_eq!(g.recv(Duration::ZERO).unwrap(), Some(hb));
+        clock.advance(Duration::from_millis(20));
+        rio.send(&hb).unwrap();
+        assert_eq!(g.recv(Duration::ZERO).unwrap(), Some(hb));
+        assert_eq!(g.roborio_seen(), Some(Duration::from_millis(7)));
+        assert_eq!(g.state(), ArmState::Disarmed(DisarmReason::Roborio));
+    }
+
+    #[test]
+    fn every_disarm_reason_reads_as_a_person_would_say_it() {
+        let all = [
+            (DisarmReason::NotArmed, "not armed"),
+            (DisarmReason::Requested, "disarmed"),
+            (DisarmReason::EStop, "emergency stop"),
+            (DisarmReason::Signal, "interrupted (Ctrl-C / SIGTERM)"),
+            (DisarmReason::Stalled, "control loop stalled (> 60 ms)"),
+            (DisarmReason::Roborio, "a roboRIO heartbeat is on the bus"),
+            (DisarmReason::InputLost, "input lost"),
+            (DisarmReason::BusError, "bus error"),
+            (DisarmReason::Dropped, "stopped"),
+        ];
+        for (r, text) in all {
+            assert_eq!(r.to_string(), text);
+        }
+        assert!(ArmState::Armed.is_armed());
+        assert!(!ArmState::Disarmed(DisarmReason::Requested).is_armed());
+    }
+
+    #[test]
+    fn a_stop_flag_is_shared_by_its_clones() {
+        let a = StopFlag::new();
+        let b = a.clone();
+        assert!(!b.is_set());
+        a.set();
+        assert!(b.is_set());
+        let (_hub, mut tool, _spy) = hub();
+        let g = ArmGuard::new(&mut tool, &[2], b);
+        assert!(g.stop_flag().is_set());
+    }
 }

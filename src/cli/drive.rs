@@ -439,7 +439,7 @@ impl crate::bringup::drive::OperatorSource for ChannelSource {
 /// What the screen forwards for the gamepad each frame: its button commands, then its sticks
 /// while it is connected — or, once, input lost when it is gone (which disarms).
 fn pad_ops(
-    st: crate::tui::gamepad::PadState,
+    st: &crate::tui::gamepad::PadState,
     lost: &mut bool,
 ) -> (Vec<Operator>, Option<crate::swerve::DriverInput>) {
     let mut ops = st.pending.clone();
@@ -508,7 +508,7 @@ fn ui_loop(
         let sticks = match gamepad {
             None => Some(kb.sticks(now)),
             Some(g) => {
-                let (ops, sticks) = pad_ops(g.take(), &mut pad_lost);
+                let (ops, sticks) = pad_ops(&g.take(), &mut pad_lost);
                 for op in ops {
                     let _ = tx.send(op);
                 }
@@ -600,7 +600,7 @@ mod tests {
                 s.pending.clear();
                 out
             };
-            let (mut ops, sticks) = pad_ops(st, &mut lost);
+            let (mut ops, sticks) = pad_ops(&st, &mut lost);
             ops.extend(sticks.map(Operator::Sticks));
             ops
         };

@@ -119,7 +119,7 @@ mod tests {
         while bus.now() < Duration::from_millis(400) {
             let _ = bus.recv(Duration::from_millis(5)).unwrap();
             let now = bus.now();
-            if now - last >= Duration::from_millis(200) {
+            if now.saturating_sub(last) >= Duration::from_millis(200) {
                 jumps.push(last);
             }
             last = now;

@@ -353,3 +353,85 @@ fn parameter_reads_pick_the_right_half() {
     );
     assert_eq!(reply.parameter_value(Parameter::CanId), None);
 }
+
+/// The setpoint encoder's limits, at their edges (REV-Specs SETPOINT: duty cycle −1…1, the
+/// arbitrary feedforward ±32, PID slot 0–3): what is allowed is encoded exactly, one step past
+/// is refused.
+#[test]
+fn setpoint_limits_hold_at_their_edges() {
+    for v in [-1.0f32, 1.0] {
+        let f = SparkMessage::setpoint(SetpointKind::DutyCycle, v)
+            .encode(8)
+            .unwrap();
+        assert_eq!(&f.data()[..4], &v.to_le_bytes());
+    }
+    for v in [1.000_001f32, -1.000_001, f32::INFINITY, f32::NEG_INFINITY] {
+        assert!(
+            SparkMessage::setpoint(SetpointKind::DutyCycle, v)
+                .encode(8)
+                .is_err(),
+            "{v}"
+        );
+    }
+    // Velocity and position setpoints have no such bound (rpm, rotations), only finiteness.
+    assert!(
+        SparkMessage::setpoint(SetpointKind::Velocity, 5000.0)
+            .encode(8)
+            .is_ok()
+    );
+    assert!(
+        SparkMessage::setpoint(SetpointKind::Position, f32::INFINITY)
+            .encode(8)
+            .is_err()
+    );
+    let mut s = Setpoint::new(SetpointKind::Velocity, 1.0);
+    for ff in [MAX_ARBITRARY_FEEDFORWARD, -MAX_ARBITRARY_FEEDFORWARD] {
+        s.arbitrary_feedforward = ff;
+        let back = decode(&SparkMessage::Setpoint(s).encode(8).unwrap()).unwrap();
+        let SparkMessage::Setpoint(got) = back.message else {
+            panic!("{back:?}")
+        };
+        assert!((got.arbitrary_feedforward - ff).abs() < 1e-3, "{got:?}");
+    }
+    for ff in [
+        MAX_ARBITRARY_FEEDFORWARD + 0.01,
+        -MAX_ARBITRARY_FEEDFORWARD - 0.01,
+        f64::NAN,
+    ] {
+        s.arbitrary_feedforward = ff;
+        assert!(SparkMessage::Setpoint(s).encode(8).is_err(), "{ff}");
+    }
+    s.arbitrary_feedforward = 1.5;
+    s.pid_slot = 3;
+    s.feedforward_units = FeedforwardUnits::DutyCycle;
+    let back = decode(&SparkMessage::Setpoint(s).encode(8).unwrap()).unwrap();
+    assert_eq!(back.device, 8);
+    let SparkMessage::Setpoint(got) = back.message else {
+        panic!("{back:?}")
+    };
+    assert_eq!(
+        (got.kind, got.value, got.pid_slot, got.feedforward_units),
+        (s.kind, s.value, 3, FeedforwardUnits::DutyCycle),
+        "every field round-trips"
+    );
+    assert!((got.arbitrary_feedforward - 1.5).abs() < 1e-3, "{got:?}");
+}
+
+/// `SECONDARY_HEARTBEAT`: bit n enables the SPARK with CAN ID n (REV-Specs), IDs above 63 do
+/// not exist and are left out; an empty list enables nothing.
+#[test]
+fn the_heartbeat_mask_has_one_bit_per_listed_can_id() {
+    let mask = |ids: &[u8]| match SparkMessage::secondary_heartbeat_for(ids) {
+        SparkMessage::SecondaryHeartbeat { enabled_sparks } => enabled_sparks,
+        m => panic!("{m:?}"),
+    };
+    assert_eq!(mask(&[]), 0);
+    assert_eq!(mask(&[0]), 1);
+    assert_eq!(mask(&[63]), 1 << 63);
+    assert_eq!(mask(&[3, 3, 5]), (1 << 3) | (1 << 5));
+    assert_eq!(mask(&[2, 64, 200]), 1 << 2);
+    assert_eq!(
+        enc(SparkMessage::secondary_heartbeat_for(&[1, 8, 62]), 0),
+        "02052C80#0201000000000040"
+    );
+}
