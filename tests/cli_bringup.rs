@@ -614,3 +614,30 @@ fn check_tells_robot_problems_from_a_run_that_could_not_finish() {
             .stderr(predicate::str::contains(says));
     }
 }
+
+/// `offsets` with an encoder that never answers could not measure that corner: exit 2, naming
+/// it, and nothing written even with --write.
+#[test]
+fn offsets_with_a_silent_encoder_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("missing.toml");
+    std::fs::write(
+        &sc,
+        "[[fault]]\nkind = \"missing\"\ndevice = \"encoder:front_left\"\n",
+    )
+    .unwrap();
+    let path = dir.path().join("robot.toml");
+    std::fs::copy(root().join("profiles/a05annex-mk4-2022.toml"), &path).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    swerve()
+        .args(["offsets", "--sim", "--write", "--profile"])
+        .arg(&path)
+        .arg("--scenario")
+        .arg(&sc)
+        .assert()
+        .code(2)
+        .stdout(predicate::str::contains("error: front_left"))
+        .stdout(predicate::str::contains("nothing written"));
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert!(!dir.path().join("robot.toml.bak").exists());
+}

@@ -753,4 +753,39 @@ mod tests {
         let g = ArmGuard::new(&mut tool, &[2], b);
         assert!(g.stop_flag().is_set());
     }
+
+    #[test]
+    fn a_guard_debugs_as_its_bus_sparks_and_state() {
+        let (_hub, mut tool, _spy) = hub();
+        let g = ArmGuard::new(&mut tool, &[4, 2], StopFlag::new());
+        let d = format!("{g:?}");
+        assert!(d.starts_with("ArmGuard {"), "{d}");
+        assert!(d.contains("bus: \"tool\""), "{d}");
+        assert!(d.contains("sparks: [2, 4]"), "{d}");
+        assert!(d.contains("Disarmed(NotArmed)"), "{d}");
+    }
+
+    /// The process's flag really is connected to the signals (ctrlc's `termination` feature:
+    /// SIGINT, SIGTERM, SIGHUP): this test sends itself SIGHUP, which would otherwise end the
+    /// test process. No other unit test installs the flag.
+    #[test]
+    fn install_connects_the_termination_signals_to_the_process_flag() {
+        let flag = StopFlag::install().unwrap();
+        let again = StopFlag::install().unwrap();
+        assert!(Arc::ptr_eq(&flag.0, &again.0), "one flag per process");
+        let sent = std::process::Command::new("kill")
+            .args(["-HUP", &std::process::id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let deadline = std::time::Instant::now() + Duration::from_secs(30);
+        while !flag.is_set() {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "SIGHUP never set the flag"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert!(again.is_set());
+    }
 }
