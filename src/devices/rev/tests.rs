@@ -385,7 +385,12 @@ fn setpoint_limits_hold_at_their_edges() {
             .is_err()
     );
     let mut s = Setpoint::new(SetpointKind::Velocity, 1.0);
-    for ff in [MAX_ARBITRARY_FEEDFORWARD, -MAX_ARBITRARY_FEEDFORWARD] {
+    // The limit itself, and a hair above it (1e-9: rounding in the caller's arithmetic).
+    for ff in [
+        MAX_ARBITRARY_FEEDFORWARD,
+        -MAX_ARBITRARY_FEEDFORWARD,
+        MAX_ARBITRARY_FEEDFORWARD + 1e-9,
+    ] {
         s.arbitrary_feedforward = ff;
         let back = decode(&SparkMessage::Setpoint(s).encode(8).unwrap()).unwrap();
         let SparkMessage::Setpoint(got) = back.message else {
