@@ -106,3 +106,31 @@ pub fn driver_speeds(
 pub fn field_to_robot_direction(field_direction: Rotation2d, heading: Rotation2d) -> Rotation2d {
     field_direction - heading
 }
+
+#[cfg(test)]
+#[allow(clippy::float_cmp)] // 0 and 1 are exact here
+mod tests {
+    use super::*;
+
+    /// A stick reading that is not a number (a broken driver, a garbled script) is a centred
+    /// stick, never full speed: `f64::min` would turn NaN into 1.
+    #[test]
+    fn a_non_finite_stick_is_centred() {
+        let s = StickShaping::default();
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert_eq!(s.shape_magnitude(bad), 0.0, "{bad}");
+            assert_eq!(s.shape_axis(bad), 0.0, "{bad}");
+            assert_eq!(s.shape_translation(bad, 0.3).0, 0.0, "{bad}");
+        }
+        // At the deadband's edge exactly: still stopped; just past it: moving, but slowly.
+        assert_eq!(s.shape_magnitude(s.deadband), 0.0);
+        let just = s.shape_magnitude(s.deadband + 1e-6);
+        assert!(just > 0.0 && just < 1e-9, "{just}");
+        assert_eq!(s.shape_magnitude(1.0), 1.0);
+        assert_eq!(
+            s.shape_magnitude(7.0),
+            1.0,
+            "beyond full stick is full stick"
+        );
+    }
+}
