@@ -127,6 +127,19 @@ mod tests {
         let just = s.shape_magnitude(s.deadband + 1e-6);
         assert!(just > 0.0 && just < 1e-9, "{just}");
         assert_eq!(s.shape_magnitude(1.0), 1.0);
+        let half = s.shape_magnitude(0.55);
+        assert!(
+            (half - 0.25).abs() < 1e-12,
+            "halfway past the deadband, squared: {half}"
+        );
+        // A deadband of the whole stick (no span left): every reading up to full stick is
+        // stopped, and an out-of-range one is full stick, never NaN.
+        let all = StickShaping {
+            deadband: 1.0,
+            exponent: 2.0,
+        };
+        assert_eq!(all.shape_magnitude(1.0), 0.0);
+        assert_eq!(all.shape_magnitude(2.0), 1.0, "out of range: full, not NaN");
         assert_eq!(
             s.shape_magnitude(7.0),
             1.0,
