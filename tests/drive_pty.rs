@@ -314,15 +314,12 @@ fn focus_loss_while_driving_disarms_and_exits_1() {
     pty.arm();
     pty.drive_forward(0.1);
     pty.send(b"\x1b[O");
+    // Only the focus loss disarms (key-repeat silence stops the robot but stays armed), and
+    // nothing is typed meanwhile, so the loop's latest message stays the focus loss's.
     pty.wait(
-        "disarmed for input lost",
-        |s| status(s).contains("DISARMED: input lost"),
-        |p| p.send(b"w"),
-    );
-    assert!(
-        pty.screen().contains("the terminal lost focus"),
-        "{}",
-        pty.screen()
+        "disarmed because the terminal lost focus",
+        |s| status(s).contains("DISARMED: input lost") && s.contains("the terminal lost focus"),
+        |_| {},
     );
     pty.send(b"\x1b");
     let out = pty.finish();
