@@ -576,6 +576,8 @@ impl SimRobot {
                     }
                 }
             }
+            // Faults of the tool's end of the bus: applied there (`sim::link`), not here.
+            FaultKind::AdapterUnplugged { .. } | FaultKind::LaptopFreeze { .. } => {}
         }
         Ok(())
     }
