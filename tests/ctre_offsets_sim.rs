@@ -47,7 +47,24 @@ fn ctre_sim(test: &str) -> bool {
     }
 }
 
-/// A scratch directory with the seed robot's profile and the scenario in it.
+/// What `swerve configure --persist` leaves in the SPARKs of the seed robot, as far as `probe`'s
+/// drift check reads it (the closed-loop sensor, the spin P 0): these tests are about the
+/// CANcoders, so the SPARKs must not be the factory-fresh ones `probe` calls drift.
+const CONFIGURED_SPARKS: &str = r#"
+[[fault]]
+kind = "persisted_params"
+corners = ["front_left", "front_right", "back_left", "back_right"]
+params = { closed_loop_control_sensor = "main_encoder" }
+
+[[fault]]
+kind = "persisted_params"
+corners = ["front_left", "front_right", "back_left", "back_right"]
+role = "spin"
+params = { p_0 = 0.25 }
+"#;
+
+/// A scratch directory with the seed robot's profile and the scenario in it (its SPARKs
+/// configured, [`CONFIGURED_SPARKS`]).
 fn robot() -> (tempfile::TempDir, PathBuf, PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let profile = dir.path().join("robot.toml");
@@ -63,6 +80,7 @@ fn robot() -> (tempfile::TempDir, PathBuf, PathBuf) {
     for (corner, offset) in TRUE {
         writeln!(text, "{corner} = {offset}").unwrap();
     }
+    text.push_str(CONFIGURED_SPARKS);
     std::fs::write(&scenario, text).unwrap();
     (dir, profile, scenario)
 }
