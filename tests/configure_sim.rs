@@ -17,6 +17,7 @@ use swerve_bringup::bringup::probe::{self, ProbeOptions};
 use swerve_bringup::bringup::rig::Rig;
 use swerve_bringup::bringup::safety::{ArmGuard, StopFlag};
 use swerve_bringup::bringup::step::{self, StepOptions, StepReport};
+use swerve_bringup::bringup::align::{self, AlignOptions, AlignReport};
 use swerve_bringup::bringup::{Quiet, check};
 use swerve_bringup::cli::common::sim_spec;
 use swerve_bringup::profile::{self, Profile};
@@ -344,6 +345,38 @@ fn step_on_a_robot_left_configured_by_robot_code_is_the_clean_robots_step() {
     assert!(drifted.configuration.written > clean.configuration.written);
     // Not configured, the drifted robot fails (no gain, degrees for rotations, inverted).
     assert!(!step_on(&p, "persisted_params", true).ok());
+}
+
+fn align_on(p: &Profile, scenario: &str, no_configure: bool) -> (AlignReport, sim::Truth) {
+    let mut s = robot(p, scenario);
+    let opts = AlignOptions {
+        arm: true,
+        no_configure,
+        ..AlignOptions::default()
+    };
+    let r = with_rig(p, &mut s, |rig| align::align(rig, &opts, &mut Quiet)).unwrap();
+    (r, s.sim.truth())
+}
+
+#[test]
+fn align_configures_first_so_a_drifted_robot_aligns_as_the_clean_one() {
+    let p = seed_profile();
+    let (clean, _) = align_on(&p, "healthy", false);
+    let (drifted, truth) = align_on(&p, "persisted_params", false);
+    assert!(drifted.ok(), "{drifted:#?}");
+    assert!(drifted.configuration.applied);
+    assert!(drifted.configuration.written > clean.configuration.written);
+    assert_eq!(drifted.corners, clean.corners);
+    assert_eq!(truth.modules.len(), 4);
+    for m in &truth.modules {
+        assert!(m.angle_rad.to_degrees().abs() < 2.0, "{m:?}");
+    }
+    // --no-configure on the drifted robot: P 0 = 0, so no wheel is brought to 0 (the
+    // scenario's modules power up away from it) and the report says it did not configure.
+    let (wild, _) = align_on(&p, "persisted_params", true);
+    assert!(!wild.configuration.applied);
+    assert_eq!(wild.configuration.written, 0);
+    assert!(!wild.ok(), "{wild:#?}");
 }
 
 fn check_on(p: &Profile, scenario: &str) -> check::CheckReport {
