@@ -9,6 +9,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use swerve_bringup::bringup::align::{self, AlignOptions, AlignReport};
 use swerve_bringup::bringup::configure::{
     self, ConfigureOptions, ConfigureReport, ParamStatus, SettingValue,
 };
@@ -17,7 +18,6 @@ use swerve_bringup::bringup::probe::{self, ProbeOptions};
 use swerve_bringup::bringup::rig::Rig;
 use swerve_bringup::bringup::safety::{ArmGuard, StopFlag};
 use swerve_bringup::bringup::step::{self, StepOptions, StepReport};
-use swerve_bringup::bringup::align::{self, AlignOptions, AlignReport};
 use swerve_bringup::bringup::{Quiet, check};
 use swerve_bringup::cli::common::sim_spec;
 use swerve_bringup::profile::{self, Profile};
