@@ -5,7 +5,11 @@
 //!    kinematics, desaturation, driver input shaping, field-relative, odometry.
 //! 2. [`can`] — FRC 29-bit ID codec, the [`can::Bus`] trait, `SocketCAN` and in-memory buses,
 //!    candump logs. Only this layer touches `socketcan`.
-//! 3. [`devices`] — one module per vendor protocol: typed frames in, typed frames out.
+//!
+//!    Beside it, [`serial`] — serial ports (raw 8N1, reads with deadlines), pseudo-terminals and
+//!    USB serial discovery: the transport of gyros on USB (the navX). Neither knows the other.
+//! 3. [`devices`] — one module per vendor protocol: typed frames (or serial packets) in, typed
+//!    frames out; vendor runtimes (CTRE's Phoenix 6) are loaded here.
 //! 4. [`profile`] — the robot profile: TOML schema, validation, comment-preserving atomic edits.
 //! 5. [`sim`] — a simulated robot that answers on any [`can::Bus`] as the devices would.
 //! 6. [`bringup`] — the procedures (probe, offsets, step, drive loop, checks) returning reports.
@@ -19,6 +23,7 @@ pub mod can;
 pub mod cli;
 pub mod devices;
 pub mod profile;
+pub mod serial;
 pub mod sim;
 pub mod swerve;
 pub mod tui;

@@ -4,7 +4,10 @@
 //! * [`roborio`] — the roboRIO universal heartbeat (decoded, never sent) and FRC broadcasts.
 //! * [`redux`] — Redux Canandmag and Canandgyro.
 //! * [`ctre`] — CTRE devices, identified but not decoded.
-//! * [`ctre_phoenix`] — CTRE CANcoders through a backend (Phoenix 6 runtime, or the simulator).
+//! * [`ctre_phoenix`] — CTRE CANcoders and the Pigeon 2 through a backend (Phoenix 6 runtime,
+//!   or the simulator).
+//! * [`navx`] — the Kauai Labs navX's USB serial protocol (over [`crate::serial`]), and a driver
+//!   that keeps its heading, rate and status.
 //!
 //! [`identify`] names the device a frame came from; [`describe`] adds the frame name and every
 //! decoded signal with its unit, for `swerve dump`.
@@ -12,6 +15,7 @@
 pub mod ctre;
 pub mod ctre_phoenix;
 pub mod error;
+pub mod navx;
 pub mod redux;
 pub mod rev;
 pub mod roborio;
