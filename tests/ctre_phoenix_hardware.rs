@@ -44,6 +44,7 @@ fn assert_not_responding(e: &CtreError, id: u8) {
             id: got,
             bus,
             detail,
+            ..
         } => {
             assert_eq!(*got, id);
             assert_eq!(bus, NO_SUCH_BUS);

@@ -993,6 +993,7 @@ impl SimRobot {
             .iter_mut()
             .find(|m| m.encoder_spec == EncoderSpec::Cancoder { id } && !m.encoder.faults.missing)
             .ok_or_else(|| CtreError::NotResponding {
+                device: crate::devices::ctre_phoenix::CANCODER,
                 id,
                 bus: "sim".into(),
                 detail: "no simulated CANcoder with this ID".into(),
@@ -1005,6 +1006,7 @@ impl SimRobot {
         let m = self.cancoder_module(id)?;
         if m.encoder_silent_after.is_some_and(|t| now >= t) {
             return Err(CtreError::NotResponding {
+                device: crate::devices::ctre_phoenix::CANCODER,
                 id,
                 bus: "sim".into(),
                 detail: "CANcoder went silent".into(),

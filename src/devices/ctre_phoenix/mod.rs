@@ -1,4 +1,5 @@
-//! CTRE CANcoders (absolute encoders) through an abstract backend.
+//! CTRE CANcoders (absolute encoders) and the Pigeon 2 (IMU, [`pigeon2`]) through abstract
+//! backends.
 //!
 //! CTRE publishes no frame spec for Phoenix 6 devices (PROTOCOLS.md §3.1), so a CANcoder is read
 //! through a *backend* rather than decoded from raw CAN:
@@ -18,9 +19,14 @@
 
 pub mod model;
 pub mod phoenix;
+pub mod pigeon2;
 
 use std::fmt;
 use std::time::Duration;
+
+/// The device names in messages.
+pub const CANCODER: &str = "CANcoder";
+pub const PIGEON2: &str = "Pigeon 2";
 
 /// The largest CANcoder (and any CTRE device) ID: CAN device numbers are 0..=62 (63 is broadcast).
 pub const MAX_DEVICE_ID: u8 = 62;
@@ -244,19 +250,26 @@ pub enum CtreError {
     #[error("{0}")]
     RuntimeUnavailable(String),
     /// The device ID is not a CTRE CAN ID (0..=62).
-    #[error("CANcoder ID {0} is out of range (CTRE device IDs are 0..=62)")]
+    #[error("CTRE device ID {0} is out of range (CTRE device IDs are 0..=62)")]
     InvalidId(u8),
-    /// No CANcoder with this ID answered in time.
+    /// No device with this ID answered in time.
     #[error(
-        "CANcoder {id} on {bus}: no response ({detail}); check its CAN ID in Tuner X, wiring, power and termination"
+        "{device} {id} on {bus}: no response ({detail}); check its CAN ID in Tuner X, wiring, power and termination"
     )]
-    NotResponding { id: u8, bus: String, detail: String },
+    NotResponding {
+        /// [`CANCODER`] or [`PIGEON2`].
+        device: &'static str,
+        id: u8,
+        bus: String,
+        detail: String,
+    },
     /// A configuration value is out of CTRE's accepted range; nothing was written.
     #[error("invalid CANcoder configuration: {0}")]
     InvalidConfig(String),
     /// The Phoenix runtime returned an error status.
-    #[error("CANcoder {id} on {bus}: Phoenix 6 error {code} ({name}) while {action}")]
+    #[error("{device} {id} on {bus}: Phoenix 6 error {code} ({name}) while {action}")]
     Phoenix {
+        device: &'static str,
         id: u8,
         bus: String,
         code: i32,

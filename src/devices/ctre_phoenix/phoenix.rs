@@ -46,6 +46,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Duration;
 
+use super::pigeon2::{
+    FAULTS, MountPose, Pigeon2Backend, Pigeon2Faults, Pigeon2Reading, Pigeon2SimInputs,
+};
 use super::{
     CancoderBackend, CancoderReading, CancoderSimInputs, CtreError, FirmwareVersion, MagnetConfig,
     MagnetHealth, SensorDirection, check_id, model,
@@ -292,6 +295,11 @@ mod spn {
     pub const VELOCITY: u32 = 1952;
     pub const ABSOLUTE_POSITION: u32 = 1954;
     pub const MAGNET_HEALTH: u32 = 1959;
+    pub const PIGEON2_YAW: u32 = 949;
+    pub const PIGEON2_ANGULAR_VELOCITY_Z_WORLD: u32 = 969;
+    pub const PIGEON2_MOUNT_POSE_YAW: i32 = 934;
+    pub const PIGEON2_MOUNT_POSE_PITCH: i32 = 935;
+    pub const PIGEON2_MOUNT_POSE_ROLL: i32 = 936;
 }
 
 /// How often a configuration read or write is tried before its error is reported. CTRE's own
@@ -299,8 +307,39 @@ mod spn {
 /// on a busy bus).
 const CONFIG_ATTEMPTS: usize = 3;
 
-/// CTRE's simulation device type for a Phoenix 6 CANcoder (`phoenix6.sim.DeviceType`).
-const SIM_DEVICE_TYPE_CANCODER: c_int = 5;
+/// A Phoenix 6 device model this backend addresses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Model {
+    Cancoder,
+    Pigeon2,
+}
+
+impl Model {
+    /// The model string of `c_ctre_phoenix6_encode_device` (CTRE's Python: `"cancoder"`,
+    /// `"pigeon 2"`, `hardware/core/core_*.py`).
+    fn model(self) -> &'static CStr {
+        match self {
+            Self::Cancoder => c"cancoder",
+            Self::Pigeon2 => c"pigeon 2",
+        }
+    }
+
+    /// CTRE's simulation device type (`phoenix6.sim.DeviceType` in phoenix6 26.3.0:
+    /// `P6_CANcoderType = 5`, `P6_Pigeon2Type = 6`).
+    fn sim_type(self) -> c_int {
+        match self {
+            Self::Cancoder => 5,
+            Self::Pigeon2 => 6,
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Self::Cancoder => super::CANCODER,
+            Self::Pigeon2 => super::PIGEON2,
+        }
+    }
+}
 
 /// The loaded runtime: the entry points, valid for the rest of the process (the library is never
 /// unloaded: CTRE's background threads run inside it).
@@ -511,8 +550,8 @@ pub struct PhoenixBackend {
     rt: &'static Runtime,
     bus: CString,
     name: String,
-    hashes: HashMap<u8, u32>,
-    sim_created: Vec<u8>,
+    hashes: HashMap<(Model, u8), u32>,
+    sim_created: Vec<(Model, u8)>,
     timeouts: Timeouts,
 }
 
@@ -586,6 +625,10 @@ impl PhoenixBackend {
     }
 
     fn phoenix_error(&self, id: u8, code: c_int, action: &str) -> CtreError {
+        self.phoenix_error_of(Model::Cancoder, id, code, action)
+    }
+
+    fn phoenix_error_of(&self, model: Model, id: u8, code: c_int, action: &str) -> CtreError {
         if is_no_response(code) {
             let mut detail = format!(
                 "Phoenix 6 status {code} {} while {action}",
@@ -597,12 +640,14 @@ impl PhoenixBackend {
                 detail += "` (see `ip -br link`)";
             }
             CtreError::NotResponding {
+                device: model.label(),
                 id,
                 bus: self.bus_label(),
                 detail,
             }
         } else {
             CtreError::Phoenix {
+                device: model.label(),
                 id,
                 bus: self.bus_label(),
                 code,
@@ -625,17 +670,27 @@ impl PhoenixBackend {
 
     /// The device hash for CANcoder `id` (and, in simulation, the simulated device itself).
     fn device(&mut self, id: u8) -> Result<u32, CtreError> {
+        self.device_of(Model::Cancoder, id)
+    }
+
+    /// The device hash for `model` `id` (and, in simulation, the simulated device itself).
+    fn device_of(&mut self, model: Model, id: u8) -> Result<u32, CtreError> {
         check_id(id)?;
-        if let Some(&h) = self.hashes.get(&id) {
+        if let Some(&h) = self.hashes.get(&(model, id)) {
             return Ok(h);
         }
-        if self.rt.target == Target::Simulation && !self.sim_created.contains(&id) {
-            // SAFETY: two plain integers; creates (or reuses) CTRE's simulated CANcoder `id`.
-            let code = unsafe { (self.rt.sim_create)(SIM_DEVICE_TYPE_CANCODER, c_int::from(id)) };
+        if self.rt.target == Target::Simulation && !self.sim_created.contains(&(model, id)) {
+            // SAFETY: two plain integers; creates (or reuses) CTRE's simulated device `id`.
+            let code = unsafe { (self.rt.sim_create)(model.sim_type(), c_int::from(id)) };
             if code < 0 {
-                return Err(self.phoenix_error(id, code, "creating the simulated CANcoder"));
+                return Err(self.phoenix_error_of(
+                    model,
+                    id,
+                    code,
+                    "creating the simulated device",
+                ));
             }
-            self.sim_created.push(id);
+            self.sim_created.push((model, id));
         }
         let mut hash = 0u32;
         // SAFETY: the strings are NUL-terminated and outlive the call; `hash` is a valid out
@@ -643,15 +698,20 @@ impl PhoenixBackend {
         let code = unsafe {
             (self.rt.encode_device)(
                 c_int::from(id),
-                c"cancoder".as_ptr(),
+                model.model().as_ptr(),
                 self.bus.as_ptr(),
                 &raw mut hash,
             )
         };
         if code < 0 || hash == 0 {
-            return Err(self.phoenix_error(id, code.min(-10044), "addressing the CANcoder"));
+            return Err(self.phoenix_error_of(
+                model,
+                id,
+                code.min(-10044),
+                "addressing the device",
+            ));
         }
-        self.hashes.insert(id, hash);
+        self.hashes.insert((model, id), hash);
         Ok(hash)
     }
 
@@ -663,7 +723,20 @@ impl PhoenixBackend {
         timeout: Duration,
         action: &str,
     ) -> Result<[SignalReturn; N], CtreError> {
-        let hash = self.device(id)?;
+        self.signals_of(Model::Cancoder, id, spns, Some(timeout), action)
+    }
+
+    /// Fetches `spns` of `model` `id`: waiting up to `timeout` for fresh values of all of them,
+    /// or (`None`) the latest values without waiting (CTRE's `refresh()`).
+    fn signals_of<const N: usize>(
+        &mut self,
+        model: Model,
+        id: u8,
+        spns: [u32; N],
+        timeout: Option<Duration>,
+        action: &str,
+    ) -> Result<[SignalReturn; N], CtreError> {
+        let hash = self.device_of(model, id)?;
         let requests = spns.map(|spn| SignalRequest {
             device_hash: hash,
             spn,
@@ -678,22 +751,26 @@ impl PhoenixBackend {
                 requests.as_ptr(),
                 returns.as_mut_ptr(),
                 self.bus.as_ptr(),
-                true,
-                timeout.as_secs_f64(),
+                timeout.is_some(),
+                timeout.map_or(0.0, |t| t.as_secs_f64()),
             )
         };
         if let Some(bad) = returns.iter().map(|r| r.error).find(|&e| e != 0) {
-            return Err(self.phoenix_error(id, bad, action));
+            return Err(self.phoenix_error_of(model, id, bad, action));
         }
         if code != 0 {
-            return Err(self.phoenix_error(id, code, action));
+            return Err(self.phoenix_error_of(model, id, code, action));
         }
         Ok(returns)
     }
 
     /// Reads the device's whole configuration as CTRE's text form.
     fn config_text(&mut self, id: u8) -> Result<String, CtreError> {
-        let hash = self.device(id)?;
+        self.config_text_of(Model::Cancoder, id)
+    }
+
+    fn config_text_of(&mut self, model: Model, id: u8) -> Result<String, CtreError> {
+        let hash = self.device_of(model, id)?;
         let mut code = 0;
         for _ in 0..CONFIG_ATTEMPTS {
             let mut out: *mut c_char = std::ptr::null_mut();
@@ -712,11 +789,12 @@ impl PhoenixBackend {
             };
             let text = self.rt.take_string(out);
             if code == 0 {
-                return text
-                    .ok_or_else(|| self.phoenix_error(id, -128, "reading the configuration"));
+                return text.ok_or_else(|| {
+                    self.phoenix_error_of(model, id, -128, "reading the configuration")
+                });
             }
         }
-        Err(self.phoenix_error(id, code, "reading the configuration"))
+        Err(self.phoenix_error_of(model, id, code, "reading the configuration"))
     }
 
     fn deserialize_double(&self, id: u8, text: &str, spn: i32) -> Result<f64, CtreError> {
@@ -786,26 +864,47 @@ impl PhoenixBackend {
     }
 
     fn set_sim_input(&mut self, id: u8, input: &CStr, value: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::Cancoder, id, input, value)?;
+        self.settle(id)
+    }
+
+    fn set_sim_input_of(
+        &mut self,
+        model: Model,
+        id: u8,
+        input: &CStr,
+        value: f64,
+    ) -> Result<(), CtreError> {
         if self.rt.target != Target::Simulation {
             return Err(CtreError::Unsupported(format!(
-                "{}: simulation inputs exist only on CTRE's simulated CANcoders",
+                "{}: simulation inputs exist only on CTRE's simulated devices",
                 self.name
             )));
         }
-        self.device(id)?;
+        self.device_of(model, id)?;
         // SAFETY: plain integers and a NUL-terminated input name that outlives the call.
         let code = unsafe {
-            (self.rt.sim_set_input)(
-                SIM_DEVICE_TYPE_CANCODER,
-                c_int::from(id),
-                input.as_ptr(),
-                value,
-            )
+            (self.rt.sim_set_input)(model.sim_type(), c_int::from(id), input.as_ptr(), value)
         };
         if code != 0 {
-            return Err(self.phoenix_error(id, code, "setting a simulation input"));
+            return Err(self.phoenix_error_of(model, id, code, "setting a simulation input"));
         }
-        self.settle(id)
+        Ok(())
+    }
+
+    /// Waits for two fresh yaw samples of Pigeon 2 `id` (one may already have been in flight
+    /// when an input changed).
+    fn settle_pigeon2(&mut self, id: u8) -> Result<(), CtreError> {
+        for _ in 0..2 {
+            self.signals_of(
+                Model::Pigeon2,
+                id,
+                [spn::PIGEON2_YAW],
+                Some(self.timeouts.signal),
+                "reading the yaw",
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -857,6 +956,7 @@ impl CancoderBackend for PhoenixBackend {
         let disc = self.deserialize_double(id, &text, spn::DISCONTINUITY_POINT)?;
         let sensor_direction =
             SensorDirection::from_ctre(i64::from(direction)).ok_or_else(|| CtreError::Phoenix {
+                device: super::CANCODER,
                 id,
                 bus: self.bus_label(),
                 code: direction,
@@ -937,6 +1037,153 @@ impl CancoderSimInputs for PhoenixBackend {
 
     fn set_magnet_health(&mut self, id: u8, health: MagnetHealth) -> Result<(), CtreError> {
         self.set_sim_input(id, c"MagnetHealth", health.to_ctre() as f64)
+    }
+}
+
+impl Pigeon2Backend for PhoenixBackend {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn now(&self) -> Duration {
+        self.rt.now()
+    }
+
+    fn read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError> {
+        let [yaw, rate] = self.signals_of(
+            Model::Pigeon2,
+            id,
+            [spn::PIGEON2_YAW, spn::PIGEON2_ANGULAR_VELOCITY_Z_WORLD],
+            None,
+            "reading the yaw",
+        )?;
+        Ok(Pigeon2Reading {
+            yaw_deg: yaw.value,
+            yaw_rate_dps: rate.value,
+            timestamp: Duration::from_secs_f64(yaw.sw_timestamp_s.max(0.0)),
+        })
+    }
+
+    fn mount_pose(&mut self, id: u8) -> Result<MountPose, CtreError> {
+        let text = self.config_text_of(Model::Pigeon2, id)?;
+        let get = |this: &Self, spn| {
+            this.deserialize_double(id, &text, spn).map_err(|_| {
+                this.phoenix_error_of(Model::Pigeon2, id, -128, "decoding the mount pose")
+            })
+        };
+        Ok(MountPose {
+            yaw_deg: get(self, spn::PIGEON2_MOUNT_POSE_YAW)?,
+            pitch_deg: get(self, spn::PIGEON2_MOUNT_POSE_PITCH)?,
+            roll_deg: get(self, spn::PIGEON2_MOUNT_POSE_ROLL)?,
+        })
+    }
+
+    fn set_mount_pose(&mut self, id: u8, pose: MountPose) -> Result<(), CtreError> {
+        for v in [pose.yaw_deg, pose.pitch_deg, pose.roll_deg] {
+            if !(v.is_finite() && (-360.0..=360.0).contains(&v)) {
+                return Err(CtreError::InvalidConfig(format!(
+                    "Pigeon 2 mount pose {v}° is outside CTRE's range [-360, 360]"
+                )));
+            }
+        }
+        let hash = self.device_of(Model::Pigeon2, id)?;
+        // CTRE's config text, one `spn,f_value` line per config (as for the CANcoder).
+        let text = format!(
+            "{},f_{}\n{},f_{}\n{},f_{}\n",
+            spn::PIGEON2_MOUNT_POSE_YAW,
+            pose.yaw_deg + 0.0,
+            spn::PIGEON2_MOUNT_POSE_PITCH,
+            pose.pitch_deg + 0.0,
+            spn::PIGEON2_MOUNT_POSE_ROLL,
+            pose.roll_deg + 0.0
+        );
+        let c_text = CString::new(text.clone()).map_err(|_| {
+            CtreError::InvalidConfig("configuration text contains a NUL byte".to_owned())
+        })?;
+        let mut code = 0;
+        for _ in 0..CONFIG_ATTEMPTS {
+            // SAFETY: as in `write_config`: the strings outlive the call, `len` is the text's
+            // length; one config group, so not future-proof (CTRE's `apply(MountPoseConfigs)`).
+            code = unsafe {
+                (self.rt.set_configs)(
+                    0,
+                    self.bus.as_ptr(),
+                    hash as c_int,
+                    self.timeouts.config.as_secs_f64(),
+                    c_text.as_ptr(),
+                    text.len() as u32,
+                    false,
+                    false,
+                    false,
+                )
+            };
+            if code == 0 {
+                break;
+            }
+        }
+        if code != 0 {
+            return Err(self.phoenix_error_of(Model::Pigeon2, id, code, "writing the mount pose"));
+        }
+        let read = self.mount_pose(id)?;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-3;
+        if !(close(read.yaw_deg, pose.yaw_deg)
+            && close(read.pitch_deg, pose.pitch_deg)
+            && close(read.roll_deg, pose.roll_deg))
+        {
+            return Err(CtreError::VerifyFailed {
+                id,
+                bus: self.bus_label(),
+                wrote: pose.to_string(),
+                read: read.to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
+        let [version] = self.signals_of(
+            Model::Pigeon2,
+            id,
+            [spn::VERSION_FULL],
+            Some(self.timeouts.version),
+            "reading the firmware version",
+        )?;
+        Ok(FirmwareVersion::from_packed(version.value as u32))
+    }
+
+    fn faults(&mut self, id: u8) -> Result<Pigeon2Faults, CtreError> {
+        let active = FAULTS.map(|f| f.1);
+        let sticky = FAULTS.map(|f| f.2);
+        let timeout = Some(self.timeouts.version);
+        let a = self.signals_of(Model::Pigeon2, id, active, timeout, "reading the faults")?;
+        let s = self.signals_of(Model::Pigeon2, id, sticky, timeout, "reading the faults")?;
+        let named = |r: &[SignalReturn]| {
+            FAULTS
+                .iter()
+                .zip(r)
+                .filter(|(_, v)| v.value != 0.0)
+                .map(|(f, _)| f.0)
+                .collect()
+        };
+        Ok(Pigeon2Faults {
+            active: named(&a),
+            sticky: named(&s),
+        })
+    }
+}
+
+impl Pigeon2SimInputs for PhoenixBackend {
+    fn set_supply_voltage(&mut self, id: u8, volts: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::Pigeon2, id, c"SupplyVoltage", volts)
+    }
+
+    fn set_raw_yaw(&mut self, id: u8, deg: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::Pigeon2, id, c"RawYaw", deg)?;
+        self.settle_pigeon2(id)
+    }
+
+    fn set_angular_velocity_z(&mut self, id: u8, dps: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::Pigeon2, id, c"AngularVelocityZ", dps)
     }
 }
 
