@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use swerve_bringup::bringup::heading::NavxHeading;
 use swerve_bringup::bringup::offsets::{self, OffsetsOptions};
 use swerve_bringup::bringup::probe::{self, ProbeOptions, Status};
 use swerve_bringup::bringup::rig::Rig;
@@ -11,6 +12,7 @@ use swerve_bringup::bringup::safety::{ArmGuard, StopFlag};
 use swerve_bringup::bringup::step::{self, StepOptions};
 use swerve_bringup::bringup::{Quiet, align, check};
 use swerve_bringup::cli::common::sim_spec;
+use swerve_bringup::devices::navx::driver::NavxConfig;
 use swerve_bringup::profile::{self, Profile};
 use swerve_bringup::sim::{self, Corner, InProcessSim, Scenario};
 
@@ -35,10 +37,20 @@ fn robot(p: &Profile, name: &str) -> InProcessSim {
 /// Runs `f` on a rig over the simulated robot.
 fn with_rig<T>(p: &Profile, s: &mut InProcessSim, f: impl FnOnce(&mut Rig<'_>) -> T) -> T {
     let mut cc = s.sim.cancoders();
-    let sim = s.sim.clone();
+    // The simulated navX on its pty, read as a real one is.
+    let navx = s.navx.as_ref().map(|port| {
+        NavxHeading::new(
+            NavxConfig::default(),
+            port.make_opener(),
+            "sim navX",
+            s.clock.now(),
+        )
+    });
     let guard = ArmGuard::new(&mut s.bus, &Rig::profile_sparks(p), StopFlag::new());
-    let mut rig = Rig::new(guard, p, Some(&mut cc))
-        .with_heading(move || sim.navx().map(|n| -n.angle_deg.to_radians()));
+    let mut rig = Rig::new(guard, p, Some(&mut cc));
+    if let Some(h) = navx {
+        rig = rig.with_heading(h);
+    }
     f(&mut rig)
 }
 

@@ -11,10 +11,12 @@ use swerve_bringup::bringup::drive::{
     DriveConfig, DriveLoop, DriveReport, DriveSnapshot, INPUT_TIMEOUT, Operator, OperatorSource,
     Script,
 };
+use swerve_bringup::bringup::heading::{self, NavxHeading};
 use swerve_bringup::bringup::rig::Rig;
 use swerve_bringup::bringup::safety::{ArmGuard, ArmState, DisarmReason, StopFlag};
 use swerve_bringup::can::{Bus, Frame, MemBus};
 use swerve_bringup::cli::common::sim_spec;
+use swerve_bringup::devices::navx::driver::NavxConfig;
 use swerve_bringup::devices::rev::{self, SetpointKind, SparkMessage};
 use swerve_bringup::devices::roborio;
 use swerve_bringup::profile::{self, Profile};
@@ -57,10 +59,20 @@ fn run_with(
     source: &mut dyn OperatorSource,
 ) -> (DriveReport, Vec<DriveSnapshot>) {
     let mut cc = s.sim.cancoders();
-    let sim = s.sim.clone();
+    // The simulated navX on its pty, read as a real one is.
+    let navx = s.navx.as_ref().map(|port| {
+        NavxHeading::new(
+            NavxConfig::default(),
+            port.make_opener(),
+            "sim navX",
+            s.clock.now(),
+        )
+    });
     let guard = ArmGuard::new(&mut s.bus, &Rig::profile_sparks(p), stop);
-    let mut rig =
-        Rig::new(guard, p, Some(&mut cc)).with_heading(move || sim.navx().map(|n| n.heading_rad));
+    let mut rig = Rig::new(guard, p, Some(&mut cc));
+    if let Some(h) = navx {
+        rig = rig.with_heading(h);
+    }
     let mut dl = DriveLoop::new(p, cfg).unwrap();
     let mut snaps = Vec::new();
     let report = dl
@@ -671,8 +683,9 @@ fn run_on(
     let mut cc = sim.cancoders();
     let h = sim.clone();
     let guard = ArmGuard::new(bus, &Rig::profile_sparks(p), StopFlag::new());
-    let mut rig =
-        Rig::new(guard, p, Some(&mut cc)).with_heading(move || h.navx().map(|n| n.heading_rad));
+    // An ideal gyro: this test is about the bus, not the gyro.
+    let mut rig = Rig::new(guard, p, Some(&mut cc))
+        .with_heading(heading::ideal(move || h.navx().map(|n| n.heading_rad)));
     let cfg = DriveConfig {
         duration: Some(Duration::from_secs_f64(secs)),
         ..DriveConfig::default()

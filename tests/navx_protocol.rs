@@ -7,6 +7,10 @@
 //! payloads containing `!` and CR LF (a decoder that scans for CR LF loses them); bad checksums
 //! counted and skipped; the unsolicited stream response; an unplugged port.
 
+// Kauai Labs' message names (AHRSPos, IMUProtocol.h) as they write them; decoded hundredths are
+// compared exactly on purpose (they are exact decimal strings or i16/100).
+#![allow(clippy::doc_markdown, clippy::float_cmp)]
+
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -209,7 +213,7 @@ struct Scheduled {
 }
 
 impl Link for Scheduled {
-    fn name(&self) -> &str {
+    fn name(&self) -> &'static str {
         "scheduled"
     }
     fn write_all(&mut self, b: &[u8]) -> Result<(), SerialError> {

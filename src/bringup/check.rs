@@ -14,6 +14,11 @@
 //! 6. `gyro_sign` — a commanded counter-clockwise spin must read counter-clockwise.
 //!
 //! The motion checks (3–6) need `--arm`; without it they are skipped, with a reason.
+//!
+//! The gyro checks read the heading through the rig's one heading source, whatever the gyro.
+//! Before them `check` waits (robot still, nothing moving) up to [`GYRO_READY_TIMEOUT`] for a
+//! calibrating or silent gyro; a gyro the profile names that still cannot be read — stale,
+//! unplugged, calibrating — fails `gyro_sign` with the reason, rather than skipping it.
 
 use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
@@ -23,12 +28,47 @@ use serde::{Deserialize, Serialize};
 
 use crate::swerve::SpinMode;
 
+use super::heading::{GyroReading, GyroState};
 use super::motion::{self, Module};
 use super::offsets::{self, OffsetsOptions};
 use super::probe::{self, ProbeOptions};
 use super::rig::{Rig, RigError, wrap_pi};
 use super::step::{self, StepOptions};
 use super::{Event, Observer};
+
+/// How long `check` waits for the profile's gyro to answer and finish calibrating before the
+/// gyro checks: the navX gives its startup calibration 20 s (`yaw_offset_startup_timeout_ms`,
+/// navx-mxp.cpp).
+pub const GYRO_READY_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// Waits (pumping the bus, nothing armed) until the gyro is usable or can no longer become so
+/// by waiting; returns the last reading and how long it waited.
+fn wait_for_gyro(
+    rig: &mut Rig<'_>,
+    obs: &mut dyn Observer,
+) -> Result<(GyroReading, Duration), RigError> {
+    let t0 = rig.now();
+    let mut g = rig.gyro();
+    let mut said = false;
+    while matches!(g.state, GyroState::Calibrating | GyroState::NoData)
+        && rig.now().saturating_sub(t0) < GYRO_READY_TIMEOUT
+    {
+        if !said {
+            said = true;
+            obs.event(&Event::Phase {
+                name: "gyro",
+                detail: format!(
+                    "waiting up to {} s for it ({}); keep the robot still",
+                    GYRO_READY_TIMEOUT.as_secs(),
+                    g.summary()
+                ),
+            });
+        }
+        rig.pump(Duration::from_millis(50))?;
+        g = rig.gyro();
+    }
+    Ok((g, rig.now().saturating_sub(t0)))
+}
 
 /// A check's outcome.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -480,6 +520,14 @@ pub fn check(
             checks: r.checks,
         });
     }
+    let gyro_wanted = later
+        .iter()
+        .any(|c| *c == "gyro_sign" || *c == "drive_direction");
+    let gyro = if gyro_wanted && rig.profile.gyro.kind != crate::profile::GyroKind::None {
+        Some(wait_for_gyro(rig, r.obs)?)
+    } else {
+        None
+    };
     let mut modules = match motion::seed(rig, &[], r.obs) {
         Ok(m) => m,
         Err(e @ (RigError::Safety(_) | RigError::Stopped(_))) => return Err(e),
@@ -499,7 +547,7 @@ pub fn check(
         }
     };
     motion::arm(rig, r.obs)?;
-    let result = motion_tests(rig, &mut modules, plan, &mut r);
+    let result = motion_tests(rig, &mut modules, plan, &mut r, gyro.as_ref());
     motion::disarm(rig, r.obs);
     result?;
     Ok(CheckReport {
@@ -530,6 +578,7 @@ fn motion_tests(
     modules: &mut [Module<'_>],
     plan: &Plan,
     r: &mut Runner<'_>,
+    gyro: Option<&(GyroReading, Duration)>,
 ) -> Result<(), RigError> {
     let settle = Duration::from_millis(600);
     if plan.wants("drive_direction") {
@@ -588,7 +637,10 @@ fn motion_tests(
                 Some(_) => notes.push(
                     "the gyro saw no turn (robot on blocks?): watch the wheel roll forward".into(),
                 ),
-                None => notes.push("no gyro reading: watch the wheel roll forward".into()),
+                None => notes.push(format!(
+                    "no usable gyro heading ({}): watch the wheel roll forward",
+                    rig.gyro().summary()
+                )),
             }
             if problems.is_empty() {
                 r.push(&name, CheckStatus::Pass, notes.join("; "), dt);
@@ -639,7 +691,24 @@ fn motion_tests(
             r.push("module_order", CheckStatus::Fail, problems.join("; "), dt);
         }
     }
-    if plan.wants("gyro_sign") {
+    if plan.wants("gyro_sign") && rig.profile.gyro.kind == crate::profile::GyroKind::None {
+        r.push(
+            "gyro_sign",
+            CheckStatus::Skip,
+            "the profile has no gyro (`[gyro] kind = \"none\"`)".into(),
+            Duration::ZERO,
+        );
+    } else if plan.wants("gyro_sign")
+        && let Some(g) = gyro.map(|g| &g.0).filter(|g| g.usable().is_none())
+    {
+        // Honest: the profile names a gyro, and it cannot be read.
+        r.push(
+            "gyro_sign",
+            CheckStatus::Fail,
+            format!("cannot check the gyro: {} ({})", g.summary(), gyro_hint(g)),
+            Duration::ZERO,
+        );
+    } else if plan.wants("gyro_sign") {
         let t0 = rig.now();
         // Pure counter-clockwise rotation: each wheel perpendicular to its radius.
         let angles: Vec<f64> = modules
@@ -662,44 +731,69 @@ fn motion_tests(
         let after = rig.heading();
         hold(rig, modules, Duration::from_millis(300))?;
         let dt = rig.now().saturating_sub(t0);
-        match (before, after) {
-            (Some(a), Some(b)) => {
-                let d = (b - a).to_degrees();
-                if d.abs() < 0.5 {
-                    r.push(
-                        "gyro_sign",
-                        CheckStatus::Skip,
-                        format!("the gyro saw {d:+.2}° during a commanded spin (robot on blocks?)"),
-                        dt,
-                    );
-                } else if d > 0.0 {
-                    r.push(
-                        "gyro_sign",
-                        CheckStatus::Pass,
-                        format!("commanded counter-clockwise spin read {d:+.1}°"),
-                        dt,
-                    );
-                } else {
-                    r.push(
-                        "gyro_sign",
-                        CheckStatus::Fail,
-                        format!(
-                            "commanded counter-clockwise spin read {d:+.1}°: the gyro is \
-                             clockwise-positive; flip gyro.yaw_inverted in the profile"
-                        ),
-                        dt,
-                    );
-                }
+        if let (Some(a), Some(b)) = (before, after) {
+            let d = (b - a).to_degrees();
+            if d.abs() < 0.5 {
+                r.push(
+                    "gyro_sign",
+                    CheckStatus::Skip,
+                    format!("the gyro saw {d:+.2}° during a commanded spin (robot on blocks?)"),
+                    dt,
+                );
+            } else if d > 0.0 {
+                r.push(
+                    "gyro_sign",
+                    CheckStatus::Pass,
+                    format!("commanded counter-clockwise spin read {d:+.1}°"),
+                    dt,
+                );
+            } else {
+                r.push(
+                    "gyro_sign",
+                    CheckStatus::Fail,
+                    format!(
+                        "commanded counter-clockwise spin read {d:+.1}°: the gyro is \
+                         clockwise-positive; flip gyro.yaw_inverted in the profile"
+                    ),
+                    dt,
+                );
             }
-            _ => r.push(
+        } else {
+            let g = rig.gyro();
+            r.push(
                 "gyro_sign",
-                CheckStatus::Skip,
-                "no gyro reading (the profile's gyro is not on CAN, or not heard)".into(),
+                CheckStatus::Fail,
+                format!(
+                    "the gyro stopped giving a usable heading during the spin: {} ({})",
+                    g.summary(),
+                    gyro_hint(&g)
+                ),
                 dt,
-            ),
+            );
         }
     }
     Ok(())
+}
+
+/// What to do about a gyro that cannot be read.
+fn gyro_hint(g: &GyroReading) -> &'static str {
+    match g.state {
+        GyroState::Calibrating => {
+            "it did not finish calibrating: power it with the robot still and run again"
+        }
+        GyroState::Disconnected => match g.kind {
+            "navx" => {
+                "plug the navX's USB cable into this laptop, or set `gyro.port`; see the \
+                 README's gyro section for permissions"
+            }
+            "pigeon2" => "CTRE's Phoenix 6 runtime and the Pigeon 2's CAN ID (Tuner X)",
+            _ => "check its wiring and the profile's gyro",
+        },
+        GyroState::Stale | GyroState::NoData => {
+            "it stopped sending: check its cable and power (`swerve gyro` watches it live)"
+        }
+        GyroState::Ok | GyroState::None => "",
+    }
 }
 
 #[cfg(test)]

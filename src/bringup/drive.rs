@@ -54,6 +54,7 @@ use crate::swerve::{
     desaturate, driver_speeds,
 };
 
+use super::heading::GyroReading;
 use super::rig::{Rig, RigError};
 #[cfg(doc)]
 use super::safety::ArmGuard;
@@ -470,7 +471,10 @@ pub struct DriveSnapshot {
     pub state: ArmState,
     pub estop: bool,
     pub field_relative: bool,
+    /// The loop steers by the gyro (fresh and calibrated).
     pub gyro: bool,
+    /// The gyro's state in a line (`navX ok, 100 Hz`), when the profile has one.
+    pub gyro_status: Option<String>,
     /// Operator input arrived within [`INPUT_TIMEOUT`].
     pub input_fresh: bool,
     /// Sticks in use this period (zero when stale or disarmed): forward, left, rotate.
@@ -508,6 +512,11 @@ pub struct DriveReport {
     pub bus_load_max: f64,
     pub pose: [f64; 3],
     pub heartbeats: u64,
+    /// Field-relative at the end of the session (it falls back to robot-relative when the gyro
+    /// is lost).
+    pub field_relative: bool,
+    /// The gyro as last read (kind, state, samples, rate, bad packets).
+    pub gyro: Option<GyroReading>,
     pub events: Vec<String>,
 }
 
@@ -540,6 +549,9 @@ pub struct DriveLoop {
     est_heading: f64,
     last_positions: Vec<SwerveModulePosition>,
     heading_zero: f64,
+    /// The last gyro heading steered by (relative to `heading_zero`).
+    last_heading: f64,
+    last_gyro: Option<GyroReading>,
     m_per_rot: f64,
     max_speed: f64,
     max_omega: f64,
@@ -626,6 +638,8 @@ impl DriveLoop {
             est_heading: 0.0,
             last_positions: Vec::new(),
             heading_zero: 0.0,
+            last_heading: 0.0,
+            last_gyro: None,
             m_per_rot: profile.drivetrain.metres_per_drive_rotation(),
             max_speed,
             max_omega,
@@ -767,18 +781,23 @@ impl DriveLoop {
         } else if let Err(e) = self.seed(rig) {
             self.warn(obs, rig, format!("cannot read the module angles yet: {e}"));
         }
-        self.gyro = rig.heading().is_some();
+        let g = rig.gyro();
+        self.gyro = g.usable().is_some();
         if !self.gyro && self.field_relative {
             self.field_relative = false;
             self.warn(
                 obs,
                 rig,
-                "no gyro heading: driving robot-relative".to_string(),
+                format!(
+                    "no usable gyro heading ({}): driving robot-relative",
+                    g.summary()
+                ),
             );
         }
-        if let Some(h) = rig.heading() {
+        if let Some(h) = g.usable() {
             self.heading_zero = h;
         }
+        self.last_gyro = Some(g);
         self.reset_odometry(rig);
         Ok(())
     }
@@ -799,11 +818,39 @@ impl DriveLoop {
             .collect()
     }
 
-    fn heading(&self, rig: &mut Rig<'_>) -> f64 {
-        match rig.heading() {
-            Some(h) if self.gyro => h - self.heading_zero,
-            _ => self.est_heading,
+    /// The heading for odometry and field-relative: the gyro's while it is usable; when it is
+    /// lost (stale, unplugged, calibrating), the loop says so once, drops to robot-relative and
+    /// carries on from the wheels (never a silent wrong heading).
+    fn heading(&mut self, rig: &mut Rig<'_>, obs: &mut dyn Observer) -> f64 {
+        if !self.gyro {
+            return self.est_heading;
         }
+        let g = rig.gyro();
+        let usable = g.usable();
+        let summary = usable.is_none().then(|| g.summary());
+        self.last_gyro = Some(g);
+        if let Some(h) = usable {
+            self.last_heading = h - self.heading_zero;
+            return self.last_heading;
+        }
+        self.gyro = false;
+        self.est_heading = self.last_heading;
+        let was_field = self.field_relative;
+        self.field_relative = false;
+        self.warn(
+            obs,
+            rig,
+            format!(
+                "gyro lost ({}): {}",
+                summary.unwrap_or_default(),
+                if was_field {
+                    "driving ROBOT-RELATIVE now (F for field-relative once it is back)"
+                } else {
+                    "odometry carries on from the wheels"
+                }
+            ),
+        );
+        self.est_heading
     }
 
     fn reset_odometry(&mut self, rig: &mut Rig<'_>) {
@@ -824,7 +871,7 @@ impl DriveLoop {
         }
     }
 
-    fn update_odometry(&mut self, rig: &mut Rig<'_>) {
+    fn update_odometry(&mut self, rig: &mut Rig<'_>, obs: &mut dyn Observer) {
         let Some(p) = self.module_positions(rig) else {
             return;
         };
@@ -842,7 +889,7 @@ impl DriveLoop {
                 .collect();
             self.est_heading += self.kin.to_twist(&deltas).dtheta;
         }
-        let h = self.heading(rig);
+        let h = self.heading(rig, obs);
         if let Some(o) = self.odometry.as_mut() {
             o.update(Rotation2d::from_radians(h), &p);
         }
@@ -904,7 +951,7 @@ impl DriveLoop {
                 self.need_centre = self.input_fresh(now) && !self.centred(self.sticks);
                 self.last_beat = Some(now);
                 self.sent_bits += HEARTBEAT_BITS;
-                self.reset_odometry_keep_pose(rig);
+                self.reset_odometry_keep_pose(rig, obs);
                 self.note(
                     obs,
                     rig,
@@ -926,10 +973,10 @@ impl DriveLoop {
     }
 
     /// After re-seeding, the module positions change basis: re-anchor odometry, keeping the pose.
-    fn reset_odometry_keep_pose(&mut self, rig: &mut Rig<'_>) {
+    fn reset_odometry_keep_pose(&mut self, rig: &mut Rig<'_>, obs: &mut dyn Observer) {
         let pose = self.odometry.map_or(Pose2d::ZERO, |o| o.pose());
         if let Some(p) = self.module_positions(rig) {
-            let h = self.heading(rig);
+            let h = self.heading(rig, obs);
             self.odometry = Some(SwerveOdometry::new(
                 &self.kin,
                 Rotation2d::from_radians(h),
@@ -1003,14 +1050,26 @@ impl DriveLoop {
         }
     }
 
-    fn set_field_relative(&mut self, rig: &Rig<'_>, obs: &mut dyn Observer, on: bool) {
+    fn set_field_relative(&mut self, rig: &mut Rig<'_>, obs: &mut dyn Observer, on: bool) {
         if on && !self.gyro {
-            self.warn(
-                obs,
-                rig,
-                "field-relative needs a gyro heading; staying robot-relative".into(),
-            );
-            return;
+            let g = rig.gyro();
+            let Some(h) = g.usable() else {
+                self.warn(
+                    obs,
+                    rig,
+                    format!(
+                        "field-relative needs a gyro heading ({}); staying robot-relative",
+                        g.summary()
+                    ),
+                );
+                self.last_gyro = Some(g);
+                return;
+            };
+            // The gyro is back: continue the heading from where the wheels carried it.
+            self.heading_zero = h - self.est_heading;
+            self.last_heading = self.est_heading;
+            self.gyro = true;
+            self.last_gyro = Some(g);
         }
         self.field_relative = on;
         self.message = Some(if on {
@@ -1079,7 +1138,7 @@ impl DriveLoop {
         let now = rig.now();
         self.stats.record(now);
         self.sync_guard(obs, rig);
-        self.update_odometry(rig);
+        self.update_odometry(rig, obs);
         let fresh = self.input_fresh(now);
         let armed = rig.guard.is_armed();
         if self.need_centre && fresh && self.centred(self.sticks) {
@@ -1223,6 +1282,7 @@ impl DriveLoop {
             estop: self.estop,
             field_relative: self.field_relative,
             gyro: self.gyro,
+            gyro_status: self.last_gyro.as_ref().map(GyroReading::summary),
             input_fresh: fresh,
             sticks: [sticks.forward, sticks.left, sticks.rotate_ccw],
             chassis: [self.chassis.vx, self.chassis.vy, self.chassis.omega],
@@ -1260,6 +1320,8 @@ impl DriveLoop {
             bus_load_max: self.bus_load_max,
             pose: [pose.x(), pose.y(), pose.rotation.radians()],
             heartbeats: rig.guard.heartbeats_sent(),
+            field_relative: self.field_relative,
+            gyro: self.last_gyro.clone(),
             events: self.events.clone(),
         }
     }

@@ -6,7 +6,8 @@
 //!   [`step`] — spin step responses; [`align`] — every wheel to 0, and `identify`; [`check`] —
 //!   the headless bring-up (pass / fail / skip, `JUnit`); the drive loop is in `drive`.
 //! * [`rig`] — the robot as procedures see it (telemetry, absolute-encoder reads with the
-//!   fresh-sample wait, commands in the software sense); [`motion`] — seeding and one control
+//!   fresh-sample wait, commands in the software sense); [`heading`] — the one seam every
+//!   procedure reads the gyro through (Canandgyro, navX, Pigeon 2); [`motion`] — seeding and one control
 //!   cycle, shared by everything that moves; [`safety`] — the [`safety::ArmGuard`].
 //!
 //! # Progress: the [`Observer`] trait
@@ -38,6 +39,7 @@
 pub mod align;
 pub mod check;
 pub mod drive;
+pub mod heading;
 pub mod motion;
 pub mod offsets;
 pub mod probe;

@@ -30,18 +30,12 @@ use super::safety::{ArmGuard, SafetyError};
 // Angle wrapping is pure math: it lives in the swerve core.
 pub use crate::swerve::geometry::{wrap_pi, wrap_unit};
 
-/// An external heading source for gyros that are not on CAN (a `NavX` on SPI/USB is read by the
-/// simulator in-process, or not at all on a laptop). Counter-clockwise positive, continuous,
-/// radians, as the device reports it (the profile's `yaw_inverted` is applied by the caller).
-pub trait HeadingSource: Send {
-    fn heading_rad(&mut self) -> Option<f64>;
-}
+pub use super::heading::HeadingSource;
+use super::heading::{CanandgyroHeading, GyroDetails, GyroReading, GyroState};
 
-impl<F: FnMut() -> Option<f64> + Send> HeadingSource for F {
-    fn heading_rad(&mut self) -> Option<f64> {
-        self()
-    }
-}
+/// How often (bus time) the heading source is given a chance to take in what arrived while a
+/// procedure waits on the bus (a serial gyro's port would otherwise fill up).
+pub const HEADING_SERVICE_EVERY: Duration = Duration::from_millis(5);
 
 /// One absolute-encoder sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -190,6 +184,7 @@ pub struct Rig<'a> {
     pub profile: &'a Profile,
     cancoders: Option<&'a mut dyn CancoderBackend>,
     heading: Option<Box<dyn HeadingSource + 'a>>,
+    heading_serviced: Option<Duration>,
     pub telemetry: Telemetry,
 }
 
@@ -209,20 +204,46 @@ impl<'a> Rig<'a> {
         profile: &'a Profile,
         cancoders: Option<&'a mut dyn CancoderBackend>,
     ) -> Self {
+        // A gyro on CAN is read from the frames the rig hears; any other needs its source
+        // given (`with_heading`: a serial port, CTRE's runtime).
+        let heading: Option<Box<dyn HeadingSource + 'a>> = match profile.gyro.kind {
+            crate::profile::GyroKind::Canandgyro { id } => {
+                Some(Box::new(CanandgyroHeading::new(id)))
+            }
+            _ => None,
+        };
         Self {
             guard,
             profile,
             cancoders,
-            heading: None,
+            heading,
+            heading_serviced: None,
             telemetry: Telemetry::default(),
         }
     }
 
-    /// Adds a heading source for a gyro that is not on CAN.
+    /// The heading source of the profile's gyro (replacing the rig's own, if any).
     #[must_use]
     pub fn with_heading(mut self, h: impl HeadingSource + 'a) -> Self {
         self.heading = Some(Box::new(h));
         self
+    }
+
+    /// Whether the rig has a heading source.
+    #[must_use]
+    pub fn has_heading(&self) -> bool {
+        self.heading.is_some()
+    }
+
+    fn service_heading(&mut self, now: Duration) {
+        if let Some(h) = self.heading.as_mut()
+            && self
+                .heading_serviced
+                .is_none_or(|t| now.saturating_sub(t) >= HEADING_SERVICE_EVERY)
+        {
+            self.heading_serviced = Some(now);
+            h.service(now);
+        }
     }
 
     #[must_use]
@@ -251,13 +272,17 @@ impl<'a> Rig<'a> {
             if self.guard.stop_flag().is_set() {
                 return Err(RigError::Stopped("Ctrl-C / SIGTERM".into()));
             }
-            match self.guard.recv(deadline.saturating_sub(now))? {
-                Some(f) => {
-                    let t = self.guard.now();
-                    self.telemetry.observe(&f, t);
-                }
-                None => return Ok(()),
+            let got = self.guard.recv(deadline.saturating_sub(now))?;
+            let t = self.guard.now();
+            let Some(f) = got else {
+                self.service_heading(t);
+                return Ok(());
+            };
+            self.telemetry.observe(&f, t);
+            if let Some(h) = self.heading.as_mut() {
+                h.on_frame(&f, t);
             }
+            self.service_heading(t);
         }
     }
 
@@ -533,18 +558,47 @@ impl<'a> Rig<'a> {
         }
     }
 
-    /// Heading (radians, CCW, continuous) from the profile's gyro, with `yaw_inverted` applied.
-    pub fn heading(&mut self) -> Option<f64> {
-        use crate::profile::GyroKind;
-        let raw = match self.profile.gyro.kind {
-            GyroKind::Canandgyro { id } => self.telemetry.canandgyro.get(&id).map(|g| g.0),
-            _ => self.heading.as_mut().and_then(|h| h.heading_rad()),
-        }?;
-        Some(if self.profile.gyro.yaw_inverted {
-            -raw
+    /// The profile's gyro now: heading (radians, CCW, continuous, `yaw_inverted` applied) and
+    /// how far to trust it ([`GyroReading`]).
+    pub fn gyro(&mut self) -> GyroReading {
+        let now = self.now();
+        let kind = self.profile.gyro.kind;
+        let Some(h) = self.heading.as_mut() else {
+            return if kind == crate::profile::GyroKind::None {
+                GyroReading::empty(
+                    "none",
+                    GyroState::None,
+                    Some("the profile has no gyro (`[gyro] kind = \"none\"`)".into()),
+                )
+            } else {
+                GyroReading::empty(
+                    kind.name(),
+                    GyroState::Disconnected,
+                    Some(format!("no way to read the profile's {} here", kind.name())),
+                )
+            };
+        };
+        self.heading_serviced = Some(now);
+        let r = h.read(now);
+        if self.profile.gyro.yaw_inverted {
+            r.inverted()
         } else {
-            raw
-        })
+            r
+        }
+    }
+
+    /// The heading to steer by (radians, CCW, continuous, `yaw_inverted` applied): `None` unless
+    /// the gyro is fresh and calibrated.
+    pub fn heading(&mut self) -> Option<f64> {
+        self.gyro().usable()
+    }
+
+    /// What the gyro says about itself, and where it is read from (for `probe`).
+    pub fn gyro_details(&mut self) -> Option<(String, GyroDetails)> {
+        let now = self.now();
+        self.heading
+            .as_mut()
+            .map(|h| (h.describe(), h.details(now)))
     }
 
     /// Every SPARK ID the profile names, drive and spin.

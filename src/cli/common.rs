@@ -16,12 +16,15 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 
+use crate::bringup::heading::{HeadingSource, NavxHeading, Pigeon2Heading, Unavailable};
 use crate::bringup::rig::Rig;
 use crate::bringup::safety::{ArmGuard, StopFlag};
 use crate::bringup::{Event, Observer};
 use crate::can::{Bus, LogWriter, Recorder};
 use crate::devices::ctre_phoenix::CancoderBackend;
-use crate::profile::{self, Encoder, Profile};
+use crate::devices::navx::driver::{NavxConfig, Opener};
+use crate::profile::{self, Encoder, GyroKind, Profile};
+use crate::serial::{Link, Port, Recorded};
 use crate::sim::{self, SimHandle};
 
 /// The built-in profile used by `--sim` when no `--profile` is given: the seed robot.
@@ -48,7 +51,8 @@ pub struct BusArgs {
     #[arg(long, value_name = "FILE", requires = "sim")]
     pub scenario: Option<PathBuf>,
 
-    /// Record all CAN traffic (sent and received) to FILE in candump -l format.
+    /// Record all CAN traffic (sent and received) to FILE in candump -l format, and a navX's
+    /// serial stream to FILE.navx (one `(time) rx|tx HEX` line per chunk; see README).
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
 
@@ -177,6 +181,9 @@ pub struct Session {
     pub cancoder_error: Option<String>,
     /// The simulated robot, under `--sim`.
     pub sim: Option<SimHandle>,
+    /// The profile's gyro, when it is not on CAN (a navX on USB serial, a Pigeon 2 through
+    /// CTRE's runtime); a Canandgyro is read from the bus by the rig itself.
+    pub heading: Option<Box<dyn HeadingSource>>,
     pub output: Output,
     pub stop: StopFlag,
 }
@@ -195,6 +202,11 @@ impl std::fmt::Debug for Session {
 impl Session {
     /// Opens what `args` ask for. Errors are configuration errors (exit 2).
     pub fn open(args: &BusArgs) -> Result<Self> {
+        Self::open_with(args, NavxConfig::default())
+    }
+
+    /// Opens what `args` ask for, a navX streaming as `navx` says.
+    pub fn open_with(args: &BusArgs, navx: NavxConfig) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
         let stop = match StopFlag::install() {
@@ -204,6 +216,8 @@ impl Session {
                 StopFlag::new()
             }
         };
+        let mut sim_navx = None;
+        let mut sim_clock = None;
         let (bus, cancoders, cancoder_error, sim): Opened = if args.sim {
             let scenario = match &args.scenario {
                 Some(p) => sim::Scenario::load(p).map_err(|e| anyhow!("scenario {e}"))?,
@@ -214,6 +228,8 @@ impl Session {
             // with the wheels forward, and its modules are built as the calibration says.
             let spec = sim_spec(&profile)?;
             let s = sim::in_process(spec, &scenario).map_err(|e| anyhow!("simulator: {e}"))?;
+            sim_navx.clone_from(&s.navx);
+            sim_clock = Some(s.clock.clone());
             let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(&profile) {
                 None
             } else if args.cancoders == Some(SimCancoderChoice::CtreSim) {
@@ -254,6 +270,21 @@ impl Session {
             Some(path) => record(bus, path)?,
             None => bus,
         };
+        let clock: crate::serial::record::TimeSource = if let Some(c) = sim_clock {
+            std::sync::Arc::new(move || c.now())
+        } else {
+            let t0 = std::time::Instant::now();
+            std::sync::Arc::new(move || t0.elapsed())
+        };
+        let heading = gyro_source(
+            &profile,
+            args,
+            sim.is_some(),
+            sim_navx.as_ref(),
+            navx,
+            &clock,
+            bus.now(),
+        )?;
         Ok(Self {
             profile,
             profile_path,
@@ -262,6 +293,7 @@ impl Session {
             cancoders,
             cancoder_error,
             sim,
+            heading,
             output,
             stop,
         })
@@ -281,8 +313,7 @@ impl Session {
     }
 
     /// Runs `f` on a [`Rig`] over this session's bus (through a fresh, disarmed [`ArmGuard`]
-    /// that may enable the profile's SPARKs), CANcoders and — under `--sim` — the simulated
-    /// `NavX`.
+    /// that may enable the profile's SPARKs), CANcoders and gyro.
     pub fn with_rig<T>(&mut self, f: impl FnOnce(&mut Rig<'_>) -> T) -> T {
         let sparks = Rig::profile_sparks(&self.profile);
         let guard = ArmGuard::new(&mut *self.bus, &sparks, self.stop.clone());
@@ -291,9 +322,8 @@ impl Session {
             .as_deref_mut()
             .map(|b| b as &mut dyn CancoderBackend);
         let mut rig = Rig::new(guard, &self.profile, cancoders);
-        if let Some(sim) = self.sim.clone() {
-            // The NavX reports clockwise-positive degrees (Kauai Labs `getAngle`).
-            rig = rig.with_heading(move || sim.navx().map(|n| -n.angle_deg.to_radians()));
+        if let Some(h) = self.heading.as_deref_mut() {
+            rig = rig.with_heading(h);
         }
         f(&mut rig)
     }
@@ -353,6 +383,155 @@ pub fn sim_spec(p: &Profile) -> Result<sim::SimSpec> {
         eprintln!("warning: {w}");
     }
     Ok(spec)
+}
+
+/// A file several links write to in turn (a navX's recording survives a reconnect).
+#[derive(Clone)]
+struct SharedFile(std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>);
+
+impl std::io::Write for SharedFile {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .write(b)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .flush()
+    }
+}
+
+/// Where `--record FILE` puts a navX's serial stream.
+#[must_use]
+pub fn navx_record_path(record: &Path) -> PathBuf {
+    let mut s = record.as_os_str().to_owned();
+    s.push(".navx");
+    PathBuf::from(s)
+}
+
+/// The heading source of the profile's gyro for this session (`None` for a Canandgyro, which
+/// the rig reads from the bus, and for no gyro).
+fn gyro_source(
+    profile: &Profile,
+    args: &BusArgs,
+    simulated: bool,
+    sim_navx: Option<&sim::navx::NavxPort>,
+    cfg: NavxConfig,
+    clock: &crate::serial::record::TimeSource,
+    now: std::time::Duration,
+) -> Result<Option<Box<dyn HeadingSource>>> {
+    match profile.gyro.kind {
+        GyroKind::None | GyroKind::Canandgyro { .. } => Ok(None),
+        GyroKind::Pigeon2 { id } if simulated => Ok(Some(Box::new(Unavailable {
+            kind: "pigeon2",
+            why: format!(
+                "the simulator has no Pigeon 2 (ID {id}): its CAN protocol is not public \
+                 (`tests/ctre_pigeon2_sim.rs` checks the Pigeon 2 path against CTRE's own \
+                 simulated one)"
+            ),
+        }))),
+        GyroKind::Pigeon2 { id } => {
+            let iface = args
+                .iface
+                .clone()
+                .unwrap_or_else(|| profile.bus.interface.clone());
+            Ok(Some(
+                match crate::devices::ctre_phoenix::phoenix::PhoenixBackend::open(&iface) {
+                    Ok(b) => Box::new(Pigeon2Heading::new(id, Box::new(b))),
+                    Err(e) => {
+                        eprintln!("warning: the profile's Pigeon 2 cannot be read: {e}");
+                        Box::new(Unavailable {
+                            kind: "pigeon2",
+                            why: e.to_string(),
+                        })
+                    }
+                },
+            ))
+        }
+        GyroKind::Navx => {
+            navx_source(profile, args, simulated, sim_navx, cfg, clock, now).map(Some)
+        }
+    }
+}
+
+/// A navX: the simulator's on its pty, or a real one on the profile's `gyro.port` (or found by
+/// its USB IDs), recorded beside `--record`'s log when asked.
+fn navx_source(
+    profile: &Profile,
+    args: &BusArgs,
+    simulated: bool,
+    sim_navx: Option<&sim::navx::NavxPort>,
+    cfg: NavxConfig,
+    clock: &crate::serial::record::TimeSource,
+    now: std::time::Duration,
+) -> Result<Box<dyn HeadingSource>> {
+    let recorder = match &args.record {
+        Some(path) => {
+            let side = navx_record_path(path);
+            let file = std::fs::File::create(&side)
+                .with_context(|| format!("cannot create the navX recording {}", side.display()))?;
+            Some(SharedFile(std::sync::Arc::new(std::sync::Mutex::new(
+                BufWriter::new(file),
+            ))))
+        }
+        None => None,
+    };
+    let wall = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    let record =
+        move |link: Box<dyn Link>, clock: &crate::serial::record::TimeSource| match &recorder {
+            Some(w) => {
+                Box::new(Recorded::new(link, w.clone(), clock.clone(), wall)) as Box<dyn Link>
+            }
+            None => link,
+        };
+    let clock = clock.clone();
+    if simulated {
+        let Some(port) = sim_navx.cloned() else {
+            return Ok(Box::new(Unavailable {
+                kind: "navx",
+                why: "no navX answers (the scenario makes it missing)".into(),
+            }));
+        };
+        let name = port.path().display().to_string();
+        let make = move || -> Opener {
+            let port = port.clone();
+            let record = record.clone();
+            let clock = clock.clone();
+            Box::new(move || Ok(record(Box::new(port.open()?), &clock)))
+        };
+        return Ok(Box::new(NavxHeading::new(cfg, Box::new(make), &name, now)));
+    }
+    let configured = profile.gyro.port.clone();
+    let name = configured
+        .clone()
+        .unwrap_or_else(|| "the navX's USB port (0483:5740)".into());
+    let make = move || -> Opener {
+        let configured = configured.clone();
+        let record = record.clone();
+        let clock = clock.clone();
+        Box::new(move || {
+            let path = match &configured {
+                Some(p) => PathBuf::from(p),
+                None => {
+                    crate::serial::discover::find_one(
+                        Path::new("/sys"),
+                        crate::devices::navx::USB_VENDOR_ID,
+                        crate::devices::navx::USB_PRODUCT_ID,
+                        "navX",
+                        "gyro.port",
+                    )?
+                    .port
+                }
+            };
+            Ok(record(Box::new(Port::open(&path)?), &clock))
+        })
+    };
+    Ok(Box::new(NavxHeading::new(cfg, Box::new(make), &name, now)))
 }
 
 fn record(bus: Box<dyn Bus>, path: &Path) -> Result<Box<dyn Bus>> {

@@ -119,7 +119,13 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
         }
         None => None,
     };
-    let session = Session::open(&args.bus)?;
+    // The navX streams at 100 Hz, or 200 Hz for a loop faster than 100 Hz (the realisable rates
+    // at or above the loop's, GYRO.md §1.4).
+    let navx = crate::devices::navx::driver::NavxConfig {
+        update_hz: if args.rate > 100.0 { 200 } else { 100 },
+        ..Default::default()
+    };
+    let session = Session::open_with(&args.bus, navx)?;
     let terminal = session.output.interactive() && std::io::stdin().is_terminal();
     let headless = args.arm || script.is_some() || args.duration.is_some();
     if terminal && !headless {
@@ -242,6 +248,7 @@ fn headless_run(session: Session, cfg: DriveConfig, mut script: Script, arm: boo
         profile,
         mut bus,
         mut cancoders,
+        mut heading,
         sim,
         output,
         stop,
@@ -250,7 +257,12 @@ fn headless_run(session: Session, cfg: DriveConfig, mut script: Script, arm: boo
     let sparks = Rig::profile_sparks(&profile);
     let report = {
         let guard = ArmGuard::new(&mut *bus, &sparks, stop);
-        let mut rig = rig(guard, &profile, cancoders.as_deref_mut(), sim.as_ref());
+        let mut rig = rig(
+            guard,
+            &profile,
+            cancoders.as_deref_mut(),
+            heading.as_deref_mut(),
+        );
         let mut dl = DriveLoop::new(&profile, cfg).map_err(|e| anyhow!("{e}"))?;
         dl.run(&mut rig, &mut script, &mut progress, &mut |_| {})
             .map_err(|e| anyhow!("{e}"))?
@@ -262,16 +274,13 @@ fn rig<'a>(
     guard: ArmGuard<'a>,
     profile: &'a crate::profile::Profile,
     cancoders: Option<&'a mut (dyn crate::devices::ctre_phoenix::CancoderBackend + 'static)>,
-    sim: Option<&SimHandle>,
+    heading: Option<&'a mut (dyn crate::bringup::heading::HeadingSource + 'static)>,
 ) -> Rig<'a> {
     // Re-borrow the boxed backend for the rig's lifetime (`&mut dyn` is invariant in its bound).
     let cc = cancoders.map(|c| -> &'a mut dyn crate::devices::ctre_phoenix::CancoderBackend { c });
     let rig = Rig::new(guard, profile, cc);
-    match sim {
-        Some(s) => {
-            let s = s.clone();
-            rig.with_heading(move || s.navx().map(|n| n.heading_rad))
-        }
+    match heading {
+        Some(h) => rig.with_heading(h),
         None => rig,
     }
 }
@@ -330,6 +339,7 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
         profile,
         bus,
         mut cancoders,
+        mut heading,
         sim,
         stop,
         ..
@@ -379,7 +389,12 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
     let sparks = Rig::profile_sparks(&profile);
     let result = {
         let guard = ArmGuard::new(&mut *bus, &sparks, stop);
-        let mut rig = rig(guard, &profile, cancoders.as_deref_mut(), sim.as_ref());
+        let mut rig = rig(
+            guard,
+            &profile,
+            cancoders.as_deref_mut(),
+            heading.as_deref_mut(),
+        );
         let mut source = ChannelSource { rx, closed: false };
         let simh = sim.clone();
         dl.run(

@@ -439,9 +439,13 @@ pub fn show_text(p: &Profile, origin: &str) -> String {
         "  geometry:   wheelbase {} m x track width {} m, max speed {} m/s",
         p.robot.wheelbase_m, p.robot.track_width_m, p.robot.max_speed_mps
     );
-    let gyro = match p.gyro.kind.can_device() {
-        Some((_, id)) => format!("{} (CAN {id})", p.gyro.kind.name()),
-        None => p.gyro.kind.name().to_string(),
+    let gyro = match (p.gyro.kind.can_device(), &p.gyro.port) {
+        (Some((_, id)), _) => format!("{} (CAN {id})", p.gyro.kind.name()),
+        (None, Some(port)) => format!("{} ({port})", p.gyro.kind.name()),
+        (None, None) if p.gyro.kind == crate::profile::GyroKind::Navx => {
+            "navx (USB, found by its IDs 0483:5740)".to_string()
+        }
+        (None, None) => p.gyro.kind.name().to_string(),
     };
     let _ = writeln!(
         s,

@@ -260,12 +260,16 @@ pub struct Gyro {
     /// True when the gyro's yaw increases clockwise seen from above and must be negated to be
     /// counter-clockwise positive (YAGSL's `invertedIMU`).
     pub yaw_inverted: bool,
+    /// A navX's USB serial port (`/dev/ttyACM0`, or a stable `/dev/serial/by-id/…` link);
+    /// `None`: found by its USB IDs (0483:5740) when needed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub port: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum GyroKind {
-    /// Kauai Labs navX: not on CAN (SPI / I²C / USB).
+    /// Kauai Labs navX: not on CAN; read over its USB serial port (`gyro.port`).
     Navx,
     /// Redux Canandgyro on CAN.
     Canandgyro { id: u8 },

@@ -731,9 +731,33 @@ impl Walker {
             true,
             "kind = \"navx\" | \"canandgyro\" | \"pigeon2\" | \"none\"",
         )?;
-        self.unknown_keys(t, p, &["kind", "id", "yaw_inverted"]);
+        self.unknown_keys(t, p, &["kind", "id", "yaw_inverted", "port"]);
         let kind = self.choice(t, p, "kind", GyroKind::NAMES, true);
         let yaw_inverted = self.boolean(t, p, "yaw_inverted").unwrap_or(false);
+        let port = self.string(
+            t,
+            p,
+            "port",
+            "the navX's USB serial port, e.g. \"/dev/ttyACM0\"",
+            false,
+        );
+        let port = match port {
+            Some((s, span)) if s.is_empty() || s.contains('\0') || s.trim() != s => {
+                self.error(
+                    "gyro.port",
+                    format!("`gyro.port` = {s:?} is not a port path"),
+                    span,
+                    Some(
+                        "expected a path like \"/dev/ttyACM0\" or \"/dev/serial/by-id/usb-…\"; \
+                         leave it out to find the navX by its USB IDs"
+                            .into(),
+                    ),
+                );
+                return None;
+            }
+            Some((s, span)) => Some((s, span)),
+            None => None,
+        };
         let id_given = Self::get(t, "id");
         let id = if id_given.is_some() {
             self.can_id(t, p, "id", "the gyro's CAN ID", true)
@@ -770,7 +794,25 @@ impl Walker {
                 }
             }
         };
-        Some(Gyro { kind, yaw_inverted })
+        if kind != GyroKind::Navx
+            && let Some((_, span)) = &port
+        {
+            self.error(
+                "gyro.port",
+                format!(
+                    "`gyro.port` given, but a {} gyro has no serial port",
+                    kind.name()
+                ),
+                span.clone(),
+                Some("remove `port` (it is for kind = \"navx\")".into()),
+            );
+            return None;
+        }
+        Some(Gyro {
+            kind,
+            yaw_inverted,
+            port: port.map(|p| p.0),
+        })
     }
 
     fn corners(&mut self, root: Tab<'_>) -> Option<Vec<RawCorner>> {

@@ -16,7 +16,7 @@
 
 pub mod discover;
 pub mod pty;
-mod record;
+pub mod record;
 
 use std::os::fd::{AsFd, OwnedFd};
 use std::path::{Path, PathBuf};
@@ -93,7 +93,7 @@ impl<L: Link + ?Sized> Link for Box<L> {
 pub struct OpenOptions {
     /// Discard bytes that arrived before the port was opened (a real device's stale data).
     pub flush_input: bool,
-    /// Take the port exclusively (`TIOCEXCL`): nobody else (ModemManager, a second `swerve`)
+    /// Take the port exclusively (`TIOCEXCL`): nobody else (`ModemManager`, a second `swerve`)
     /// can open it while this is open.
     pub exclusive: bool,
 }

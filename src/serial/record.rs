@@ -150,7 +150,8 @@ impl<L: Link, W: Write + Send> Recorded<L, W> {
             }
         );
         for b in bytes {
-            line.push_str(&format!("{b:02X}"));
+            use std::fmt::Write as _;
+            let _ = write!(line, "{b:02X}");
         }
         line.push('\n');
         if let Err(e) = self
@@ -191,7 +192,7 @@ mod tests {
     struct Canned(Vec<Vec<u8>>, Vec<u8>);
 
     impl Link for Canned {
-        fn name(&self) -> &str {
+        fn name(&self) -> &'static str {
             "canned"
         }
         fn write_all(&mut self, bytes: &[u8]) -> Result<(), SerialError> {

@@ -65,6 +65,7 @@ pub mod ctre_cancoders;
 pub mod encoder;
 pub mod gyro;
 pub mod motor;
+pub mod navx;
 pub mod node;
 pub mod rng;
 pub mod robot;

@@ -15,6 +15,7 @@ use crate::devices::ctre_phoenix::{
 use crate::profile::Profile;
 
 use super::gyro::NavxReading;
+use super::navx::{InProcessNavx, NavxPort};
 use super::robot::{SimError, SimEvent, SimRobot, Truth};
 use super::scenario::{Scenario, ScenarioError};
 use super::spec::SimSpec;
@@ -108,12 +109,30 @@ impl CancoderBackend for SimCancoders {
 pub struct SimNode {
     robot: SimHandle,
     bus: MemBus,
+    navx: Option<InProcessNavx>,
 }
 
 impl SimNode {
     #[must_use]
     pub const fn new(robot: SimHandle, bus: MemBus) -> Self {
-        Self { robot, bus }
+        Self {
+            robot,
+            bus,
+            navx: None,
+        }
+    }
+
+    /// Also plays the robot's navX on this pseudo-terminal, in step with the robot.
+    #[must_use]
+    pub fn with_navx(mut self, pty: InProcessNavx) -> Self {
+        self.navx = Some(pty);
+        self
+    }
+
+    fn pump_navx(&mut self, robot: &mut SimRobot) {
+        if let Some(pty) = self.navx.as_mut() {
+            robot.with_navx(|dev, now, heading| pty.pump(dev, now, heading));
+        }
     }
 
     fn flush(&mut self, robot: &mut SimRobot) -> bool {
@@ -133,6 +152,7 @@ impl Ticker for SimNode {
         let mut robot = handle.lock();
         // Catch up with time someone moved by hand.
         robot.advance_to(clock.now());
+        self.pump_navx(&mut robot);
         let mut sent = self.flush(&mut robot);
         // Answer what the tool sent, at the current time.
         while let Ok(Some(f)) = self.bus.recv(Duration::ZERO) {
@@ -146,6 +166,7 @@ impl Ticker for SimNode {
         let next = robot.next_tick().min(deadline);
         clock.advance_to(next);
         robot.advance_to(clock.now());
+        self.pump_navx(&mut robot);
         self.flush(&mut robot);
     }
 }
@@ -162,6 +183,9 @@ pub struct InProcessSim {
     pub hub: MemHub,
     /// The simulated clock (shared by every endpoint).
     pub clock: ManualClock,
+    /// The robot's navX: the pseudo-terminal to open it on (`None` when the robot's gyro is not
+    /// a navX, or the scenario makes it missing).
+    pub navx: Option<NavxPort>,
 }
 
 /// Builds `spec` with `scenario` on a fresh in-memory hub with a manual clock at zero.
@@ -181,14 +205,27 @@ pub fn in_process(spec: SimSpec, scenario: &Scenario) -> Result<InProcessSim, Si
     let clock = ManualClock::new();
     let hub = MemHub::new(clock.clone());
     let robot = SimRobot::new(spec, scenario, clock.now())?;
+    let has_navx = robot.has_navx();
     let sim = SimHandle::new(robot);
     let mut bus = hub.endpoint("sim");
-    bus.set_ticker(SimNode::new(sim.clone(), hub.endpoint("sim-robot")));
+    let mut node = SimNode::new(sim.clone(), hub.endpoint("sim-robot"));
+    let navx = if has_navx {
+        let (pty, port) = InProcessNavx::open().map_err(|e| SimError {
+            at: "navx".into(),
+            message: format!("cannot give the simulated navX a pseudo-terminal: {e}"),
+        })?;
+        node = node.with_navx(pty);
+        Some(port)
+    } else {
+        None
+    };
+    bus.set_ticker(node);
     Ok(InProcessSim {
         bus,
         sim,
         hub,
         clock,
+        navx,
     })
 }
 

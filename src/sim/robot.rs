@@ -20,6 +20,7 @@ use super::chassis::{ChassisSpeeds, Pose};
 use super::encoder::{AbsEncoder, CanandmagSim, EncoderFaults};
 use super::gyro::{CanandgyroSim, NavxReading};
 use super::motor::NeoParams;
+use super::navx::{NavxFaults, NavxSim};
 use super::rng::Rng;
 use super::scenario::{DeviceRef, FaultKind, Scenario, Target};
 use super::spark::{Firmware, SparkEvent, SparkSim, param};
@@ -190,6 +191,9 @@ pub struct SimRobot {
     slots: Vec<SparkSlot>,
     modules: Vec<ModuleSim>,
     canandgyro: Option<CanandgyroSim>,
+    /// The navX on its USB serial port (a robot whose gyro is a navX, unless it is missing).
+    navx: Option<NavxSim>,
+    navx_faults: NavxFaults,
     gyro_present: bool,
     gyro_silent_after: Option<Duration>,
     kinematics: SwerveKinematics,
@@ -351,6 +355,8 @@ impl SimRobot {
             slots,
             modules,
             canandgyro,
+            navx: None,
+            navx_faults: NavxFaults::default(),
             gyro_present: true,
             gyro_silent_after: None,
             pose: Pose::default(),
@@ -366,6 +372,11 @@ impl SimRobot {
         };
         for fault in &scenario.faults {
             robot.apply_fault(fault, now)?;
+        }
+        if robot.spec.gyro == GyroSpec::NavX && robot.gyro_present {
+            let mut faults = robot.navx_faults;
+            faults.silent_after = robot.gyro_silent_after.map(|t| t.saturating_sub(now));
+            robot.navx = Some(NavxSim::new(now, faults, Rng::stream(seed, 9998)));
         }
         // Sensors read the modules from power-up (before the first physics tick).
         for i in 0..robot.modules.len() {
@@ -542,6 +553,18 @@ impl SimRobot {
                     }
                 }
             }
+            FaultKind::NavxUnplugged { after_ms } => {
+                self.need_navx(at)?;
+                self.navx_faults.unplugged_after = Some(Duration::from_millis(*after_ms));
+            }
+            FaultKind::NavxCalibrating { ms } => {
+                self.need_navx(at)?;
+                self.navx_faults.calibrating_for = Some(Duration::from_millis(*ms));
+            }
+            FaultKind::NavxCorrupt { fraction } => {
+                self.need_navx(at)?;
+                self.navx_faults.corrupt_fraction = Some(*fraction);
+            }
             FaultKind::LegacyFirmware => {
                 let slots: Vec<usize> = match &fault.target {
                     Target::Device(DeviceRef::Spark(id)) => vec![self.spark_slot(*id, at)?],
@@ -558,6 +581,17 @@ impl SimRobot {
             }
         }
         Ok(())
+    }
+
+    fn need_navx(&self, at: &str) -> Result<(), SimError> {
+        if self.spec.gyro == GyroSpec::NavX {
+            Ok(())
+        } else {
+            Err(fault_err(
+                at,
+                "this fault needs a robot whose gyro is a navX (`[gyro] kind = \"navx\"`)",
+            ))
+        }
     }
 
     fn announce(&mut self) {
@@ -593,7 +627,7 @@ impl SimRobot {
         }
         if self.gyro_present {
             match self.spec.gyro {
-                GyroSpec::NavX => ev.push(SimEvent::DeviceUp("navx (in-process)".into())),
+                GyroSpec::NavX => ev.push(SimEvent::DeviceUp("navx (USB serial)".into())),
                 GyroSpec::Canandgyro { id } => {
                     ev.push(SimEvent::DeviceUp(format!("canandgyro:{id}")));
                 }
@@ -803,6 +837,9 @@ impl SimRobot {
         }
         let heading = self.pose.heading - self.gyro_zero;
         let rate = self.speeds.omega;
+        if let Some(n) = &mut self.navx {
+            n.periodic(now, heading);
+        }
         if let Some(g) = &mut self.canandgyro
             && self.gyro_present
         {
@@ -980,6 +1017,20 @@ impl SimRobot {
                 self.gyro_present,
             )
         })
+    }
+
+    /// Runs `f` on the navX device (with the robot's time and the chassis heading, rad, CCW,
+    /// relative to the gyro's zero), if the robot has one.
+    pub fn with_navx<R>(&mut self, f: impl FnOnce(&mut NavxSim, Duration, f64) -> R) -> Option<R> {
+        let (now, heading) = (self.now, self.pose.heading - self.gyro_zero);
+        self.navx.as_mut().map(|n| f(n, now, heading))
+    }
+
+    /// Whether the robot has a navX device (a navX gyro that the scenario does not make
+    /// missing).
+    #[must_use]
+    pub const fn has_navx(&self) -> bool {
+        self.navx.is_some()
     }
 
     /// Zeroes the gyro (NavX `zeroYaw()`; the Canandgyro's yaw likewise).

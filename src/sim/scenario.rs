@@ -105,11 +105,31 @@ pub enum FaultKind {
     InvertedDrive,
     SwappedCorners,
     FrozenEncoder,
-    NoisyEncoder { sigma_deg: f64 },
-    SlippingMagnet { drift_deg_per_s: f64 },
-    RoborioPresent { after_ms: u64 },
-    BusSilentAfterMs { ms: u64 },
+    NoisyEncoder {
+        sigma_deg: f64,
+    },
+    SlippingMagnet {
+        drift_deg_per_s: f64,
+    },
+    RoborioPresent {
+        after_ms: u64,
+    },
+    BusSilentAfterMs {
+        ms: u64,
+    },
     LegacyFirmware,
+    /// The navX's USB port disappears `after_ms` after power-up.
+    NavxUnplugged {
+        after_ms: u64,
+    },
+    /// The navX's startup calibration runs for `ms` after power-up.
+    NavxCalibrating {
+        ms: u64,
+    },
+    /// This fraction of the navX's packets is corrupt (a bad checksum, or torn).
+    NavxCorrupt {
+        fraction: f64,
+    },
 }
 
 /// A fault with its target and where it was written.
@@ -182,6 +202,9 @@ enum RawKind {
     RoborioPresent,
     BusSilentAfterMs,
     LegacyFirmware,
+    NavxUnplugged,
+    NavxCalibrating,
+    NavxCorrupt,
 }
 
 #[derive(Deserialize)]
@@ -194,6 +217,7 @@ struct RawFault {
     drift_deg_per_s: Option<Spanned<f64>>,
     after_ms: Option<Spanned<i64>>,
     ms: Option<Spanned<i64>>,
+    fraction: Option<Spanned<f64>>,
 }
 
 /// Line and column (1-based, columns in characters) of a byte offset.
@@ -290,6 +314,9 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::RoborioPresent => "roborio_present",
         RawKind::BusSilentAfterMs => "bus_silent_after_ms",
         RawKind::LegacyFirmware => "legacy_firmware",
+        RawKind::NavxUnplugged => "navx_unplugged",
+        RawKind::NavxCalibrating => "navx_calibrating",
+        RawKind::NavxCorrupt => "navx_corrupt",
     }
 }
 
@@ -299,12 +326,16 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
     let kspan = f.kind.span();
     let kname = kind_name(kind);
     // Keys that only some kinds take.
-    let only = |present: Option<Range<usize>>, key: &str, allowed: RawKind| match present {
-        Some(span) if kind != allowed => Err(ctx.err(
+    let only = |present: Option<Range<usize>>, key: &str, allowed: &[RawKind]| match present {
+        Some(span) if !allowed.contains(&kind) => Err(ctx.err(
             &span,
             format!(
-                "`{key}` only applies to kind = \"{}\", not \"{kname}\"",
-                kind_name(allowed)
+                "`{key}` only applies to kind = {}, not \"{kname}\"",
+                allowed
+                    .iter()
+                    .map(|k| format!("\"{}\"", kind_name(*k)))
+                    .collect::<Vec<_>>()
+                    .join(" or ")
             ),
         )),
         _ => Ok(()),
@@ -312,22 +343,27 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
     only(
         f.sigma_deg.as_ref().map(Spanned::span),
         "sigma_deg",
-        RawKind::NoisyEncoder,
+        &[RawKind::NoisyEncoder],
     )?;
     only(
         f.drift_deg_per_s.as_ref().map(Spanned::span),
         "drift_deg_per_s",
-        RawKind::SlippingMagnet,
+        &[RawKind::SlippingMagnet],
     )?;
     only(
         f.after_ms.as_ref().map(Spanned::span),
         "after_ms",
-        RawKind::RoborioPresent,
+        &[RawKind::RoborioPresent, RawKind::NavxUnplugged],
     )?;
     only(
         f.ms.as_ref().map(Spanned::span),
         "ms",
-        RawKind::BusSilentAfterMs,
+        &[RawKind::BusSilentAfterMs, RawKind::NavxCalibrating],
+    )?;
+    only(
+        f.fraction.as_ref().map(Spanned::span),
+        "fraction",
+        &[RawKind::NavxCorrupt],
     )?;
 
     if let (Some(d), Some(_)) = (&f.device, &f.corners) {
@@ -466,6 +502,54 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         RawKind::LegacyFirmware => {
             motor_target(&target)?;
             FaultKind::LegacyFirmware
+        }
+        RawKind::NavxUnplugged | RawKind::NavxCalibrating | RawKind::NavxCorrupt => {
+            if !matches!(target, Target::Robot | Target::Device(DeviceRef::Gyro)) {
+                return Err(bad_target("no target, or `device = \"gyro\"` (the navX)"));
+            }
+            match kind {
+                RawKind::NavxUnplugged => {
+                    let v = f.after_ms.as_ref().ok_or_else(|| {
+                        ctx.err(
+                            &kspan,
+                            "kind \"navx_unplugged\" needs `after_ms` (when the port disappears)",
+                        )
+                    })?;
+                    FaultKind::NavxUnplugged {
+                        after_ms: positive_ms(v, "after_ms")?,
+                    }
+                }
+                RawKind::NavxCalibrating => {
+                    let v = f.ms.as_ref().ok_or_else(|| {
+                        ctx.err(
+                            &kspan,
+                            "kind \"navx_calibrating\" needs `ms` (how long calibration runs)",
+                        )
+                    })?;
+                    FaultKind::NavxCalibrating {
+                        ms: positive_ms(v, "ms")?,
+                    }
+                }
+                _ => {
+                    let fraction = match &f.fraction {
+                        None => 0.1,
+                        Some(v)
+                            if v.get_ref().is_finite()
+                                && (0.0..=1.0).contains(v.get_ref())
+                                && *v.get_ref() > 0.0 =>
+                        {
+                            *v.get_ref()
+                        }
+                        Some(v) => {
+                            return Err(ctx.err(
+                                &v.span(),
+                                "`fraction` must be a number greater than 0 and at most 1",
+                            ));
+                        }
+                    };
+                    FaultKind::NavxCorrupt { fraction }
+                }
+            }
         }
     };
     let target_span = f

@@ -113,7 +113,15 @@ fn render_status(f: &mut Frame<'_>, area: Rect, s: &DriveScreen) {
                 Style::default().fg(Color::Cyan),
             ));
             if !snap.gyro {
-                spans.push(Span::raw(" (no gyro)"));
+                // Why there is no field-relative: the gyro's own words (stale, calibrating,
+                // unplugged), in red.
+                spans.push(Span::styled(
+                    match &snap.gyro_status {
+                        Some(g) => format!(" (no gyro: {g})"),
+                        None => " (no gyro)".to_string(),
+                    },
+                    Style::default().fg(Color::Red),
+                ));
             }
             spans.push(Span::raw(format!(
                 "  max {:.2} m/s  input: {} ",
@@ -409,6 +417,7 @@ mod tests {
             estop,
             field_relative: true,
             gyro: true,
+            gyro_status: None,
             input_fresh: true,
             sticks: [0.8, 0.0, 0.2],
             chassis: [1.07, 0.0, 0.21],

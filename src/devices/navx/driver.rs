@@ -34,7 +34,7 @@ pub const YAW_RATE_SPAN: Duration = Duration::from_millis(50);
 /// What to ask the navX for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct NavxConfig {
-    /// The update message type (`'p'` AHRSPos, the USB default, carries yaw and status).
+    /// The update message type (`'p'`, `AHRSPos`, the USB default, carries yaw and status).
     pub stream_type: u8,
     /// Updates per second, 4–200 (realised as `200 / (200 / r)`: 100 and 200 are exact).
     pub update_hz: u8,
@@ -373,7 +373,7 @@ impl Navx {
     }
 }
 
-/// An AHRSPos update with only yaw and status set (what the simulator's navX sends, and what
+/// An `AHRSPos` update with only yaw and status set (what the simulator's navX sends, and what
 /// tests build).
 #[must_use]
 pub fn ahrs_pos(yaw_cw_deg: f64, status: ImuStatus) -> AhrsPos {
@@ -408,7 +408,7 @@ mod tests {
     }
 
     impl Link for Pipe {
-        fn name(&self) -> &str {
+        fn name(&self) -> &'static str {
             "pipe"
         }
         fn write_all(&mut self, bytes: &[u8]) -> Result<(), SerialError> {

@@ -32,7 +32,7 @@ pub mod driver;
 
 use std::fmt;
 
-/// The navX's USB vendor ID (STMicroelectronics), as sysfs writes it (KL `usbd_desc.c`).
+/// The navX's USB vendor ID (`STMicroelectronics`), as sysfs writes it (KL `usbd_desc.c`).
 pub const USB_VENDOR_ID: &str = "0483";
 /// The navX's USB product ID (STM32 virtual COM port), as sysfs writes it.
 pub const USB_PRODUCT_ID: &str = "5740";
@@ -409,6 +409,7 @@ impl Message {
 
     /// The bytes on the wire, checksum and CR LF included.
     #[must_use]
+    #[allow(clippy::too_many_lines)] // one arm per message type, each its layout
     pub fn encode(&self) -> Vec<u8> {
         let mut w = Writer::default();
         match self {
@@ -728,17 +729,13 @@ impl Decoder {
         let mut at = 0;
         loop {
             // Skip to the next start character.
-            match self.buf[at..].iter().position(|&b| b == START) {
-                Some(p) => {
-                    self.skipped += p as u64;
-                    at += p;
-                }
-                None => {
-                    self.skipped += (self.buf.len() - at) as u64;
-                    at = self.buf.len();
-                    break;
-                }
-            }
+            let Some(p) = self.buf[at..].iter().position(|&b| b == START) else {
+                self.skipped += (self.buf.len() - at) as u64;
+                at = self.buf.len();
+                break;
+            };
+            self.skipped += p as u64;
+            at += p;
             match frame(&self.buf[at..]) {
                 Framed::Incomplete => break,
                 Framed::Bad(why) => {
@@ -893,6 +890,7 @@ impl Reader<'_> {
 }
 
 /// Decodes one framed packet (terminator and checksum already verified).
+#[allow(clippy::too_many_lines)] // one arm per message type, each its layout
 fn decode(p: &[u8]) -> Result<Message, BadPacket> {
     let r = Reader(p);
     let binary = p[1] == BINARY;
