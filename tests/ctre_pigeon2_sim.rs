@@ -114,3 +114,35 @@ fn mount_pose_reads_back_what_was_written_and_firmware_and_faults_answer() {
         "a simulated Pigeon 2 has no hardware fault: {faults:?}"
     );
 }
+
+#[test]
+fn the_heading_source_reads_the_pigeon2_ccw_and_continuous_through_the_runtime() {
+    use swerve_bringup::bringup::heading::{GyroState, HeadingSource, Pigeon2Heading};
+    let Some(mut inputs) = sim("heading_source") else {
+        return;
+    };
+    let id = 5;
+    inputs.set_supply_voltage(id, 12.0).unwrap();
+    inputs.set_raw_yaw(id, 0.0).unwrap();
+    // A second handle on the same (process-wide) runtime, owned by the heading source.
+    let reader = PhoenixBackend::open_simulation().unwrap();
+    let mut h = Pigeon2Heading::new(id, Box::new(reader));
+    assert_eq!(h.kind(), "pigeon2");
+    let first = h.read(Duration::ZERO);
+    let base = first.heading_rad.unwrap_or_else(|| panic!("{first:?}"));
+    for (k, raw) in [60.0, 120.0, 180.0, 240.0].into_iter().enumerate() {
+        inputs.set_raw_yaw(id, raw).unwrap();
+        let r = h.read(Duration::from_millis(100 * (k as u64 + 1)));
+        assert_eq!(r.state, GyroState::Ok, "{r:?}");
+        let got = (r.heading_rad.unwrap() - base).to_degrees();
+        assert!((got - raw).abs() < 0.05, "RawYaw {raw} read {got}: {r:?}");
+    }
+    // probe's details: firmware, the mount pose read back, faults.
+    let d = h.details(Duration::ZERO);
+    assert!(d.firmware.is_some(), "{d:?}");
+    assert!(
+        d.mount_pose.as_deref().unwrap().starts_with("yaw 0.0°"),
+        "{d:?}"
+    );
+    assert!(d.faults.is_empty(), "{d:?}");
+}

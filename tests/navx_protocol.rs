@@ -18,52 +18,8 @@ use swerve_bringup::devices::navx::driver::{Navx, NavxConfig};
 use swerve_bringup::devices::navx::{Decoder, ImuStatus, Message};
 use swerve_bringup::serial::{Link, Port, SerialError, pty::PtyPair};
 
-/// GYRO.md §1.2: "an 8-bit unsigned sum of every byte before the checksum … sent as two
-/// uppercase ASCII hex digits … Then comes the terminator \r\n".
-fn terminate(mut b: Vec<u8>) -> Vec<u8> {
-    let sum = b.iter().fold(0u8, |a, x| a.wrapping_add(*x));
-    b.extend_from_slice(format!("{sum:02X}\r\n").as_bytes());
-    b
-}
-
-/// GYRO.md §1.6 'p' AHRSPos: 66 bytes, len byte 64; yaw i16/100 at 4, roll at 6, pitch at 8, …,
-/// op_status at 58, sensor_status 59, cal_status 60, selftest 61, checksum 62, CR LF 64.
-fn ahrs_pos(yaw_hundredths: i16, roll_raw: i16, status: [u8; 4]) -> Vec<u8> {
-    let mut b = vec![0u8; 62];
-    b[0] = b'!';
-    b[1] = b'#';
-    b[2] = 64;
-    b[3] = b'p';
-    b[4..6].copy_from_slice(&yaw_hundredths.to_le_bytes());
-    b[6..8].copy_from_slice(&roll_raw.to_le_bytes());
-    // Displacement x (16:16 at 36) carries "\r\n!" in its bytes.
-    b[36..40].copy_from_slice(&[0x0D, 0x0A, 0x21, 0x00]);
-    // Quaternion w = 1.0 (16384 at 48).
-    b[48..50].copy_from_slice(&16384i16.to_le_bytes());
-    b[58..62].copy_from_slice(&status);
-    let p = terminate(b);
-    assert_eq!(p.len(), 66);
-    p
-}
-
-/// op NORMAL (4), sensor YAW_STABLE (0x02), cal COMPLETE (2), self-test complete + passed.
-const NORMAL: [u8; 4] = [4, 0x02, 2, 0x8F];
-/// op IMU_AUTOCAL_IN_PROGRESS (3), cal INPROGRESS (0).
-const CALIBRATING: [u8; 4] = [3, 0x00, 0, 0x00];
-
-/// GYRO.md §1.5 's' stream response, 46 bytes: type at 2, gyro FSR (4 hex) 3, accel FSR 7,
-/// update rate 11, yaw offset (7-char float) 15, q1..q4 22/26/30/34, flags 38, checksum 42.
-fn stream_response(rate_hz: u16, flags: u16) -> Vec<u8> {
-    let yaw_offset = " 000.00";
-    let q_offsets = "0000".repeat(4);
-    let s = format!(
-        "!sp{:04X}{:04X}{rate_hz:04X}{yaw_offset}{q_offsets}{flags:04X}",
-        2000, 2
-    );
-    let p = terminate(s.into_bytes());
-    assert_eq!(p.len(), 46);
-    p
-}
+mod support;
+use support::navx_bytes::{CALIBRATING, NORMAL, ahrs_pos, stream_response};
 
 #[test]
 fn gyro_md_worked_examples_decode_byte_for_byte() {
@@ -301,7 +257,11 @@ fn over_a_pty_the_stream_decodes_and_an_unplug_disconnects() {
     }
     let s = navx.state().clone();
     assert_eq!(s.updates, 1);
-    assert_eq!(s.heading_ccw_deg, Some(0.0), "zero at the first sample");
+    assert_eq!(
+        s.heading_ccw_deg,
+        Some(45.0),
+        "clockwise −45° is counter-clockwise +45°"
+    );
     assert!(s.calibrating());
     // Unplugged: the master closes, the port hangs up.
     drop(master);

@@ -130,7 +130,17 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
                 p.display()
             );
             in_process(SimSpec::seed_robot(), &s).unwrap();
-            in_process(wire_robot(), &s).unwrap();
+            let stem = p.file_stem().unwrap().to_string_lossy();
+            if stem.starts_with("navx_") {
+                // A navX fault on a robot whose gyro is a Canandgyro is a mistake, said so.
+                let e = in_process(wire_robot(), &s).err().unwrap();
+                assert!(
+                    e.to_string().contains("needs a robot whose gyro is a navX"),
+                    "{e}"
+                );
+            } else {
+                in_process(wire_robot(), &s).unwrap();
+            }
             kinds.push(p.file_stem().unwrap().to_string_lossy().to_string());
         }
     }
@@ -146,6 +156,9 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             "inverted_spin",
             "legacy_firmware",
             "missing",
+            "navx_calibrating",
+            "navx_corrupt",
+            "navx_unplugged",
             "noisy_encoder",
             "roborio_present",
             "slipping_magnet",

@@ -39,6 +39,7 @@
 pub mod align;
 pub mod check;
 pub mod drive;
+pub mod gyro;
 pub mod heading;
 pub mod motion;
 pub mod offsets;
@@ -104,6 +105,14 @@ pub enum Event<'a> {
     Arm { armed: bool, reason: String },
     /// Something worth a warning line that is not itself a result.
     Warning { message: String },
+    /// One reading of the gyro (`gyro`: the live dial), with the heading's range so far
+    /// (degrees).
+    GyroSample {
+        elapsed: Duration,
+        reading: &'a heading::GyroReading,
+        min_deg: Option<f64>,
+        max_deg: Option<f64>,
+    },
 }
 
 impl fmt::Display for Event<'_> {
@@ -179,6 +188,19 @@ impl fmt::Display for Event<'_> {
                 reason,
             } => write!(f, "disarmed: {reason}"),
             Self::Warning { message } => write!(f, "warning: {message}"),
+            Self::GyroSample {
+                elapsed, reading, ..
+            } => {
+                write!(f, "t={:.1} s ", elapsed.as_secs_f64())?;
+                match reading.heading_rad {
+                    Some(h) => write!(f, "heading {:+.2}°", h.to_degrees())?,
+                    None => write!(f, "heading —")?,
+                }
+                if let Some(r) = reading.rate_radps {
+                    write!(f, ", {:+.1}°/s", r.to_degrees())?;
+                }
+                write!(f, " — {}", reading.summary())
+            }
         }
     }
 }

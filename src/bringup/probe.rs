@@ -14,6 +14,7 @@ use crate::devices::ctre_phoenix::{CancoderBackend, SensorDirection, model};
 use crate::devices::{self as dev, rev::SparkMessage};
 use crate::profile::{CanDevice, Corner, DeviceKind, DeviceRole, OffsetConvention, Profile};
 
+use super::heading::GyroState;
 use super::rig::{Rig, RigError};
 use super::{Event, Observer};
 
@@ -78,6 +79,105 @@ pub struct DeviceReport {
     /// profile (flattened into this entry; absent for other devices).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub cancoder: Option<CancoderCheck>,
+    /// The gyro as its heading source reads it (only on the gyro's entry).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gyro: Option<GyroCheck>,
+}
+
+/// The profile's gyro read through the rig's heading source, the one every procedure uses.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GyroCheck {
+    /// Where it is read from (`navX on /dev/ttyACM0`).
+    pub source: String,
+    pub state: GyroState,
+    /// Continuous degrees, counter-clockwise positive (`gyro.yaw_inverted` applied).
+    pub heading_deg: Option<f64>,
+    pub update_hz: Option<f64>,
+    pub samples: u64,
+    pub bad_packets: u64,
+    /// The mount pose configured in the device (Pigeon 2).
+    pub mount_pose: Option<String>,
+    pub faults: Vec<String>,
+    pub sticky_faults: Vec<String>,
+    pub notes: Vec<String>,
+    /// Why the state is not `ok`.
+    pub detail: Option<String>,
+}
+
+/// Reads the gyro through the rig; puts what it says into the gyro's entry (adding one for a
+/// gyro not on CAN: a navX on USB) and its problems into `problems`.
+fn probe_gyro(rig: &mut Rig<'_>, devices: &mut Vec<DeviceReport>, problems: &mut Vec<String>) {
+    if rig.profile.gyro.kind == crate::profile::GyroKind::None || !rig.has_heading() {
+        return;
+    }
+    let g = rig.gyro();
+    let Some((source, det)) = rig.gyro_details() else {
+        return;
+    };
+    let check = GyroCheck {
+        source,
+        state: g.state,
+        heading_deg: g.heading_rad.map(f64::to_degrees),
+        update_hz: g.update_hz,
+        samples: g.samples,
+        bad_packets: g.bad_packets,
+        mount_pose: det.mount_pose.clone(),
+        faults: det.faults.clone(),
+        sticky_faults: det.sticky_faults.clone(),
+        notes: det.notes.clone(),
+        detail: g.detail.clone(),
+    };
+    let i = if let Some(i) = devices
+        .iter()
+        .position(|d| d.role.as_deref() == Some("gyro"))
+    {
+        i
+    } else {
+        // Not on CAN: its own entry, present when it answers.
+        let answers = g.samples > 0 && g.state != GyroState::Disconnected;
+        devices.push(DeviceReport {
+            role: Some("gyro".into()),
+            id: 0,
+            vendor: "kauai".into(),
+            kind: "Kauai Labs navX (USB serial)".into(),
+            status: if answers {
+                Status::Present
+            } else {
+                Status::Missing
+            },
+            firmware: None,
+            legacy_firmware: false,
+            hz: g.update_hz,
+            unique_ids: Vec::new(),
+            detail: (!answers).then(|| g.summary()),
+            cancoder: None,
+            gyro: None,
+        });
+        if !answers {
+            problems.push(format!("gyro: missing: {}", g.summary()));
+        }
+        devices.len() - 1
+    };
+    let d = &mut devices[i];
+    if d.firmware.is_none() {
+        d.firmware.clone_from(&det.firmware);
+    }
+    // Calibrating is a freshly powered gyro doing its job (reported, not a problem); stale or
+    // silent is not.
+    if d.status == Status::Present && !matches!(g.state, GyroState::Ok | GyroState::Calibrating) {
+        problems.push(format!("gyro: {}", g.summary()));
+    }
+    if !det.faults.is_empty() {
+        problems.push(format!("gyro: active faults: {}", det.faults.join(", ")));
+    }
+    // More than 1 in 100 packets thrown away: a bad USB cable, or a noisy port.
+    if g.bad_packets > 0 && g.bad_packets * 100 > g.samples {
+        problems.push(format!(
+            "gyro: {} bad packets for {} good ones: check its USB cable and connector",
+            g.bad_packets, g.samples
+        ));
+    }
+    d.gyro = Some(check);
 }
 
 /// A CANcoder's device-resident configuration checked against the profile, so the offset and the
@@ -352,6 +452,7 @@ pub fn probe(
             unique_ids: Vec::new(),
             detail: None,
             cancoder: None,
+            gyro: None,
         };
         match d.kind {
             DeviceKind::RevMotorController => {
@@ -524,6 +625,7 @@ pub fn probe(
             unique_ids: s.unique_ids.iter().copied().collect(),
             detail: Some("not in the profile".into()),
             cancoder: None,
+            gyro: None,
         });
         problems.push(format!("SPARK {id}: unexpected (not in the profile)"));
     }
@@ -551,11 +653,13 @@ pub fn probe(
                 "not in the profile (not a drivetrain device: listed only)".into()
             }),
             cancoder: None,
+            gyro: None,
         });
         if swerve_kind {
             problems.push(format!("{r}: unexpected (not in the profile)"));
         }
     }
+    probe_gyro(rig, &mut devices, &mut problems);
     let roborio = rig.telemetry.roborio.is_some();
     if roborio {
         problems.push(

@@ -118,6 +118,7 @@ impl Output {
 #[derive(Debug, Default)]
 pub struct ProgressLines {
     last_listen_tenths: Option<u64>,
+    last_gyro_half: Option<u64>,
     quiet: bool,
 }
 
@@ -153,6 +154,14 @@ impl Observer for ProgressLines {
             }
             Event::EncoderSample { index, of, .. } if *index != *of => return,
             Event::StepSample { .. } => return,
+            Event::GyroSample { elapsed, .. } => {
+                // One line per half second.
+                let half = elapsed.as_millis() as u64 / 500;
+                if self.last_gyro_half == Some(half) {
+                    return;
+                }
+                self.last_gyro_half = Some(half);
+            }
             _ => {}
         }
         eprintln!("{e}");
@@ -202,11 +211,13 @@ impl std::fmt::Debug for Session {
 impl Session {
     /// Opens what `args` ask for. Errors are configuration errors (exit 2).
     pub fn open(args: &BusArgs) -> Result<Self> {
-        Self::open_with(args, NavxConfig::default())
+        Self::open_with(args, NavxConfig::default(), true)
     }
 
-    /// Opens what `args` ask for, a navX streaming as `navx` says.
-    pub fn open_with(args: &BusArgs, navx: NavxConfig) -> Result<Self> {
+    /// Opens what `args` ask for, a navX streaming as `navx` says. Without `needs_can` a robot
+    /// whose gyro is not on CAN gets no CAN interface unless `-i` names one (`swerve gyro` with
+    /// a navX on USB needs no adapter).
+    pub fn open_with(args: &BusArgs, navx: NavxConfig, needs_can: bool) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
         let stop = match StopFlag::install() {
@@ -249,8 +260,13 @@ impl Session {
                 .iface
                 .clone()
                 .unwrap_or_else(|| profile.bus.interface.clone());
-            let bus = open_socketcan(&iface)?;
-            let (cc, err) = if has_cancoders(&profile) {
+            let gyro_off_can = profile.gyro.kind.can_device().is_none();
+            let bus: Box<dyn Bus> = if !needs_can && gyro_off_can && args.iface.is_none() {
+                Box::new(NoCan::new())
+            } else {
+                open_socketcan(&iface)?
+            };
+            let (cc, err) = if has_cancoders(&profile) && needs_can {
                 match crate::devices::ctre_phoenix::phoenix::PhoenixBackend::open(&iface) {
                     Ok(b) => (Some(Box::new(b) as Box<dyn CancoderBackend>), None),
                     Err(e) => {
@@ -383,6 +399,39 @@ pub fn sim_spec(p: &Profile) -> Result<sim::SimSpec> {
         eprintln!("warning: {w}");
     }
     Ok(spec)
+}
+
+/// No CAN interface (a command that needs none: `swerve gyro` with a navX on USB): a bus that
+/// hears nothing, on the monotonic clock.
+struct NoCan {
+    _hub: crate::can::MemHub,
+    bus: crate::can::MemBus,
+}
+
+impl NoCan {
+    fn new() -> Self {
+        let hub = crate::can::MemHub::new(crate::can::Clock::monotonic());
+        let bus = hub.endpoint("no CAN interface");
+        Self { _hub: hub, bus }
+    }
+}
+
+impl Bus for NoCan {
+    fn send(&mut self, frame: &crate::can::Frame) -> Result<(), crate::can::BusError> {
+        self.bus.send(frame)
+    }
+    fn recv(
+        &mut self,
+        timeout: std::time::Duration,
+    ) -> Result<Option<crate::can::Frame>, crate::can::BusError> {
+        self.bus.recv(timeout)
+    }
+    fn now(&self) -> std::time::Duration {
+        self.bus.now()
+    }
+    fn name(&self) -> &str {
+        self.bus.name()
+    }
 }
 
 /// A file several links write to in turn (a navX's recording survives a reconnect).

@@ -10,6 +10,7 @@ pub mod check;
 pub mod common;
 pub mod drive;
 pub mod dump;
+pub mod gyro;
 pub mod identify;
 pub mod kinematics;
 pub mod offsets;
@@ -58,6 +59,7 @@ pub enum Command {
     Step(step::StepArgs),
     Align(align::AlignArgs),
     Check(check::CheckArgs),
+    Gyro(gyro::GyroArgs),
     /// Drive the robot (live screen on a terminal, or headless from a script).
     #[command(long_about = drive::LONG_ABOUT)]
     Drive(drive::DriveArgs),
@@ -88,6 +90,7 @@ pub fn run() -> ExitCode {
         Command::Step(args) => step::run(args),
         Command::Align(args) => align::run(args),
         Command::Check(args) => check::run(args),
+        Command::Gyro(args) => gyro::run(args),
         Command::Drive(args) => drive::run(args),
         Command::Dump(args) => return ExitCode::from(dump::run(args)),
         Command::Sim(args) => sim::run(args),

@@ -115,6 +115,7 @@ pub fn run(args: &ProbeArgs) -> Result<u8> {
                 );
             }
         }
+        print_gyro(&report);
         if report.problems.is_empty() {
             println!("ok: every expected device is present");
         } else {
@@ -125,4 +126,31 @@ pub fn run(args: &ProbeArgs) -> Result<u8> {
         }
     }
     Ok(status(report.ok()))
+}
+
+/// The gyro through its heading source (the one drive and check read), one line.
+fn print_gyro(report: &probe::ProbeReport) {
+    for d in &report.devices {
+        if let Some(g) = &d.gyro {
+            println!(
+                "gyro: {}: {}{}{}, {} samples, {} bad packets{}{}",
+                g.source,
+                g.state.name(),
+                g.update_hz
+                    .map_or_else(String::new, |h| format!(", {h:.0} Hz")),
+                g.heading_deg
+                    .map_or_else(String::new, |h| format!(", heading {h:+.1}°")),
+                g.samples,
+                g.bad_packets,
+                g.mount_pose
+                    .as_ref()
+                    .map_or_else(String::new, |m| format!(", mount pose {m}")),
+                if g.faults.is_empty() {
+                    String::new()
+                } else {
+                    format!(", FAULTS {}", g.faults.join(", "))
+                }
+            );
+        }
+    }
 }

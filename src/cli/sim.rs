@@ -21,21 +21,25 @@ devices coming up, the heartbeat going fresh or stale, setpoints received.
 
 Every SPARK answers as REV's firmware 25+ does (status frames, parameters, firmware
 version, identify; outputs only while a heartbeat is fresh), its NEO turns the module, and
-the chassis moves. Redux Canandmag/Canandgyro are on the wire; CTRE CANcoders and the NavX
-have no public CAN protocol, so another process cannot read them from this simulator (use
-`--sim` on the other commands for an in-process robot with all of them).
+the chassis moves. Redux Canandmag/Canandgyro are on the wire. A navX speaks its real USB
+serial protocol on a pseudo-terminal with --navx-pty PATH (a symlink to the pty, for the
+profile's `[gyro] port = PATH`). CTRE CANcoders have no public CAN protocol, so another process
+cannot read them from this simulator (use `--sim` on the other commands for an in-process
+robot with all of them).
 
 Examples:
   swerve sim -i vcan0                               ./swerve.toml's robot, else the seed robot
   swerve sim -i vcan0 --profile robot.toml --scenario tests/scenarios/inverted_spin.toml
   swerve sim -i vcan0 --duration 30 --json          stop after 30 s; JSON lines
   swerve sim -i vcan0 --wheels-forward              wheels lined up, ready for `swerve offsets`
+  swerve sim -i vcan0 --navx-pty /tmp/navx          the navX on a pty: [gyro] port = "/tmp/navx"
 
 A scenario file sets `seed`, `[true_offset_rotations]` per corner and `[[fault]]` entries:
 missing, duplicate, inverted_spin, inverted_drive, swapped_corners, frozen_encoder,
 noisy_encoder (sigma_deg), slipping_magnet (drift_deg_per_s), roborio_present (after_ms),
-bus_silent_after_ms (ms), legacy_firmware; each names its `device` ("spark:7",
-"encoder:front_left", "gyro") or `corners`. See tests/scenarios/ for one of each."#;
+bus_silent_after_ms (ms), legacy_firmware, navx_unplugged (after_ms), navx_calibrating (ms),
+navx_corrupt (fraction); each names its `device` ("spark:7", "encoder:front_left", "gyro") or
+`corners`. See tests/scenarios/ for one of each."#;
 
 /// Arguments of `swerve sim`.
 #[derive(Debug, Args)]
@@ -69,6 +73,26 @@ pub struct SimArgs {
     /// Print devices, heartbeat changes and faults, but not setpoints and parameter writes.
     #[arg(short, long)]
     pub quiet: bool,
+
+    /// Play the robot's navX on a pseudo-terminal, linked at PATH (an existing symlink there is
+    /// replaced); point the profile's `[gyro] port` at PATH to read it.
+    #[arg(long, value_name = "PATH")]
+    pub navx_pty: Option<PathBuf>,
+}
+
+/// Links `path` to `target`, replacing a symlink already there (never a file).
+fn link_pty(path: &std::path::Path, target: &std::path::Path) -> Result<()> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::remove_file(path)
+            .with_context(|| format!("cannot replace the old link {}", path.display()))?,
+        Ok(_) => anyhow::bail!(
+            "--navx-pty {}: something that is not a symlink is there; give another path",
+            path.display()
+        ),
+        Err(_) => {}
+    }
+    std::os::unix::fs::symlink(target, path)
+        .with_context(|| format!("--navx-pty: cannot create the link {}", path.display()))
 }
 
 fn parse_duration(s: &str) -> Result<Duration, String> {
@@ -259,6 +283,10 @@ pub fn run(args: &SimArgs) -> Result<u8> {
             bus.name()
         );
     }
+    let navx_thread = match &args.navx_pty {
+        Some(path) => Some(start_navx_pty(&handle, path, &stop)?),
+        None => None,
+    };
     let end = args.duration.map(|d| bus.now() + d);
     let mut printer = EventPrinter::new(args.json, args.quiet);
     let mut print = |t: Duration, e: &SimEvent| {
@@ -267,12 +295,69 @@ pub fn run(args: &SimArgs) -> Result<u8> {
         }
     };
     let result = run_realtime(&handle, &mut bus, &stop, end, &mut print);
+    stop.store(true, Ordering::SeqCst);
+    if let Some((t, path)) = navx_thread {
+        let served = t.join();
+        // The link goes with the simulator (it may already be gone: unplugged).
+        let _ = std::fs::remove_file(&path);
+        match served {
+            Ok(Err(e)) => eprintln!("warning: the simulated navX's pty failed: {e}"),
+            Err(_) => eprintln!("warning: the simulated navX's thread crashed"),
+            Ok(Ok(())) => {}
+        }
+    }
     result.with_context(|| format!("the simulated robot lost `{}`", args.interface))?;
     if !args.json {
         let t = handle.lock().now();
         println!("swerve sim: stopped after {:.1} s", t.as_secs_f64());
     }
     Ok(EXIT_OK)
+}
+
+type NavxThread = (
+    std::thread::JoinHandle<std::result::Result<(), crate::serial::SerialError>>,
+    PathBuf,
+);
+
+/// Gives the robot's navX a pty linked at `path` and serves it in a thread until `stop`.
+fn start_navx_pty(
+    handle: &SimHandle,
+    path: &std::path::Path,
+    stop: &Arc<AtomicBool>,
+) -> Result<NavxThread> {
+    if !handle.lock().has_navx() {
+        anyhow::bail!(
+            "--navx-pty: the simulated robot has no navX (the profile's gyro is not `kind = \"navx\"`, \
+             or the scenario makes it missing)"
+        );
+    }
+    let pair = crate::serial::pty::PtyPair::open().map_err(|e| anyhow!("--navx-pty: {e}"))?;
+    link_pty(path, pair.slave_path())?;
+    handle.lock().note(SimEvent::DeviceUp(format!(
+        "navx (USB serial) on {} → {}",
+        path.display(),
+        pair.slave_path().display()
+    )));
+    let (h, stop, link) = (handle.clone(), Arc::clone(stop), path.to_path_buf());
+    let thread = std::thread::Builder::new()
+        .name("swerve-sim-navx".into())
+        .spawn(move || {
+            let r = crate::sim::navx::serve_pty(pair, &stop, |f| {
+                let mut robot = h.lock();
+                robot.with_navx(|d, now, heading| f(d, now, heading));
+            });
+            if r.is_ok() && !stop.load(Ordering::SeqCst) {
+                // Unplugged (scenario): the port disappears.
+                let _ = std::fs::remove_file(&link);
+                h.lock().note(SimEvent::Silent(format!(
+                    "navx (unplugged: {} removed)",
+                    link.display()
+                )));
+            }
+            r
+        })
+        .context("cannot start the navX's thread")?;
+    Ok((thread, path.to_path_buf()))
 }
 
 #[cfg(test)]

@@ -617,9 +617,8 @@ mod tests {
         assert_eq!(s.updates, 99, "{s:?}");
         assert_eq!(s.bad_packets, 0);
         assert!(s.stream.is_some() && s.board.is_some(), "{s:?}");
-        // Zeroed at the first update (0.011 rad); the last is 0.991 rad; to the navX's
-        // truncated hundredth of a degree.
-        let want = 0.98f64.to_degrees();
+        // The last update is at 0.991 rad, to the navX's truncated hundredth of a degree.
+        let want = 0.991f64.to_degrees();
         assert!((s.heading_ccw_deg.unwrap() - want).abs() < 0.02, "{s:?}");
     }
 }

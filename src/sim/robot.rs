@@ -1033,6 +1033,12 @@ impl SimRobot {
         self.navx.is_some()
     }
 
+    /// A person turns the whole robot by hand by `delta_rad` (counter-clockwise seen from above),
+    /// as on the bench for `swerve gyro --expect-turn`.
+    pub fn turn_robot_by_hand(&mut self, delta_rad: f64) {
+        self.pose.heading += delta_rad;
+    }
+
     /// Zeroes the gyro (NavX `zeroYaw()`; the Canandgyro's yaw likewise).
     pub fn zero_gyro(&mut self) {
         self.gyro_zero = self.pose.heading;

@@ -3,7 +3,10 @@
 //!   the samples so far as an arc, sample count and magnet health;
 //! * `step` — a response plot of the current corner's step: target, absolute and relative
 //!   module angle against time, with the finished steps listed;
-//! * `probe` — listening progress, then the device table.
+//! * `probe` — listening progress, then the device table;
+//! * `gyro` — a dial: the heading as a needle (forward up, counter-clockwise as the robot turns
+//!   seen from above), the range turned so far as an arc, continuous degrees, turn rate, update
+//!   rate, bad packets and the gyro's state.
 //!
 //! [`LiveState`] is an [`Observer`]: the procedure's thread feeds it, the face renders it with
 //! [`render`]. [`run_live`] does both for a procedure on an interactive terminal.
@@ -31,6 +34,15 @@ pub enum Procedure {
     Probe,
     Offsets,
     Step,
+    Gyro,
+}
+
+/// The gyro as the `gyro` view shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GyroView {
+    pub reading: crate::bringup::heading::GyroReading,
+    pub min_deg: Option<f64>,
+    pub max_deg: Option<f64>,
 }
 
 /// One corner's samples in `offsets`.
@@ -90,6 +102,7 @@ pub struct LiveState {
     pub steps_done: Vec<(String, f64, bool, String)>,
     pub checks: Vec<(String, String, String)>,
     pub probe: Option<ProbeReport>,
+    pub gyro: Option<GyroView>,
     pub log: Vec<String>,
     pub done: bool,
 }
@@ -107,6 +120,7 @@ impl LiveState {
             steps_done: Vec::new(),
             checks: Vec::new(),
             probe: None,
+            gyro: None,
             log: Vec::new(),
             done: false,
         }
@@ -208,6 +222,18 @@ impl Observer for LiveState {
                 self.push_log(e.to_string());
             }
             Event::Arm { .. } | Event::Warning { .. } => self.push_log(e.to_string()),
+            Event::GyroSample {
+                reading,
+                min_deg,
+                max_deg,
+                ..
+            } => {
+                self.gyro = Some(GyroView {
+                    reading: (*reading).clone(),
+                    min_deg: *min_deg,
+                    max_deg: *max_deg,
+                });
+            }
         }
     }
 }
@@ -236,6 +262,7 @@ pub fn render(f: &mut Frame<'_>, area: Rect, s: &LiveState) {
         Procedure::Probe => render_probe(f, rows[1], s),
         Procedure::Offsets => render_dials(f, rows[1], s),
         Procedure::Step => render_step(f, rows[1], s),
+        Procedure::Gyro => render_gyro(f, rows[1], s),
     }
     let n = usize::from(rows[2].height.saturating_sub(2));
     let tail: Vec<Line> = s
@@ -387,6 +414,109 @@ fn render_dials(f: &mut Frame<'_>, area: Rect, s: &LiveState) {
         ];
         f.render_widget(Paragraph::new(text), rows[1]);
     }
+}
+
+fn render_gyro(f: &mut Frame<'_>, area: Rect, s: &LiveState) {
+    let Some(view) = &s.gyro else {
+        f.render_widget(
+            Paragraph::new("waiting for the gyro…").block(Block::bordered().title(" Gyro ")),
+            area,
+        );
+        return;
+    };
+    let cols =
+        Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)]).split(area);
+    let rd = &view.reading;
+    let (xb, yb) = super::widgets::square_bounds(cols[0], -1.2, 1.2, -1.2, 1.2);
+    // Heading 0 (forward) at the top, counter-clockwise as seen from above.
+    let at = |deg: f64, rad: f64| {
+        let a = deg.to_radians() + std::f64::consts::FRAC_PI_2;
+        (rad * a.cos(), rad * a.sin())
+    };
+    let ok = rd.state == crate::bringup::heading::GyroState::Ok;
+    let canvas = Canvas::default()
+        .block(Block::bordered().title(" Heading (seen from above, forward up) "))
+        .marker(Marker::Braille)
+        .x_bounds(xb)
+        .y_bounds(yb)
+        .paint(|ctx| {
+            ctx.draw(&Circle {
+                x: 0.0,
+                y: 0.0,
+                radius: 1.0,
+                color: Color::Gray,
+            });
+            for k in 0..4 {
+                let (x, y) = at(f64::from(k) * 90.0, 1.0);
+                ctx.draw(&CLine::new(x * 0.88, y * 0.88, x, y, Color::DarkGray));
+            }
+            if let (Some(lo), Some(hi)) = (view.min_deg, view.max_deg) {
+                let span = (hi - lo).min(360.0);
+                let steps = 36;
+                for k in 0..steps {
+                    let a0 = lo + span * f64::from(k) / f64::from(steps);
+                    let a1 = lo + span * f64::from(k + 1) / f64::from(steps);
+                    let (x0, y0) = at(a0, 1.08);
+                    let (x1, y1) = at(a1, 1.08);
+                    ctx.draw(&CLine::new(x0, y0, x1, y1, Color::Yellow));
+                }
+            }
+            if let Some(h) = rd.heading_rad {
+                let (nx, ny) = at(h.to_degrees(), 0.9);
+                let color = if ok { Color::LightGreen } else { Color::Red };
+                ctx.draw(&CLine::new(0.0, 0.0, nx, ny, color));
+            }
+        });
+    f.render_widget(canvas, cols[0]);
+    let num =
+        |v: Option<f64>, unit: &str| v.map_or_else(|| "—".into(), |v| format!("{v:+.2}{unit}"));
+    let state_style = Style::default().fg(if ok { Color::Green } else { Color::Red });
+    let mut lines = vec![
+        Line::from(vec![
+            Span::raw("state    "),
+            Span::styled(rd.state.name(), state_style.add_modifier(Modifier::BOLD)),
+        ]),
+        Line::raw(format!(
+            "heading  {}",
+            num(rd.heading_rad.map(f64::to_degrees), "°")
+        )),
+        Line::raw(format!(
+            "rate     {}",
+            num(rd.rate_radps.map(f64::to_degrees), "°/s")
+        )),
+        Line::raw(format!(
+            "range    {} … {}",
+            num(view.min_deg, "°"),
+            num(view.max_deg, "°")
+        )),
+        Line::raw(format!(
+            "updates  {}  ({} samples)",
+            rd.update_hz
+                .map_or_else(|| "—".into(), |h| format!("{h:.0} Hz")),
+            rd.samples
+        )),
+        Line::raw(format!(
+            "age      {}",
+            rd.age_s
+                .map_or_else(|| "—".into(), |a| format!("{:.0} ms", a * 1e3))
+        )),
+        Line::raw(format!("bad pkts {}", rd.bad_packets)),
+    ];
+    if rd.magnetic_disturbance == Some(true) {
+        lines.push(Line::styled(
+            "magnetic disturbance",
+            Style::default().fg(Color::Yellow),
+        ));
+    }
+    if let Some(d) = &rd.detail {
+        lines.push(Line::styled(d.clone(), Style::default().fg(Color::Red)));
+    }
+    f.render_widget(
+        Paragraph::new(lines)
+            .wrap(ratatui::widgets::Wrap { trim: true })
+            .block(Block::bordered().title(format!(" {} ", rd.kind))),
+        cols[1],
+    );
 }
 
 fn render_step(f: &mut Frame<'_>, area: Rect, s: &LiveState) {
@@ -741,6 +871,7 @@ mod tests {
                 unique_ids: Vec::new(),
                 detail: None,
                 cancoder: None,
+                gyro: None,
             };
         s.probe = Some(ProbeReport {
             schema: 1,

@@ -154,3 +154,63 @@ impl Rng {
 pub fn close(a: f64, b: f64) -> bool {
     a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
 }
+
+/// navX bytes built by hand from the protocol as `../shared/reference/GYRO.md` §1 gives it
+/// (never from the project's encoder): the checksum rule, the AHRSPos layout, the stream
+/// response layout.
+#[allow(clippy::doc_markdown)] // Kauai Labs' field names (AHRSPos, op_status) as GYRO.md has them
+pub mod navx_bytes {
+    /// GYRO.md §1.2: "an 8-bit unsigned sum of every byte before the checksum … sent as two
+    /// uppercase ASCII hex digits … Then comes the terminator \r\n".
+    pub fn terminate(mut b: Vec<u8>) -> Vec<u8> {
+        let sum = b.iter().fold(0u8, |a, x| a.wrapping_add(*x));
+        b.extend_from_slice(format!("{sum:02X}\r\n").as_bytes());
+        b
+    }
+
+    /// GYRO.md §1.6 'p' AHRSPos: 66 bytes, len byte 64; yaw i16/100 at 4, roll at 6, …,
+    /// op_status at 58, sensor_status 59, cal_status 60, selftest 61, checksum 62, CR LF 64.
+    pub fn ahrs_pos(yaw_hundredths: i16, roll_raw: i16, status: [u8; 4]) -> Vec<u8> {
+        let mut b = vec![0u8; 62];
+        b[0] = b'!';
+        b[1] = b'#';
+        b[2] = 64;
+        b[3] = b'p';
+        b[4..6].copy_from_slice(&yaw_hundredths.to_le_bytes());
+        b[6..8].copy_from_slice(&roll_raw.to_le_bytes());
+        // Displacement x (16:16 at 36) carries "\r\n!" in its bytes.
+        b[36..40].copy_from_slice(&[0x0D, 0x0A, 0x21, 0x00]);
+        // Quaternion w = 1.0 (16384 at 48).
+        b[48..50].copy_from_slice(&16384i16.to_le_bytes());
+        b[58..62].copy_from_slice(&status);
+        let p = terminate(b);
+        assert_eq!(p.len(), 66);
+        p
+    }
+
+    /// op NORMAL (4), sensor YAW_STABLE (0x02), cal COMPLETE (2), self-test complete + passed.
+    pub const NORMAL: [u8; 4] = [4, 0x02, 2, 0x8F];
+    /// op IMU_AUTOCAL_IN_PROGRESS (3), cal INPROGRESS (0).
+    pub const CALIBRATING: [u8; 4] = [3, 0x00, 0, 0x00];
+
+    /// GYRO.md §1.5 's' stream response, 46 bytes: type at 2, gyro FSR (4 hex) 3, accel FSR 7,
+    /// update rate 11, yaw offset (7-char float) 15, q1..q4 22/26/30/34, flags 38, checksum 42.
+    pub fn stream_response(rate_hz: u16, flags: u16) -> Vec<u8> {
+        let yaw_offset = " 000.00";
+        let q_offsets = "0000".repeat(4);
+        let s = format!(
+            "!sp{:04X}{:04X}{rate_hz:04X}{yaw_offset}{q_offsets}{flags:04X}",
+            2000, 2
+        );
+        let p = terminate(s.into_bytes());
+        assert_eq!(p.len(), 46);
+        p
+    }
+
+    /// A good packet with its checksum broken.
+    pub fn with_bad_checksum(mut p: Vec<u8>) -> Vec<u8> {
+        let i = p.len() - 3;
+        p[i] = if p[i] == b'0' { b'1' } else { b'0' };
+        p
+    }
+}

@@ -361,6 +361,9 @@ struct Runtime {
 
 static RUNTIME: Mutex<Option<&'static Runtime>> = Mutex::new(None);
 
+/// The simulated devices created in this process's runtime.
+static SIM_CREATED: Mutex<Vec<(Model, u8)>> = Mutex::new(Vec::new());
+
 impl Runtime {
     /// Loads (once per process) and returns the runtime for `target`.
     fn get(target: Target, search: &Search) -> Result<&'static Self, CtreError> {
@@ -551,7 +554,9 @@ pub struct PhoenixBackend {
     bus: CString,
     name: String,
     hashes: HashMap<(Model, u8), u32>,
-    sim_created: Vec<(Model, u8)>,
+    /// Pigeon 2s whose yaw has been read once (the first read waits for it: a signal never
+    /// asked for before has no value to refresh).
+    pigeons_read: Vec<u8>,
     timeouts: Timeouts,
 }
 
@@ -592,7 +597,7 @@ impl PhoenixBackend {
             bus: bus_c,
             name,
             hashes: HashMap::new(),
-            sim_created: Vec::new(),
+            pigeons_read: Vec::new(),
             timeouts: Timeouts::default(),
         })
     }
@@ -679,18 +684,25 @@ impl PhoenixBackend {
         if let Some(&h) = self.hashes.get(&(model, id)) {
             return Ok(h);
         }
-        if self.rt.target == Target::Simulation && !self.sim_created.contains(&(model, id)) {
-            // SAFETY: two plain integers; creates (or reuses) CTRE's simulated device `id`.
-            let code = unsafe { (self.rt.sim_create)(model.sim_type(), c_int::from(id)) };
-            if code < 0 {
-                return Err(self.phoenix_error_of(
-                    model,
-                    id,
-                    code,
-                    "creating the simulated device",
-                ));
+        if self.rt.target == Target::Simulation {
+            // Simulated devices belong to the process-wide runtime: created once, whichever
+            // backend asks first (CTRE refuses a second creation).
+            let mut created = SIM_CREATED
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if !created.contains(&(model, id)) {
+                // SAFETY: two plain integers; creates CTRE's simulated device `id`.
+                let code = unsafe { (self.rt.sim_create)(model.sim_type(), c_int::from(id)) };
+                if code < 0 {
+                    return Err(self.phoenix_error_of(
+                        model,
+                        id,
+                        code,
+                        "creating the simulated device",
+                    ));
+                }
+                created.push((model, id));
             }
-            self.sim_created.push((model, id));
         }
         let mut hash = 0u32;
         // SAFETY: the strings are NUL-terminated and outlive the call; `hash` is a valid out
@@ -1050,13 +1062,17 @@ impl Pigeon2Backend for PhoenixBackend {
     }
 
     fn read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError> {
+        let wait = (!self.pigeons_read.contains(&id)).then_some(self.timeouts.signal);
         let [yaw, rate] = self.signals_of(
             Model::Pigeon2,
             id,
             [spn::PIGEON2_YAW, spn::PIGEON2_ANGULAR_VELOCITY_Z_WORLD],
-            None,
+            wait,
             "reading the yaw",
         )?;
+        if wait.is_some() {
+            self.pigeons_read.push(id);
+        }
         Ok(Pigeon2Reading {
             yaw_deg: yaw.value,
             yaw_rate_dps: rate.value,

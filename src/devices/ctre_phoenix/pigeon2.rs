@@ -82,7 +82,8 @@ pub trait Pigeon2Backend: Send {
     /// The backend's clock, the one [`Pigeon2Reading::timestamp`] is on.
     fn now(&self) -> Duration;
 
-    /// The latest yaw and rate, without waiting (CTRE's `refresh()`).
+    /// The latest yaw and rate, without waiting (CTRE's `refresh()`); the first read of a
+    /// device waits for its first sample.
     fn read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError>;
 
     /// The mount pose stored in the device.

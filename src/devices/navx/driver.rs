@@ -63,8 +63,8 @@ pub struct NavxState {
     pub error: Option<String>,
     /// The latest yaw as the navX sends it: degrees, clockwise positive, ±180.
     pub yaw_cw_deg: Option<f64>,
-    /// The heading: degrees, counter-clockwise positive, continuous, zero at the first sample
-    /// (or at [`Navx::zero`]).
+    /// The heading: degrees, counter-clockwise positive, continuous from the navX's own zero
+    /// (set by its startup calibration), or from where [`Navx::zero`] put it.
     pub heading_ccw_deg: Option<f64>,
     /// Turn rate, degrees per second, counter-clockwise positive.
     pub rate_ccw_dps: Option<f64>,
@@ -109,8 +109,8 @@ pub struct Navx {
     board_asked: bool,
     last_valid: Option<Duration>,
     next_reopen: Duration,
-    /// Unwrapping: the last clockwise yaw and the continuous clockwise angle it maps to.
-    unwrap: Option<(f64, f64)>,
+    /// Unwrapping: the last clockwise yaw and the whole turns added to it.
+    unwrap: Option<(f64, i64)>,
     /// The continuous clockwise angle that reads as heading 0.
     zero_cw: Option<f64>,
     history: VecDeque<(Duration, u64, f64)>,
@@ -231,8 +231,8 @@ impl Navx {
     /// Makes the current heading read zero (host-side: the navX's own yaw is left alone, so the
     /// zero cannot be lost to the navX's calibration state, GYRO.md §1.7).
     pub fn zero(&mut self) {
-        if let Some((_, cw)) = self.unwrap {
-            self.zero_cw = Some(cw);
+        if let Some((yaw, turns)) = self.unwrap {
+            self.zero_cw = Some(yaw + 360.0 * turns as f64);
             self.state.heading_ccw_deg = Some(0.0);
             self.history.clear();
         }
@@ -323,17 +323,20 @@ impl Navx {
             self.state.updates += 1;
             self.state.last_update = Some(now);
             self.state.yaw_cw_deg = Some(yaw);
-            let cw = match self.unwrap {
-                // The nearest angle to the last one that reads `yaw` (±180 wrap).
-                Some((last_yaw, last_cw)) => {
-                    last_cw + (yaw - last_yaw + 180.0).rem_euclid(360.0) - 180.0
-                }
-                None => yaw,
+            // The nearest angle to the last one that reads `yaw` (±180 wrap): whole turns are
+            // counted, so a heading is exact to the navX's hundredths however far it turned.
+            let turns = match self.unwrap {
+                Some((last_yaw, t)) if yaw - last_yaw > 180.0 => t - 1,
+                Some((last_yaw, t)) if yaw - last_yaw < -180.0 => t + 1,
+                Some((_, t)) => t,
+                None => 0,
             };
-            self.unwrap = Some((yaw, cw));
-            let zero = *self.zero_cw.get_or_insert(cw);
+            self.unwrap = Some((yaw, turns));
+            let cw = yaw + 360.0 * turns as f64;
+            let zero = self.zero_cw.unwrap_or(0.0);
             // Clockwise positive on the navX; counter-clockwise positive everywhere else.
-            self.state.heading_ccw_deg = Some(-(cw - zero));
+            // (`+ 0.0`: never a negative zero in reports.)
+            self.state.heading_ccw_deg = Some(-(cw - zero) + 0.0);
         }
     }
 
@@ -466,8 +469,8 @@ mod tests {
             n.service(ms(20 * i as u64));
         }
         let s = n.state();
-        // 10 → 90 clockwise-negative: a 280° counter-clockwise turn.
-        assert!((s.heading_ccw_deg.unwrap() - 280.0).abs() < 1e-9, "{s:?}");
+        // Clockwise 10 is counter-clockwise −10; then a 280° counter-clockwise turn.
+        assert!((s.heading_ccw_deg.unwrap() - 270.0).abs() < 1e-9, "{s:?}");
         assert_eq!(s.updates, 5);
         assert!(s.rate_ccw_dps.unwrap() > 0.0);
         n.zero();

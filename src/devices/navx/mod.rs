@@ -668,14 +668,17 @@ impl fmt::Display for BadPacket {
 /// Bytes go in as they arrive ([`Decoder::push`]); complete messages come out. A packet split
 /// across reads waits for its rest. A packet that fails its checksum, terminator or length is
 /// counted once in [`Decoder::bad_packets`] and the decoder looks for the next `!` after its
-/// start (bytes skipped while re-synchronising are counted in [`Decoder::skipped_bytes`], not as
-/// more bad packets).
+/// start; a `!` inside the bytes the bad packet claimed is not counted again (those bytes are
+/// counted in [`Decoder::skipped_bytes`]), one after them is.
 #[derive(Debug, Clone, Default)]
 pub struct Decoder {
     buf: Vec<u8>,
+    /// Stream offset of `buf[0]`.
+    base: u64,
     bad: u64,
     skipped: u64,
-    resyncing: bool,
+    /// Stream offset where the last bad packet's claimed bytes end.
+    bad_until: u64,
     last_bad: Option<BadPacket>,
     good: u64,
 }
@@ -718,8 +721,18 @@ impl Decoder {
 
     /// Forgets a partial packet (the port was reopened).
     pub fn reset(&mut self) {
+        self.base += self.buf.len() as u64;
         self.buf.clear();
-        self.resyncing = false;
+        self.bad_until = self.base;
+    }
+
+    fn count_bad(&mut self, at: usize, claimed: usize, why: BadPacket) {
+        let start = self.base + at as u64;
+        if start >= self.bad_until {
+            self.bad += 1;
+            self.last_bad = Some(why);
+        }
+        self.bad_until = self.bad_until.max(start + claimed.max(2) as u64);
     }
 
     /// Takes `bytes` and returns every message completed by them, in order.
@@ -738,12 +751,8 @@ impl Decoder {
             at += p;
             match frame(&self.buf[at..]) {
                 Framed::Incomplete => break,
-                Framed::Bad(why) => {
-                    if !self.resyncing {
-                        self.bad += 1;
-                        self.last_bad = Some(why);
-                        self.resyncing = true;
-                    }
+                Framed::Bad(why, claimed) => {
+                    self.count_bad(at, claimed, why);
                     // Look for the next start after this one.
                     self.skipped += 1;
                     at += 1;
@@ -751,16 +760,11 @@ impl Decoder {
                 Framed::Packet(len) => match decode(&self.buf[at..at + len]) {
                     Ok(m) => {
                         self.good += 1;
-                        self.resyncing = false;
                         out.push(m);
                         at += len;
                     }
                     Err(why) => {
-                        if !self.resyncing {
-                            self.bad += 1;
-                            self.last_bad = Some(why);
-                            self.resyncing = true;
-                        }
+                        self.count_bad(at, len, why);
                         self.skipped += 1;
                         at += 1;
                     }
@@ -768,13 +772,15 @@ impl Decoder {
             }
         }
         self.buf.drain(..at);
+        self.base += at as u64;
         out
     }
 }
 
 enum Framed {
     Incomplete,
-    Bad(BadPacket),
+    /// Not a packet; it claimed this many bytes.
+    Bad(BadPacket, usize),
     /// A whole packet of this length, terminator and checksum verified.
     Packet(usize),
 }
@@ -791,13 +797,13 @@ fn frame(b: &[u8]) -> Framed {
         let total = usize::from(l) + 2;
         // '!' '#' len id, checksum (2), CR LF (2): at least 8 bytes.
         if total < 8 {
-            return Framed::Bad(BadPacket::Length);
+            return Framed::Bad(BadPacket::Length, 3);
         }
         if let Some(&msg_id) = b.get(3)
             && let Some(known) = message_length(msg_id, true)
             && known != total
         {
-            return Framed::Bad(BadPacket::Length);
+            return Framed::Bad(BadPacket::Length, 4);
         }
         total
     } else if let Some(known) = message_length(second, false) {
@@ -807,8 +813,8 @@ fn frame(b: &[u8]) -> Framed {
         // here) the CR LF ends it.
         match b.windows(2).position(|w| w == b"\r\n") {
             Some(p) if p + 2 >= 6 => p + 2,
-            Some(_) => return Framed::Bad(BadPacket::Length),
-            None if b.len() >= MAX_ASCII => return Framed::Bad(BadPacket::Terminator),
+            Some(p) => return Framed::Bad(BadPacket::Length, p + 2),
+            None if b.len() >= MAX_ASCII => return Framed::Bad(BadPacket::Terminator, MAX_ASCII),
             None => return Framed::Incomplete,
         }
     };
@@ -817,12 +823,12 @@ fn frame(b: &[u8]) -> Framed {
     }
     let p = &b[..len];
     if &p[len - 2..] != b"\r\n" {
-        return Framed::Bad(BadPacket::Terminator);
+        return Framed::Bad(BadPacket::Terminator, len);
     }
     match unhex8(p[len - 4], p[len - 3]) {
         Some(c) if c == checksum(&p[..len - 4]) => Framed::Packet(len),
-        Some(_) => Framed::Bad(BadPacket::Checksum),
-        None => Framed::Bad(BadPacket::Field),
+        Some(_) => Framed::Bad(BadPacket::Checksum, len),
+        None => Framed::Bad(BadPacket::Field, len),
     }
 }
 
