@@ -73,8 +73,11 @@ fn device<'r>(r: &'r probe::ProbeReport, role: &str) -> &'r probe::DeviceReport 
 fn probe_healthy_robot_finds_every_device() {
     let r = probe_scenario("healthy");
     assert!(r.ok(), "{:#?}", r.problems);
-    assert_eq!(r.devices.len(), 12, "8 SPARKs + 4 CANcoders");
+    assert_eq!(r.devices.len(), 13, "8 SPARKs + 4 CANcoders + the navX on USB");
     assert!(r.devices.iter().all(|d| d.status == Status::Present));
+    let g = device(&r, "gyro");
+    assert_eq!(g.kind, "Kauai Labs navX (USB serial)");
+    assert!(g.firmware.is_some(), "the board identity answered: {g:?}");
     let fl = device(&r, "front_left.spin");
     assert_eq!(fl.id, 8);
     let fw = fl.firmware.as_deref().unwrap();
