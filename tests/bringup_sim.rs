@@ -73,7 +73,11 @@ fn device<'r>(r: &'r probe::ProbeReport, role: &str) -> &'r probe::DeviceReport 
 fn probe_healthy_robot_finds_every_device() {
     let r = probe_scenario("healthy");
     assert!(r.ok(), "{:#?}", r.problems);
-    assert_eq!(r.devices.len(), 13, "8 SPARKs + 4 CANcoders + the navX on USB");
+    assert_eq!(
+        r.devices.len(),
+        13,
+        "8 SPARKs + 4 CANcoders + the navX on USB"
+    );
     assert!(r.devices.iter().all(|d| d.status == Status::Present));
     let g = device(&r, "gyro");
     assert_eq!(g.kind, "Kauai Labs navX (USB serial)");

@@ -15,8 +15,10 @@ use crate::bringup::check::{self, CheckOptions, CheckStatus, Plan};
 ///
 /// Run the whole bring-up headless and report pass / fail / skip per check: probe, offsets
 /// against the profile, step tests, drive direction, module order and gyro sign. The motion
-/// checks run only with --arm (otherwise they are skipped). Exit 0: nothing failed; 1: a check
-/// failed; 2: could not run.
+/// checks run only with --arm (otherwise they are skipped). The gyro checks read the profile's
+/// gyro (navX on USB, Pigeon 2, Canandgyro) as drive does; a calibrating or silent gyro is
+/// waited for (up to 20 s, robot still), and one that still cannot be read fails gyro_sign with
+/// the reason. Exit 0: nothing failed; 1: a check failed; 2: could not run.
 #[derive(Debug, Clone, Args)]
 #[command(
     after_help = "Examples:\n  swerve check --profile robot.toml --arm --junit check.xml\n  swerve check --sim --arm --json\n\nA plan (TOML) selects checks and settings:\n  checks = [\"probe\", \"offsets\", \"step\", \"drive_direction\", \"module_order\", \"gyro_sign\"]\n  [probe]   listen_s = 2.5\n  [offsets] samples = 20, aligned = false, tolerance_deg = 2.0\n  [step]    sequence_deg = [0, 90, -90, 179, -179, 0]\n  [drive]   duty = 0.1, time_s = 0.6"

@@ -28,6 +28,11 @@ Drive the robot: sticks → the seed's radial deadband and power curve → field
 gyro (or robot-relative) → kinematics → desaturation → Step-3 spin control → SPARK setpoints \
 (velocity for drive, position for spin), the SPARK heartbeat and odometry, 50 times a second.
 
+The gyro is the profile's (a navX on USB serial, a Pigeon 2 through CTRE's Phoenix 6, a \
+Canandgyro on CAN). Field-relative needs it fresh and calibrated: a gyro that is calibrating, \
+silent or unplugged at the start — or lost while driving — drops the loop to robot-relative \
+with a notice on screen and in the report (F turns field-relative back on once it is back).
+
 On a terminal this is a live screen: four wheel vectors, chassis velocity, a field plot with \
 the odometry trail (and the simulator's true pose under --sim), loop timing, bus load and the \
 arm state. Keys: Enter twice to ARM, Space for a latched EMERGENCY STOP, X to disarm, WASD or \

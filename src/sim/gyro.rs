@@ -1,5 +1,6 @@
-//! Gyros: a Redux Canandgyro on the wire and an in-process NavX stand-in, both reading the
-//! heading integrated from the chassis motion.
+//! Gyros: a Redux Canandgyro on the wire, and what the navX should read (the navX device itself,
+//! on its serial port, is [`super::navx`]), both from the heading integrated from the chassis
+//! motion.
 
 use std::time::Duration;
 
@@ -94,7 +95,8 @@ pub fn decode_yaw(data: &[u8]) -> f64 {
     f64::from(bits::get_f32(w, 0)) + bits::get_signed(w, 32, 16) as f64 * std::f64::consts::TAU
 }
 
-/// What the NavX stand-in reports (the NavX has no CAN interface; PROTOCOLS.md §4.1).
+/// What the navX should report, for tests to compare with (the navX has no CAN interface;
+/// PROTOCOLS.md §4.1; the simulated one speaks on a pty, [`super::navx`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NavxReading {
     /// AHRS `getYaw()`: degrees, clockwise positive, in [−180, 180).

@@ -37,8 +37,10 @@
 //! ```
 //!
 //! The tool reads CTRE CANcoders through [`SimHandle::cancoders`] (a
-//! [`CancoderBackend`](crate::devices::ctre_phoenix::CancoderBackend)) and the NavX through
-//! [`SimHandle::navx`]; tests compare odometry with [`SimHandle::truth`].
+//! [`CancoderBackend`](crate::devices::ctre_phoenix::CancoderBackend)) and the navX over its
+//! real serial protocol on a pseudo-terminal ([`navx`]: [`InProcessSim::navx`] is where to open
+//! it); [`SimHandle::navx`] is what the navX should read, and tests compare odometry with
+//! [`SimHandle::truth`].
 //!
 //! For `--sim [--scenario S]` and end-to-end tests of the procedures:
 //! * [`in_process_for`]`(Some(&profile), Some(path))` builds the profile's robot (or the seed

@@ -43,7 +43,8 @@ impl SimHandle {
         self.lock().truth()
     }
 
-    /// The NavX stand-in's reading (`None` if the robot's gyro is not a NavX).
+    /// What the navX should read now, as truth for tests (`None` if the robot's gyro is not a
+    /// navX); the tool reads the device itself on its pty ([`InProcessSim::navx`]).
     #[must_use]
     pub fn navx(&self) -> Option<NavxReading> {
         self.lock().navx()

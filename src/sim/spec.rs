@@ -62,7 +62,8 @@ pub enum EncoderSpec {
 /// The robot's gyro.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GyroSpec {
-    /// NavX (no CAN interface): served in-process.
+    /// NavX (no CAN interface): on a pseudo-terminal, speaking its USB serial protocol
+    /// ([`super::navx`]).
     NavX,
     /// Redux Canandgyro with this CAN ID, on the wire.
     Canandgyro {

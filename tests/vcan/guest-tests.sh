@@ -18,7 +18,7 @@
 # The tests, in the order they run. Add a test: write `t_name()` below and list it here.
 TESTS="vcan_interface_up cansend_candump_roundtrip cangen_burst socketcan_bus swerve_version swerve_help \
 dump_decodes_cansend sim_traffic dump_live dump_log probe probe_finds_faults offsets step \
-step_finds_fault check check_finds_fault check_finds_swapped_corners drive"
+step_finds_fault check check_finds_fault check_finds_swapped_corners drive navx_pty"
 
 # Seconds one test may take before it is killed and counted as failed.
 TEST_TIMEOUT=${VCAN_TEST_TIMEOUT:-240}
@@ -649,6 +649,64 @@ t_step_finds_fault() {
     json_flat "$json" | grep -q '"direction_ok":false' ||
         fail "step did not report direction_ok:false for front_left"
     note "front_left's inverted spin motor found"
+}
+
+# The navX over its real USB serial protocol: `swerve sim -i IFACE --navx-pty PATH` plays it on a
+# pseudo-terminal linked at PATH, and a profile whose `[gyro] port = PATH` reads it as it reads
+# /dev/ttyACM0: `swerve gyro` (no CAN needed) sees it fresh at the asked 100 Hz, `drive --arm`
+# stays field-relative on it, and `check --arm` passes its gyro checks with it.
+t_navx_pty() {
+    need_cmd sim gyro drive check
+    "$SWERVE" sim --help 2>/dev/null | grep -q -- '--navx-pty' || skip "swerve sim has no --navx-pty"
+    # A shipped profile whose gyro is a navX and whose encoders are on the wire.
+    NAVX_PROFILE=
+    for p in "$ROOT"/profiles/*.toml; do
+        if grep -Eq '^kind *= *"navx"' "$p" && ! grep -Eqi '^[^#]*kind *= *"cancoder"' "$p"; then
+            NAVX_PROFILE=$p
+            break
+        fi
+    done
+    [ -n "$NAVX_PROFILE" ] || skip "no profile under profiles/ with a navX and on-the-wire encoders"
+    link=$OUT/logs/$CURRENT.navx
+    PROFILE=$OUT/logs/$CURRENT.profile.toml
+    awk -v link="$link" '{ print } /^kind *= *"navx"/ { print "port = \"" link "\"" }' \
+        "$NAVX_PROFILE" >"$PROFILE"
+    grep -q "^port = \"$link\"" "$PROFILE" || fail "could not point the profile's gyro.port at $link"
+    start_sim --navx-pty "$link"
+    i=0
+    while [ ! -e "$link" ]; do
+        i=$((i + 1))
+        [ $i -le 50 ] || fail "swerve sim --navx-pty made no link at $link within 5 s"
+        sleep 0.1
+    done
+    gjson=$OUT/logs/$CURRENT.gyro.json
+    "$SWERVE" gyro --profile "$PROFILE" --json --duration 2 >"$gjson" 2>"$gjson.err"
+    grc=$?
+    script=$OUT/logs/$CURRENT.script
+    printf '0.3 drive 0.6 0 0.3\n2.0 stop\n2.5 quit\n' >"$script"
+    djson=$OUT/logs/$CURRENT.drive.json
+    motion "$djson" "$djson.err" drive -i "$IFACE" --profile "$PROFILE" --arm --script "$script" --json
+    drc=$rc
+    cjson=$OUT/logs/$CURRENT.check.json
+    motion "$cjson" "$cjson.err" check -i "$IFACE" --profile "$PROFILE" --arm --json
+    crc=$rc
+    stop_sim
+    echo "--- gyro (exit $grc):"; cat "$gjson" "$gjson.err"
+    echo "--- drive (exit $drc):"; cat "$djson" "$djson.err"
+    echo "--- check (exit $crc):"; cat "$cjson" "$cjson.err"
+    gflat=$(json_flat "$gjson")
+    [ $grc -eq 0 ] || fail "swerve gyro exited $grc on the simulated navX"
+    echo "$gflat" | grep -q '"kind":"navx"' || fail "swerve gyro did not read a navX"
+    echo "$gflat" | grep -q '"status":"ok"' || fail "the simulated navX was not fresh and calibrated"
+    hz=$(echo "$gflat" | sed -n 's/.*"rate_hz":\([0-9.]*\).*/\1/p')
+    awk -v h="$hz" 'BEGIN { exit !(h > 80 && h < 120) }' || fail "navX update rate $hz Hz, asked for 100"
+    [ $drc -eq 0 ] || fail "swerve drive --arm exited $drc with the navX on a pty"
+    dflat=$(json_flat "$djson")
+    echo "$dflat" | grep -q '"field_relative":true' || fail "drive fell back to robot-relative: the navX was lost"
+    echo "$dflat" | grep -q '"state":"ok"' || fail "drive's gyro did not end fresh"
+    [ $crc -eq 0 ] || fail "swerve check --arm exited $crc with the navX on a pty"
+    json_flat "$cjson" | grep -q '"name":"gyro_sign","status":"pass"' || fail "check's gyro_sign did not pass"
+    note "navX at $hz Hz over the pty; drive field-relative; gyro_sign passed"
 }
 
 # ---------------------------------------------------------------------------------------------
