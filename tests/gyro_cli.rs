@@ -53,6 +53,33 @@ fn json(out: &[u8]) -> serde_json::Value {
     serde_json::from_slice(out).unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(out)))
 }
 
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// `swerve ARGS`, which must exit `code`; its standard output as JSON.
+fn swerve_json(args: &[&str], code: i32) -> serde_json::Value {
+    let out = swerve()
+        .args(args)
+        .assert()
+        .code(code)
+        .get_output()
+        .stdout
+        .clone();
+    json(&out)
+}
+
+/// The check named `name` of a `check --json` report.
+fn check_named(v: &serde_json::Value, name: &str) -> serde_json::Value {
+    v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == name)
+        .unwrap_or_else(|| panic!("no check {name}: {v}"))
+        .clone()
+}
+
 #[test]
 fn gyro_json_on_a_pty_reports_the_streams_heading_rate_and_bad_packets() {
     let pair = PtyPair::open().unwrap();
@@ -179,16 +206,8 @@ fn drive_on_the_simulated_seed_robot_is_field_relative_through_the_navx_pty() {
 
 #[test]
 fn check_arm_runs_the_gyro_checks_through_the_navx() {
-    let out = swerve()
-        .args(["check", "--sim", "--arm", "--json"])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
-    let checks = v["checks"].as_array().unwrap();
-    let find = |n: &str| checks.iter().find(|c| c["name"] == n).unwrap().clone();
+    let v = swerve_json(&["check", "--sim", "--arm", "--json"], 0);
+    let find = |n: &str| check_named(&v, n);
     let g = find("gyro_sign");
     assert_eq!(g["status"], "pass", "{g}");
     for c in ["front_left", "front_right", "back_left", "back_right"] {
@@ -208,17 +227,19 @@ fn an_unplugged_navx_drops_drive_to_robot_relative_with_a_notice_and_fails_gyro_
     );
     let script = dir.path().join("s.txt");
     std::fs::write(&script, "0.3 drive 0.5 0 0.2\n3.0 stop\n3.5 quit\n").unwrap();
-    let out = swerve()
-        .args(["drive", "--sim", "--arm", "--json", "--scenario"])
-        .arg(&sc)
-        .arg("--script")
-        .arg(&script)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+    let v = swerve_json(
+        &[
+            "drive",
+            "--sim",
+            "--arm",
+            "--json",
+            "--scenario",
+            path(&sc),
+            "--script",
+            path(&script),
+        ],
+        0,
+    );
     assert_eq!(v["field_relative"], false, "{v}");
     assert!(
         v["fault"].is_null(),
@@ -237,22 +258,11 @@ fn an_unplugged_navx_drops_drive_to_robot_relative_with_a_notice_and_fails_gyro_
     let t: f64 = lost[0].split(' ').next().unwrap().parse().unwrap();
     assert!((1.5..1.7).contains(&t), "noticed at {t} s: {lost:?}");
 
-    let out = swerve()
-        .args(["check", "--sim", "--arm", "--json", "--scenario"])
-        .arg(&sc)
-        .assert()
-        .code(1)
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
-    let g = v["checks"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["name"] == "gyro_sign")
-        .unwrap()
-        .clone();
+    let v = swerve_json(
+        &["check", "--sim", "--arm", "--json", "--scenario", path(&sc)],
+        1,
+    );
+    let g = check_named(&v, "gyro_sign");
     assert_eq!(g["status"], "fail", "{g}");
     assert!(
         g["detail"].as_str().unwrap().contains("disconnected"),
@@ -273,13 +283,7 @@ fn a_calibrating_navx_is_waited_for_by_check_and_refused_when_it_never_finishes(
             .stdout
             .clone();
         let v = json(&out);
-        v["checks"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["name"] == "gyro_sign")
-            .unwrap()
-            .clone()
+        check_named(&v, "gyro_sign")
     };
     let short = scenario(
         dir.path(),
@@ -296,8 +300,8 @@ fn a_calibrating_navx_is_waited_for_by_check_and_refused_when_it_never_finishes(
     assert_eq!(g["status"], "fail", "{g}");
     assert!(g["detail"].as_str().unwrap().contains("calibrating"), "{g}");
     // drive starts robot-relative and says why.
-    let out = swerve()
-        .args([
+    let v = swerve_json(
+        &[
             "drive",
             "--sim",
             "--arm",
@@ -305,14 +309,10 @@ fn a_calibrating_navx_is_waited_for_by_check_and_refused_when_it_never_finishes(
             "1",
             "--json",
             "--scenario",
-        ])
-        .arg(&long)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+            path(&long),
+        ],
+        0,
+    );
     assert_eq!(v["field_relative"], false);
     let events = v["events"].to_string();
     assert!(
@@ -329,63 +329,47 @@ fn corrupt_navx_packets_are_counted_and_probe_flags_them() {
         "corrupt",
         "kind = \"navx_corrupt\"\nfraction = 0.2",
     );
-    let out = swerve()
-        .args(["gyro", "--sim", "--json", "--duration", "2", "--scenario"])
-        .arg(&sc)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+    let v = swerve_json(
+        &[
+            "gyro",
+            "--sim",
+            "--json",
+            "--duration",
+            "2",
+            "--scenario",
+            path(&sc),
+        ],
+        0,
+    );
     let bad = v["bad_packets"].as_u64().unwrap();
     let good = v["samples"].as_u64().unwrap();
     // One in five of about 200.
     assert!((25..=60).contains(&bad), "{v}");
     assert!(good + bad >= 190 && good + bad <= 205, "{v}");
     assert_eq!(v["status"], "ok");
-    let out = swerve()
-        .args(["probe", "--sim", "--json", "--scenario"])
-        .arg(&sc)
-        .assert()
-        .code(1)
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+    let v = swerve_json(&["probe", "--sim", "--json", "--scenario", path(&sc)], 1);
     assert!(v["problems"].to_string().contains("bad packets"), "{v}");
 }
 
 #[test]
 fn expect_turn_passes_and_names_yaw_inverted_when_the_gyro_counts_backwards() {
-    let out = swerve()
-        .args(["gyro", "--sim", "--expect-turn", "90", "--json"])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+    let v = swerve_json(&["gyro", "--sim", "--expect-turn", "90", "--json"], 0);
     assert_eq!(v["expect_turn"]["passed"], true, "{v}");
     assert!((v["expect_turn"]["measured_deg"].as_f64().unwrap() - 90.0).abs() < 0.1);
     let dir = tempfile::tempdir().unwrap();
     let p = seed_profile_with(dir.path(), "kind = \"navx\"\nyaw_inverted = true");
-    let out = swerve()
-        .args([
+    let v = swerve_json(
+        &[
             "gyro",
             "--sim",
             "--expect-turn",
             "90",
             "--json",
             "--profile",
-        ])
-        .arg(&p)
-        .assert()
-        .code(1)
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+            path(&p),
+        ],
+        1,
+    );
     assert_eq!(v["expect_turn"]["passed"], false, "{v}");
     let problem = v["expect_turn"]["problem"].as_str().unwrap();
     assert!(problem.contains("gyro.yaw_inverted = false"), "{problem}");
@@ -395,15 +379,18 @@ fn expect_turn_passes_and_names_yaw_inverted_when_the_gyro_counts_backwards() {
 fn record_writes_the_navx_stream_beside_the_candump_log() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("session.log");
-    let out = swerve()
-        .args(["gyro", "--sim", "--json", "--duration", "1", "--record"])
-        .arg(&log)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+    let v = swerve_json(
+        &[
+            "gyro",
+            "--sim",
+            "--json",
+            "--duration",
+            "1",
+            "--record",
+            path(&log),
+        ],
+        0,
+    );
     let text = std::fs::read_to_string(dir.path().join("session.log.navx")).unwrap();
     let (mut rx, mut tx) = (Vec::new(), Vec::new());
     for line in text.lines() {
@@ -436,15 +423,10 @@ fn gyro_without_its_port_says_what_to_do_and_needs_no_can() {
         dir.path(),
         "kind = \"navx\"\nport = \"/dev/ttyACM-not-here\"",
     );
-    let out = swerve()
-        .args(["gyro", "--json", "--duration", "0.5", "--profile"])
-        .arg(&p)
-        .assert()
-        .code(1)
-        .get_output()
-        .stdout
-        .clone();
-    let v = json(&out);
+    let v = swerve_json(
+        &["gyro", "--json", "--duration", "0.5", "--profile", path(&p)],
+        1,
+    );
     assert_eq!(v["status"], "disconnected", "{v}");
     let d = v["detail"].as_str().unwrap();
     assert!(

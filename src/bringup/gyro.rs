@@ -84,6 +84,10 @@ pub struct GyroReport {
     /// Why the state is not `ok`.
     pub detail: Option<String>,
     pub magnetic_disturbance: Option<bool>,
+    /// The gyro says its yaw is stable (where it says).
+    pub yaw_stable: Option<bool>,
+    /// How old the last sample was at the end, seconds.
+    pub age_s: Option<f64>,
     pub expect_turn: Option<TurnCheck>,
     /// Seconds watched.
     pub duration_s: f64,
@@ -295,6 +299,8 @@ pub fn watch(
         status: last.state,
         detail: last.detail.clone(),
         magnetic_disturbance: last.magnetic_disturbance,
+        yaw_stable: last.yaw_stable,
+        age_s: last.age_s,
         expect_turn,
         duration_s: end.saturating_sub(t0).as_secs_f64(),
     })

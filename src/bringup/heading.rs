@@ -211,27 +211,6 @@ impl<H: HeadingSource + ?Sized> HeadingSource for &mut H {
     }
 }
 
-impl<H: HeadingSource + ?Sized> HeadingSource for Box<H> {
-    fn kind(&self) -> &'static str {
-        (**self).kind()
-    }
-    fn describe(&self) -> String {
-        (**self).describe()
-    }
-    fn on_frame(&mut self, frame: &Frame, now: Duration) {
-        (**self).on_frame(frame, now);
-    }
-    fn service(&mut self, now: Duration) {
-        (**self).service(now);
-    }
-    fn read(&mut self, now: Duration) -> GyroReading {
-        (**self).read(now)
-    }
-    fn details(&mut self, now: Duration) -> GyroDetails {
-        (**self).details(now)
-    }
-}
-
 /// A gyro that is always fresh and calibrated, reading what `f` says (tests that are not about
 /// the gyro; `None` from `f` reads as no data).
 pub struct Ideal<F>(pub F);

@@ -95,8 +95,6 @@ pub struct Telemetry {
     pub sparks: BTreeMap<u8, SparkSeen>,
     /// Canandmag `position_output` by ID: (absolute rotations, magnet in range, time).
     pub canandmag: BTreeMap<u8, (f64, bool, Duration)>,
-    /// Canandgyro continuous yaw by ID (radians, CCW), time.
-    pub canandgyro: BTreeMap<u8, (f64, Duration)>,
     /// When a roboRIO heartbeat was first and last heard.
     pub roborio: Option<(Duration, Duration)>,
     /// Every other device heard, with frame counts.
@@ -143,21 +141,14 @@ impl Telemetry {
             }
             return;
         }
-        if let Ok(r) = redux::decode(f) {
-            match (r.device, r.message) {
-                (ReduxDevice::Canandmag, ReduxMessage::Position(p)) => {
-                    self.canandmag.insert(
-                        r.number,
-                        (p.absolute_rotations(), p.magnet_status.in_range(), now),
-                    );
-                }
-                (ReduxDevice::Canandgyro, m) => {
-                    if let Some(y) = m.continuous_yaw() {
-                        self.canandgyro.insert(r.number, (y, now));
-                    }
-                }
-                _ => {}
-            }
+        // (A Canandgyro's frames are the heading source's: `heading::CanandgyroHeading`.)
+        if let Ok(r) = redux::decode(f)
+            && let (ReduxDevice::Canandmag, ReduxMessage::Position(p)) = (r.device, r.message)
+        {
+            self.canandmag.insert(
+                r.number,
+                (p.absolute_rotations(), p.magnet_status.in_range(), now),
+            );
         }
         self.note_other(f, now);
     }

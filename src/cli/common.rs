@@ -292,15 +292,15 @@ impl Session {
             let t0 = std::time::Instant::now();
             std::sync::Arc::new(move || t0.elapsed())
         };
-        let heading = gyro_source(
-            &profile,
+        let heading = gyro_source(&GyroContext {
+            profile: &profile,
             args,
-            sim.is_some(),
-            sim_navx.as_ref(),
-            navx,
-            &clock,
-            bus.now(),
-        )?;
+            simulated: sim.is_some(),
+            sim_navx: sim_navx.as_ref(),
+            cfg: navx,
+            clock: &clock,
+            now: bus.now(),
+        })?;
         Ok(Self {
             profile,
             profile_path,
@@ -461,20 +461,24 @@ pub fn navx_record_path(record: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// What building the session's gyro needs.
+struct GyroContext<'a> {
+    profile: &'a Profile,
+    args: &'a BusArgs,
+    simulated: bool,
+    sim_navx: Option<&'a sim::navx::NavxPort>,
+    cfg: NavxConfig,
+    clock: &'a crate::serial::record::TimeSource,
+    now: std::time::Duration,
+}
+
 /// The heading source of the profile's gyro for this session (`None` for a Canandgyro, which
 /// the rig reads from the bus, and for no gyro).
-fn gyro_source(
-    profile: &Profile,
-    args: &BusArgs,
-    simulated: bool,
-    sim_navx: Option<&sim::navx::NavxPort>,
-    cfg: NavxConfig,
-    clock: &crate::serial::record::TimeSource,
-    now: std::time::Duration,
-) -> Result<Option<Box<dyn HeadingSource>>> {
+fn gyro_source(g: &GyroContext<'_>) -> Result<Option<Box<dyn HeadingSource>>> {
+    let (profile, args) = (g.profile, g.args);
     match profile.gyro.kind {
         GyroKind::None | GyroKind::Canandgyro { .. } => Ok(None),
-        GyroKind::Pigeon2 { id } if simulated => Ok(Some(Box::new(Unavailable {
+        GyroKind::Pigeon2 { id } if g.simulated => Ok(Some(Box::new(Unavailable {
             kind: "pigeon2",
             why: format!(
                 "the simulator has no Pigeon 2 (ID {id}): its CAN protocol is not public \
@@ -500,24 +504,14 @@ fn gyro_source(
                 },
             ))
         }
-        GyroKind::Navx => {
-            navx_source(profile, args, simulated, sim_navx, cfg, clock, now).map(Some)
-        }
+        GyroKind::Navx => navx_source(g).map(Some),
     }
 }
 
 /// A navX: the simulator's on its pty, or a real one on the profile's `gyro.port` (or found by
 /// its USB IDs), recorded beside `--record`'s log when asked.
-fn navx_source(
-    profile: &Profile,
-    args: &BusArgs,
-    simulated: bool,
-    sim_navx: Option<&sim::navx::NavxPort>,
-    cfg: NavxConfig,
-    clock: &crate::serial::record::TimeSource,
-    now: std::time::Duration,
-) -> Result<Box<dyn HeadingSource>> {
-    let recorder = match &args.record {
+fn navx_source(g: &GyroContext<'_>) -> Result<Box<dyn HeadingSource>> {
+    let recorder = match &g.args.record {
         Some(path) => {
             let side = navx_record_path(path);
             let file = std::fs::File::create(&side)
@@ -538,49 +532,56 @@ fn navx_source(
             }
             None => link,
         };
-    let clock = clock.clone();
-    if simulated {
-        let Some(port) = sim_navx.cloned() else {
+    // How to open the link: the simulator's pty, or the real port (the profile's, or found by
+    // its USB IDs, afresh on every reopen).
+    type OpenLink =
+        std::sync::Arc<dyn Fn() -> Result<Box<dyn Link>, crate::serial::SerialError> + Send + Sync>;
+    let (name, open): (String, OpenLink) = if g.simulated {
+        let Some(port) = g.sim_navx.cloned() else {
             return Ok(Box::new(Unavailable {
                 kind: "navx",
                 why: "no navX answers (the scenario makes it missing)".into(),
             }));
         };
-        let name = port.path().display().to_string();
-        let make = move || -> Opener {
-            let port = port.clone();
-            let record = record.clone();
-            let clock = clock.clone();
-            Box::new(move || Ok(record(Box::new(port.open()?), &clock)))
-        };
-        return Ok(Box::new(NavxHeading::new(cfg, Box::new(make), &name, now)));
-    }
-    let configured = profile.gyro.port.clone();
-    let name = configured
-        .clone()
-        .unwrap_or_else(|| "the navX's USB port (0483:5740)".into());
-    let make = move || -> Opener {
-        let configured = configured.clone();
-        let record = record.clone();
-        let clock = clock.clone();
-        Box::new(move || {
-            let path = match &configured {
-                Some(p) => PathBuf::from(p),
-                None => {
-                    crate::serial::discover::find_one(
-                        Path::new("/sys"),
-                        crate::devices::navx::USB_VENDOR_ID,
-                        crate::devices::navx::USB_PRODUCT_ID,
-                        "navX",
-                        "gyro.port",
-                    )?
-                    .port
-                }
-            };
-            Ok(record(Box::new(Port::open(&path)?), &clock))
-        })
+        (
+            port.path().display().to_string(),
+            std::sync::Arc::new(move || Ok(Box::new(port.open()?) as Box<dyn Link>)),
+        )
+    } else {
+        let configured = g.profile.gyro.port.clone();
+        (
+            configured
+                .clone()
+                .unwrap_or_else(|| "the navX's USB port (0483:5740)".into()),
+            std::sync::Arc::new(move || {
+                let path = match &configured {
+                    Some(p) => PathBuf::from(p),
+                    None => {
+                        crate::serial::discover::find_one(
+                            Path::new("/sys"),
+                            crate::devices::navx::USB_VENDOR_ID,
+                            crate::devices::navx::USB_PRODUCT_ID,
+                            "navX",
+                            "gyro.port",
+                        )?
+                        .port
+                    }
+                };
+                Ok(Box::new(Port::open(&path)?) as Box<dyn Link>)
+            }),
+        )
     };
-    Ok(Box::new(NavxHeading::new(cfg, Box::new(make), &name, now)))
+    let clock = g.clock.clone();
+    let make = move || -> Opener {
+        let (open, record, clock) = (open.clone(), record.clone(), clock.clone());
+        Box::new(move || Ok(record(open()?, &clock)))
+    };
+    Ok(Box::new(NavxHeading::new(
+        g.cfg,
+        Box::new(make),
+        &name,
+        g.now,
+    )))
 }
 
 fn record(bus: Box<dyn Bus>, path: &Path) -> Result<Box<dyn Bus>> {

@@ -673,11 +673,6 @@ impl PhoenixBackend {
         (!exists && bus != "*").then_some(bus)
     }
 
-    /// The device hash for CANcoder `id` (and, in simulation, the simulated device itself).
-    fn device(&mut self, id: u8) -> Result<u32, CtreError> {
-        self.device_of(Model::Cancoder, id)
-    }
-
     /// The device hash for `model` `id` (and, in simulation, the simulated device itself).
     fn device_of(&mut self, model: Model, id: u8) -> Result<u32, CtreError> {
         check_id(id)?;
@@ -904,6 +899,44 @@ impl PhoenixBackend {
         Ok(())
     }
 
+    /// Applies configs in CTRE's text form to `model` `id` (a few attempts: one can fail
+    /// transiently). Flags as CTRE's Python `apply()` of one config group: not future-proof
+    /// (other configs are left alone), no override-if-duplicate, the third flag false.
+    fn apply_configs(
+        &mut self,
+        model: Model,
+        id: u8,
+        text: &str,
+        action: &str,
+    ) -> Result<(), CtreError> {
+        let hash = self.device_of(model, id)?;
+        let c_text = CString::new(text).map_err(|_| {
+            CtreError::InvalidConfig("configuration text contains a NUL byte".to_owned())
+        })?;
+        let mut code = 0;
+        for _ in 0..CONFIG_ATTEMPTS {
+            // SAFETY: the strings outlive the call and `len` is the text's length; the hash is
+            // passed as C `int`, as CTRE declares it.
+            code = unsafe {
+                (self.rt.set_configs)(
+                    0,
+                    self.bus.as_ptr(),
+                    hash as c_int,
+                    self.timeouts.config.as_secs_f64(),
+                    c_text.as_ptr(),
+                    text.len() as u32,
+                    false,
+                    false,
+                    false,
+                )
+            };
+            if code == 0 {
+                return Ok(());
+            }
+        }
+        Err(self.phoenix_error_of(model, id, code, action))
+    }
+
     /// Waits for two fresh yaw samples of Pigeon 2 `id` (one may already have been in flight
     /// when an input changed).
     fn settle_pigeon2(&mut self, id: u8) -> Result<(), CtreError> {
@@ -984,37 +1017,13 @@ impl CancoderBackend for PhoenixBackend {
 
     fn write_config(&mut self, id: u8, config: &MagnetConfig) -> Result<(), CtreError> {
         config.validate()?;
-        let hash = self.device(id)?;
         let text = self.encode_config(id, config)?;
-        let c_text = CString::new(text.clone()).map_err(|_| {
-            CtreError::InvalidConfig("configuration text contains a NUL byte".to_owned())
-        })?;
-        let mut code = 0;
-        for _ in 0..CONFIG_ATTEMPTS {
-            // SAFETY: the strings outlive the call and `len` is the text's length. Flags as
-            // CTRE's Python `apply(MagnetSensorConfigs)`: not future-proof (leave other configs
-            // alone), no override-if-duplicate, and the third flag false. The hash is passed as
-            // C `int`.
-            code = unsafe {
-                (self.rt.set_configs)(
-                    0,
-                    self.bus.as_ptr(),
-                    hash as c_int,
-                    self.timeouts.config.as_secs_f64(),
-                    c_text.as_ptr(),
-                    text.len() as u32,
-                    false,
-                    false,
-                    false,
-                )
-            };
-            if code == 0 {
-                break;
-            }
-        }
-        if code != 0 {
-            return Err(self.phoenix_error(id, code, "writing the magnet configuration"));
-        }
+        self.apply_configs(
+            Model::Cancoder,
+            id,
+            &text,
+            "writing the magnet configuration",
+        )?;
         let read = self.config(id)?;
         if !config_matches(config, &read) {
             return Err(CtreError::VerifyFailed {
@@ -1102,7 +1111,6 @@ impl Pigeon2Backend for PhoenixBackend {
                 )));
             }
         }
-        let hash = self.device_of(Model::Pigeon2, id)?;
         // CTRE's config text, one `spn,f_value` line per config (as for the CANcoder).
         let text = format!(
             "{},f_{}\n{},f_{}\n{},f_{}\n",
@@ -1113,33 +1121,7 @@ impl Pigeon2Backend for PhoenixBackend {
             spn::PIGEON2_MOUNT_POSE_ROLL,
             pose.roll_deg + 0.0
         );
-        let c_text = CString::new(text.clone()).map_err(|_| {
-            CtreError::InvalidConfig("configuration text contains a NUL byte".to_owned())
-        })?;
-        let mut code = 0;
-        for _ in 0..CONFIG_ATTEMPTS {
-            // SAFETY: as in `write_config`: the strings outlive the call, `len` is the text's
-            // length; one config group, so not future-proof (CTRE's `apply(MountPoseConfigs)`).
-            code = unsafe {
-                (self.rt.set_configs)(
-                    0,
-                    self.bus.as_ptr(),
-                    hash as c_int,
-                    self.timeouts.config.as_secs_f64(),
-                    c_text.as_ptr(),
-                    text.len() as u32,
-                    false,
-                    false,
-                    false,
-                )
-            };
-            if code == 0 {
-                break;
-            }
-        }
-        if code != 0 {
-            return Err(self.phoenix_error_of(Model::Pigeon2, id, code, "writing the mount pose"));
-        }
+        self.apply_configs(Model::Pigeon2, id, &text, "writing the mount pose")?;
         let read = self.mount_pose(id)?;
         let close = |a: f64, b: f64| (a - b).abs() < 1e-3;
         if !(close(read.yaw_deg, pose.yaw_deg)
