@@ -17,6 +17,8 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[(&str, u8)] = &[
     ("swerve", 0),
     ("can", 1),
+    // Serial ports beside CAN: a transport (the navX's), neither uses the other.
+    ("serial", 1),
     ("devices", 2),
     ("profile", 3),
     ("sim", 4),
@@ -29,7 +31,9 @@ const LAYERS: &[(&str, u8)] = &[
 const BESIDE_OK: &[(&str, &str)] = &[];
 
 /// Layers that must not print to stdout/stderr (they return reports; the faces print).
-const QUIET: &[&str] = &["swerve", "can", "devices", "profile", "sim", "bringup"];
+const QUIET: &[&str] = &[
+    "swerve", "can", "serial", "devices", "profile", "sim", "bringup",
+];
 
 fn src() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("src")
