@@ -305,17 +305,17 @@ fn each_layer_uses_only_the_layers_below_it() {
     );
 }
 
-#[test]
-fn only_the_can_layer_uses_the_socketcan_crate() {
+/// Where `krate::` is named (not as `x::krate::` or `mykrate::`), inside `home` and outside it.
+fn uses_of(krate: &str, home: &str) -> (usize, Vec<String>) {
+    let needle = format!("{krate}::");
     let mut problems = Vec::new();
-    let mut in_can = 0;
+    let mut at_home = 0;
     for (module, _) in LAYERS {
         for f in files_of(module) {
             let code = code_of(&fs::read_to_string(&f).unwrap());
             for (n, line) in code.lines().enumerate() {
-                // the external crate: `socketcan::` not preceded by `::` or an identifier
                 let mut rest = line;
-                while let Some(at) = rest.find("socketcan::") {
+                while let Some(at) = rest.find(&needle) {
                     let before = &rest[..at];
                     rest = &rest[at + 1..];
                     if before.ends_with("::")
@@ -323,8 +323,8 @@ fn only_the_can_layer_uses_the_socketcan_crate() {
                     {
                         continue;
                     }
-                    if *module == "can" {
-                        in_can += 1;
+                    if *module == home {
+                        at_home += 1;
                     } else {
                         problems.push(format!("{}:{}: {}", rel(&f), n + 1, line.trim()));
                     }
@@ -332,6 +332,12 @@ fn only_the_can_layer_uses_the_socketcan_crate() {
             }
         }
     }
+    (at_home, problems)
+}
+
+#[test]
+fn only_the_can_layer_uses_the_socketcan_crate() {
+    let (in_can, problems) = uses_of("socketcan", "can");
     assert!(
         in_can > 0,
         "the can layer no longer names socketcan: is the scanner broken?"
@@ -339,6 +345,21 @@ fn only_the_can_layer_uses_the_socketcan_crate() {
     assert!(
         problems.is_empty(),
         "socketcan outside src/can:\n{}",
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn only_the_serial_layer_uses_rustix() {
+    // Termios, ptys and poll are the serial transport's business (src/serial/).
+    let (in_serial, problems) = uses_of("rustix", "serial");
+    assert!(
+        in_serial > 0,
+        "the serial layer no longer names rustix: is the scanner broken?"
+    );
+    assert!(
+        problems.is_empty(),
+        "rustix outside src/serial:\n{}",
         problems.join("\n")
     );
 }
