@@ -411,8 +411,8 @@ impl HeadingSource for CanandgyroHeading {
 /// `/dev/ttyACM*`, or the simulator's on a pseudo-terminal — the same code either way.
 pub struct NavxHeading {
     cfg: NavxConfig,
-    /// Opens the link; kept until the first open succeeds (later reopens are the driver's).
-    opener: Option<Opener>,
+    /// Makes the link's opener: for every try until the driver has one (it reopens the link
+    /// itself after that).
     make_opener: Box<dyn FnMut() -> Opener + Send>,
     navx: Option<Navx>,
     port: String,
@@ -435,14 +435,12 @@ impl NavxHeading {
     #[must_use]
     pub fn new(
         cfg: NavxConfig,
-        mut make_opener: Box<dyn FnMut() -> Opener + Send>,
+        make_opener: Box<dyn FnMut() -> Opener + Send>,
         port: &str,
         now: Duration,
     ) -> Self {
-        let opener = Some(make_opener());
         let mut h = Self {
             cfg,
-            opener,
             make_opener,
             navx: None,
             port: port.to_string(),
@@ -457,8 +455,7 @@ impl NavxHeading {
         if self.navx.is_some() || now < self.next_try {
             return;
         }
-        let opener = self.opener.take().unwrap_or_else(|| (self.make_opener)());
-        match Navx::open(self.cfg, opener, &self.port, now) {
+        match Navx::open(self.cfg, (self.make_opener)(), &self.port, now) {
             Ok(n) => {
                 self.navx = Some(n);
                 self.error = None;
