@@ -461,6 +461,10 @@ pub fn navx_record_path(record: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Opens a serial link (again).
+type OpenLink =
+    std::sync::Arc<dyn Fn() -> Result<Box<dyn Link>, crate::serial::SerialError> + Send + Sync>;
+
 /// What building the session's gyro needs.
 struct GyroContext<'a> {
     profile: &'a Profile,
@@ -534,8 +538,6 @@ fn navx_source(g: &GyroContext<'_>) -> Result<Box<dyn HeadingSource>> {
         };
     // How to open the link: the simulator's pty, or the real port (the profile's, or found by
     // its USB IDs, afresh on every reopen).
-    type OpenLink =
-        std::sync::Arc<dyn Fn() -> Result<Box<dyn Link>, crate::serial::SerialError> + Send + Sync>;
     let (name, open): (String, OpenLink) = if g.simulated {
         let Some(port) = g.sim_navx.cloned() else {
             return Ok(Box::new(Unavailable {
