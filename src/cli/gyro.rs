@@ -31,7 +31,7 @@ use crate::devices::navx::driver::NavxConfig;
 /// the gyro is not mounted flat (navX OmniMount, Pigeon 2 MountPose).
 ///
 /// Exit 0: the gyro answered, fresh and calibrated (and the turn checked out); 1: it is stale,
-/// calibrating, disconnected, or the turn was wrong; 2: it could not be read at all.
+/// calibrating, disconnected or missing, or the turn was wrong; 2: usage or profile errors.
 #[derive(Debug, Clone, Args)]
 #[command(after_help = "Examples:
   swerve gyro --profile robot.toml                       live dial; q to quit
