@@ -28,6 +28,11 @@
 //! | `roborio_present` | none | `after_ms` (default 0) |
 //! | `bus_silent_after_ms` | none (every device) or `device`/`corners` | `ms` (required) |
 //! | `legacy_firmware` | `device = "spark:N"` or `corners` (fw 24.x frame set) | |
+//! | `adapter_unplugged` | none (the tool's CAN adapter goes away: every send and receive fails with `ENODEV`) | `after_ms` (required) |
+//! | `laptop_freeze` | none (the tool's process stops running for a while: the bus clock moves on without it) | `after_ms`, `ms` (both required) |
+//!
+//! The last two are faults of the link between the tool and the robot, not of the robot: the
+//! in-process simulator applies them to the tool's end of the bus ([`super::link`]).
 //!
 //! Parsing is strict: an unknown key, kind, corner or device, or a key the kind does not take,
 //! is an error naming `file:line:column`.
@@ -130,6 +135,15 @@ pub enum FaultKind {
     NavxCorrupt {
         fraction: f64,
     },
+    /// The tool's adapter is unplugged `after_ms` into the session.
+    AdapterUnplugged {
+        after_ms: u64,
+    },
+    /// The tool stops running for `ms`, `after_ms` into the session.
+    LaptopFreeze {
+        after_ms: u64,
+        ms: u64,
+    },
 }
 
 /// A fault with its target and where it was written.
@@ -205,6 +219,8 @@ enum RawKind {
     NavxUnplugged,
     NavxCalibrating,
     NavxCorrupt,
+    AdapterUnplugged,
+    LaptopFreeze,
 }
 
 #[derive(Deserialize)]
@@ -317,6 +333,8 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::NavxUnplugged => "navx_unplugged",
         RawKind::NavxCalibrating => "navx_calibrating",
         RawKind::NavxCorrupt => "navx_corrupt",
+        RawKind::AdapterUnplugged => "adapter_unplugged",
+        RawKind::LaptopFreeze => "laptop_freeze",
     }
 }
 
@@ -353,12 +371,21 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
     only(
         f.after_ms.as_ref().map(Spanned::span),
         "after_ms",
-        &[RawKind::RoborioPresent, RawKind::NavxUnplugged],
+        &[
+            RawKind::RoborioPresent,
+            RawKind::NavxUnplugged,
+            RawKind::AdapterUnplugged,
+            RawKind::LaptopFreeze,
+        ],
     )?;
     only(
         f.ms.as_ref().map(Spanned::span),
         "ms",
-        &[RawKind::BusSilentAfterMs, RawKind::NavxCalibrating],
+        &[
+            RawKind::BusSilentAfterMs,
+            RawKind::NavxCalibrating,
+            RawKind::LaptopFreeze,
+        ],
     )?;
     only(
         f.fraction.as_ref().map(Spanned::span),
@@ -551,6 +578,24 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
                 }
             }
         }
+        RawKind::AdapterUnplugged | RawKind::LaptopFreeze => {
+            if target != Target::Robot {
+                return Err(bad_target(
+                    "no `device` or `corners` (it happens to the tool's end of the bus)",
+                ));
+            }
+            let need = |v: Option<&Spanned<i64>>, key: &str, what: &str| {
+                v.ok_or_else(|| ctx.err(&kspan, format!("kind \"{kname}\" needs `{key}` ({what})")))
+                    .and_then(|v| positive_ms(v, key))
+            };
+            let after_ms = need(f.after_ms.as_ref(), "after_ms", "when it happens")?;
+            if kind == RawKind::AdapterUnplugged {
+                FaultKind::AdapterUnplugged { after_ms }
+            } else {
+                let ms = need(f.ms.as_ref(), "ms", "how long the tool stops running")?;
+                FaultKind::LaptopFreeze { after_ms, ms }
+            }
+        }
     };
     let target_span = f
         .device
@@ -573,6 +618,45 @@ mod tests {
 
     fn err(src: &str) -> String {
         Scenario::parse("s.toml", src).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn link_faults_take_their_times_and_no_target() {
+        let s = Scenario::parse(
+            "s.toml",
+            "[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 1500\n\
+             [[fault]]\nkind = \"laptop_freeze\"\nafter_ms = 700\nms = 150\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.faults[0].kind,
+            FaultKind::AdapterUnplugged { after_ms: 1500 }
+        );
+        assert_eq!(
+            s.faults[1].kind,
+            FaultKind::LaptopFreeze {
+                after_ms: 700,
+                ms: 150
+            }
+        );
+        assert!(s.faults.iter().all(|f| f.target == Target::Robot));
+        assert_eq!(
+            err("[[fault]]\nkind = \"adapter_unplugged\"\n"),
+            "s.toml:2:8: kind \"adapter_unplugged\" needs `after_ms` (when it happens)"
+        );
+        assert_eq!(
+            err("[[fault]]\nkind = \"laptop_freeze\"\nafter_ms = 5\n"),
+            "s.toml:2:8: kind \"laptop_freeze\" needs `ms` (how long the tool stops running)"
+        );
+        assert!(
+            err("[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 5\ndevice = \"gyro\"\n")
+                .starts_with("s.toml:4:10: kind \"adapter_unplugged\" needs no `device`")
+        );
+        assert_eq!(
+            err("[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 5\nms = 3\n"),
+            "s.toml:4:6: `ms` only applies to kind = \"bus_silent_after_ms\" or \
+             \"laptop_freeze\", not \"adapter_unplugged\""
+        );
     }
 
     #[test]
