@@ -68,6 +68,7 @@ impl CancoderBackend for Faulty {
         *n += 1;
         if self.fail_write.contains(&(id, *n)) {
             return Err(CtreError::Phoenix {
+                device: "CANcoder",
                 id,
                 bus: "sim".into(),
                 code: -1001,
