@@ -655,7 +655,7 @@ mod tests {
         assert_eq!(
             err("[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 5\nms = 3\n"),
             "s.toml:4:6: `ms` only applies to kind = \"bus_silent_after_ms\" or \
-             \"laptop_freeze\", not \"adapter_unplugged\""
+             \"navx_calibrating\" or \"laptop_freeze\", not \"adapter_unplugged\""
         );
     }
 
