@@ -16,12 +16,15 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 
+use crate::bringup::heading::{HeadingSource, NavxHeading, Pigeon2Heading, Unavailable};
 use crate::bringup::rig::Rig;
 use crate::bringup::safety::{ArmGuard, StopFlag};
 use crate::bringup::{Event, Observer};
 use crate::can::{Bus, LogWriter, Recorder};
 use crate::devices::ctre_phoenix::CancoderBackend;
-use crate::profile::{self, Encoder, Profile};
+use crate::devices::navx::driver::{NavxConfig, Opener};
+use crate::profile::{self, Encoder, GyroKind, Profile};
+use crate::serial::{Link, Port, Recorded};
 use crate::sim::{self, SimHandle};
 
 /// The built-in profile used by `--sim` when no `--profile` is given: the seed robot.
@@ -48,7 +51,8 @@ pub struct BusArgs {
     #[arg(long, value_name = "FILE", requires = "sim")]
     pub scenario: Option<PathBuf>,
 
-    /// Record all CAN traffic (sent and received) to FILE in candump -l format.
+    /// Record all CAN traffic (sent and received) to FILE in candump -l format, and a navX's
+    /// serial stream to FILE.navx (one `(time) rx|tx HEX` line per chunk; see README).
     #[arg(long, value_name = "FILE")]
     pub record: Option<PathBuf>,
 
@@ -114,6 +118,7 @@ impl Output {
 #[derive(Debug, Default)]
 pub struct ProgressLines {
     last_listen_tenths: Option<u64>,
+    last_gyro_half: Option<u64>,
     quiet: bool,
 }
 
@@ -149,6 +154,14 @@ impl Observer for ProgressLines {
             }
             Event::EncoderSample { index, of, .. } if *index != *of => return,
             Event::StepSample { .. } => return,
+            Event::GyroSample { elapsed, .. } => {
+                // One line per half second.
+                let half = elapsed.as_millis() as u64 / 500;
+                if self.last_gyro_half == Some(half) {
+                    return;
+                }
+                self.last_gyro_half = Some(half);
+            }
             _ => {}
         }
         eprintln!("{e}");
@@ -177,6 +190,9 @@ pub struct Session {
     pub cancoder_error: Option<String>,
     /// The simulated robot, under `--sim`.
     pub sim: Option<SimHandle>,
+    /// The profile's gyro, when it is not on CAN (a navX on USB serial, a Pigeon 2 through
+    /// CTRE's runtime); a Canandgyro is read from the bus by the rig itself.
+    pub heading: Option<Box<dyn HeadingSource>>,
     pub output: Output,
     pub stop: StopFlag,
 }
@@ -195,6 +211,13 @@ impl std::fmt::Debug for Session {
 impl Session {
     /// Opens what `args` ask for. Errors are configuration errors (exit 2).
     pub fn open(args: &BusArgs) -> Result<Self> {
+        Self::open_with(args, NavxConfig::default(), true)
+    }
+
+    /// Opens what `args` ask for, a navX streaming as `navx` says. Without `needs_can` a robot
+    /// whose gyro is not on CAN gets no CAN interface unless `-i` names one (`swerve gyro` with
+    /// a navX on USB needs no adapter).
+    pub fn open_with(args: &BusArgs, navx: NavxConfig, needs_can: bool) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
         let stop = match StopFlag::install() {
@@ -204,6 +227,8 @@ impl Session {
                 StopFlag::new()
             }
         };
+        let mut sim_navx = None;
+        let mut sim_clock = None;
         let (bus, cancoders, cancoder_error, sim): Opened = if args.sim {
             let scenario = match &args.scenario {
                 Some(p) => sim::Scenario::load(p).map_err(|e| anyhow!("scenario {e}"))?,
@@ -214,6 +239,8 @@ impl Session {
             // with the wheels forward, and its modules are built as the calibration says.
             let spec = sim_spec(&profile)?;
             let s = sim::in_process(spec, &scenario).map_err(|e| anyhow!("simulator: {e}"))?;
+            sim_navx.clone_from(&s.navx);
+            sim_clock = Some(s.clock.clone());
             let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(&profile) {
                 None
             } else if args.cancoders == Some(SimCancoderChoice::CtreSim) {
@@ -236,8 +263,13 @@ impl Session {
                 .iface
                 .clone()
                 .unwrap_or_else(|| profile.bus.interface.clone());
-            let bus = open_socketcan(&iface)?;
-            let (cc, err) = if has_cancoders(&profile) {
+            let gyro_off_can = profile.gyro.kind.can_device().is_none();
+            let bus: Box<dyn Bus> = if !needs_can && gyro_off_can && args.iface.is_none() {
+                Box::new(NoCan::new())
+            } else {
+                open_socketcan(&iface)?
+            };
+            let (cc, err) = if has_cancoders(&profile) && needs_can {
                 match crate::devices::ctre_phoenix::phoenix::PhoenixBackend::open(&iface) {
                     Ok(b) => (Some(Box::new(b) as Box<dyn CancoderBackend>), None),
                     Err(e) => {
@@ -257,6 +289,21 @@ impl Session {
             Some(path) => record(bus, path)?,
             None => bus,
         };
+        let clock: crate::serial::record::TimeSource = if let Some(c) = sim_clock {
+            std::sync::Arc::new(move || c.now())
+        } else {
+            let t0 = std::time::Instant::now();
+            std::sync::Arc::new(move || t0.elapsed())
+        };
+        let heading = gyro_source(&GyroContext {
+            profile: &profile,
+            args,
+            simulated: sim.is_some(),
+            sim_navx: sim_navx.as_ref(),
+            cfg: navx,
+            clock: &clock,
+            now: bus.now(),
+        })?;
         Ok(Self {
             profile,
             profile_path,
@@ -265,6 +312,7 @@ impl Session {
             cancoders,
             cancoder_error,
             sim,
+            heading,
             output,
             stop,
         })
@@ -284,8 +332,7 @@ impl Session {
     }
 
     /// Runs `f` on a [`Rig`] over this session's bus (through a fresh, disarmed [`ArmGuard`]
-    /// that may enable the profile's SPARKs), CANcoders and — under `--sim` — the simulated
-    /// `NavX`.
+    /// that may enable the profile's SPARKs), CANcoders and gyro.
     pub fn with_rig<T>(&mut self, f: impl FnOnce(&mut Rig<'_>) -> T) -> T {
         let sparks = Rig::profile_sparks(&self.profile);
         let guard = ArmGuard::new(&mut *self.bus, &sparks, self.stop.clone());
@@ -294,9 +341,8 @@ impl Session {
             .as_deref_mut()
             .map(|b| b as &mut dyn CancoderBackend);
         let mut rig = Rig::new(guard, &self.profile, cancoders);
-        if let Some(sim) = self.sim.clone() {
-            // The NavX reports clockwise-positive degrees (Kauai Labs `getAngle`).
-            rig = rig.with_heading(move || sim.navx().map(|n| -n.angle_deg.to_radians()));
+        if let Some(h) = self.heading.as_deref_mut() {
+            rig = rig.with_heading(h);
         }
         f(&mut rig)
     }
@@ -356,6 +402,191 @@ pub fn sim_spec(p: &Profile) -> Result<sim::SimSpec> {
         eprintln!("warning: {w}");
     }
     Ok(spec)
+}
+
+/// No CAN interface (a command that needs none: `swerve gyro` with a navX on USB): a bus that
+/// hears nothing, on the monotonic clock.
+struct NoCan {
+    _hub: crate::can::MemHub,
+    bus: crate::can::MemBus,
+}
+
+impl NoCan {
+    fn new() -> Self {
+        let hub = crate::can::MemHub::new(crate::can::Clock::monotonic());
+        let bus = hub.endpoint("no CAN interface");
+        Self { _hub: hub, bus }
+    }
+}
+
+impl Bus for NoCan {
+    fn send(&mut self, frame: &crate::can::Frame) -> Result<(), crate::can::BusError> {
+        self.bus.send(frame)
+    }
+    fn recv(
+        &mut self,
+        timeout: std::time::Duration,
+    ) -> Result<Option<crate::can::Frame>, crate::can::BusError> {
+        self.bus.recv(timeout)
+    }
+    fn now(&self) -> std::time::Duration {
+        self.bus.now()
+    }
+    fn name(&self) -> &str {
+        self.bus.name()
+    }
+}
+
+/// A file several links write to in turn (a navX's recording survives a reconnect).
+#[derive(Clone)]
+struct SharedFile(std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>);
+
+impl std::io::Write for SharedFile {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .write(b)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .flush()
+    }
+}
+
+/// Where `--record FILE` puts a navX's serial stream.
+#[must_use]
+pub fn navx_record_path(record: &Path) -> PathBuf {
+    let mut s = record.as_os_str().to_owned();
+    s.push(".navx");
+    PathBuf::from(s)
+}
+
+/// Opens a serial link (again).
+type OpenLink =
+    std::sync::Arc<dyn Fn() -> Result<Box<dyn Link>, crate::serial::SerialError> + Send + Sync>;
+
+/// What building the session's gyro needs.
+struct GyroContext<'a> {
+    profile: &'a Profile,
+    args: &'a BusArgs,
+    simulated: bool,
+    sim_navx: Option<&'a sim::navx::NavxPort>,
+    cfg: NavxConfig,
+    clock: &'a crate::serial::record::TimeSource,
+    now: std::time::Duration,
+}
+
+/// The heading source of the profile's gyro for this session (`None` for a Canandgyro, which
+/// the rig reads from the bus, and for no gyro).
+fn gyro_source(g: &GyroContext<'_>) -> Result<Option<Box<dyn HeadingSource>>> {
+    let (profile, args) = (g.profile, g.args);
+    match profile.gyro.kind {
+        GyroKind::None | GyroKind::Canandgyro { .. } => Ok(None),
+        GyroKind::Pigeon2 { id } if g.simulated => Ok(Some(Box::new(Unavailable {
+            kind: "pigeon2",
+            why: format!(
+                "the simulator has no Pigeon 2 (ID {id}): its CAN protocol is not public \
+                 (`tests/ctre_pigeon2_sim.rs` checks the Pigeon 2 path against CTRE's own \
+                 simulated one)"
+            ),
+        }))),
+        GyroKind::Pigeon2 { id } => {
+            let iface = args
+                .iface
+                .clone()
+                .unwrap_or_else(|| profile.bus.interface.clone());
+            Ok(Some(
+                match crate::devices::ctre_phoenix::phoenix::PhoenixBackend::open(&iface) {
+                    Ok(b) => Box::new(Pigeon2Heading::new(id, Box::new(b))),
+                    Err(e) => {
+                        eprintln!("warning: the profile's Pigeon 2 cannot be read: {e}");
+                        Box::new(Unavailable {
+                            kind: "pigeon2",
+                            why: e.to_string(),
+                        })
+                    }
+                },
+            ))
+        }
+        GyroKind::Navx => navx_source(g).map(Some),
+    }
+}
+
+/// A navX: the simulator's on its pty, or a real one on the profile's `gyro.port` (or found by
+/// its USB IDs), recorded beside `--record`'s log when asked.
+fn navx_source(g: &GyroContext<'_>) -> Result<Box<dyn HeadingSource>> {
+    let recorder = match &g.args.record {
+        Some(path) => {
+            let side = navx_record_path(path);
+            let file = std::fs::File::create(&side)
+                .with_context(|| format!("cannot create the navX recording {}", side.display()))?;
+            Some(SharedFile(std::sync::Arc::new(std::sync::Mutex::new(
+                BufWriter::new(file),
+            ))))
+        }
+        None => None,
+    };
+    let wall = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    let record =
+        move |link: Box<dyn Link>, clock: &crate::serial::record::TimeSource| match &recorder {
+            Some(w) => {
+                Box::new(Recorded::new(link, w.clone(), clock.clone(), wall)) as Box<dyn Link>
+            }
+            None => link,
+        };
+    // How to open the link: the simulator's pty, or the real port (the profile's, or found by
+    // its USB IDs, afresh on every reopen).
+    let (name, open): (String, OpenLink) = if g.simulated {
+        let Some(port) = g.sim_navx.cloned() else {
+            return Ok(Box::new(Unavailable {
+                kind: "navx",
+                why: "no navX answers (the scenario makes it missing)".into(),
+            }));
+        };
+        (
+            port.path().display().to_string(),
+            std::sync::Arc::new(move || Ok(Box::new(port.open()?) as Box<dyn Link>)),
+        )
+    } else {
+        let configured = g.profile.gyro.port.clone();
+        (
+            configured
+                .clone()
+                .unwrap_or_else(|| "the navX's USB port (0483:5740)".into()),
+            std::sync::Arc::new(move || {
+                let path = match &configured {
+                    Some(p) => PathBuf::from(p),
+                    None => {
+                        crate::serial::discover::find_one(
+                            Path::new("/sys"),
+                            crate::devices::navx::USB_VENDOR_ID,
+                            crate::devices::navx::USB_PRODUCT_ID,
+                            "navX",
+                            "gyro.port",
+                        )?
+                        .port
+                    }
+                };
+                Ok(Box::new(Port::open(&path)?) as Box<dyn Link>)
+            }),
+        )
+    };
+    let clock = g.clock.clone();
+    let make = move || -> Opener {
+        let (open, record, clock) = (open.clone(), record.clone(), clock.clone());
+        Box::new(move || Ok(record(open()?, &clock)))
+    };
+    Ok(Box::new(NavxHeading::new(
+        g.cfg,
+        Box::new(make),
+        &name,
+        g.now,
+    )))
 }
 
 fn record(bus: Box<dyn Bus>, path: &Path) -> Result<Box<dyn Bus>> {

@@ -80,7 +80,8 @@ pub struct DoctorArgs {
     pub listen: f64,
 
     /// The navX's serial port, e.g. /dev/ttyACM0 or its /dev/serial/by-id/ name (checked when
-    /// the profile's gyro is a navX).
+    /// the profile's gyro is a navX) [default: the profile's gyro.port, else the navX found by
+    /// its USB IDs 0483:5740].
     #[arg(long, value_name = "PATH")]
     pub gyro_port: Option<PathBuf>,
 
@@ -204,7 +205,24 @@ fn gather(
     check_iface_name(&iface)?;
     let mut inputs = look(&iface, &profile, summary, listen, stop, obs)?;
     if inputs.profile.navx {
-        inputs.gyro_port = args.gyro_port.as_deref().map(port::inspect);
+        // --gyro-port, else the profile's `gyro.port`, else the one navX found by its USB IDs
+        // (as `swerve gyro` and `drive` find it).
+        let navx_port = args
+            .gyro_port
+            .clone()
+            .or_else(|| profile.gyro.port.as_ref().map(PathBuf::from))
+            .or_else(|| {
+                crate::serial::discover::find_one(
+                    std::path::Path::new("/sys"),
+                    crate::devices::navx::USB_VENDOR_ID,
+                    crate::devices::navx::USB_PRODUCT_ID,
+                    "navX",
+                    "gyro.port",
+                )
+                .ok()
+                .map(|f| f.port)
+            });
+        inputs.gyro_port = navx_port.as_deref().map(port::inspect);
     }
     Ok(inputs)
 }

@@ -463,9 +463,13 @@ pub fn show_text(p: &Profile, origin: &str) -> String {
             m.status_period_ms
         );
     }
-    let gyro = match p.gyro.kind.can_device() {
-        Some((_, id)) => format!("{} (CAN {id})", p.gyro.kind.name()),
-        None => p.gyro.kind.name().to_string(),
+    let gyro = match (p.gyro.kind.can_device(), &p.gyro.port) {
+        (Some((_, id)), _) => format!("{} (CAN {id})", p.gyro.kind.name()),
+        (None, Some(port)) => format!("{} ({port})", p.gyro.kind.name()),
+        (None, None) if p.gyro.kind == crate::profile::GyroKind::Navx => {
+            "navx (USB, found by its IDs 0483:5740)".to_string()
+        }
+        (None, None) => p.gyro.kind.name().to_string(),
     };
     let _ = writeln!(
         s,

@@ -20,6 +20,7 @@ use super::chassis::{ChassisSpeeds, Pose};
 use super::encoder::{AbsEncoder, CanandmagSim, EncoderFaults};
 use super::gyro::{CanandgyroSim, NavxReading};
 use super::motor::NeoParams;
+use super::navx::{NavxFaults, NavxSim};
 use super::rng::Rng;
 use super::scenario::{DeviceRef, FaultKind, Scenario, Target};
 use super::spark::{Firmware, SparkEvent, SparkSim, param};
@@ -196,6 +197,9 @@ pub struct SimRobot {
     slots: Vec<SparkSlot>,
     modules: Vec<ModuleSim>,
     canandgyro: Option<CanandgyroSim>,
+    /// The navX on its USB serial port (a robot whose gyro is a navX, unless it is missing).
+    navx: Option<NavxSim>,
+    navx_faults: NavxFaults,
     gyro_present: bool,
     gyro_silent_after: Option<Duration>,
     kinematics: SwerveKinematics,
@@ -348,6 +352,8 @@ impl SimRobot {
             slots,
             modules,
             canandgyro,
+            navx: None,
+            navx_faults: NavxFaults::default(),
             gyro_present: true,
             gyro_silent_after: None,
             pose: Pose::default(),
@@ -363,6 +369,11 @@ impl SimRobot {
         };
         for fault in &scenario.faults {
             robot.apply_fault(fault, now)?;
+        }
+        if robot.spec.gyro == GyroSpec::NavX && robot.gyro_present {
+            let mut faults = robot.navx_faults;
+            faults.silent_after = robot.gyro_silent_after.map(|t| t.saturating_sub(now));
+            robot.navx = Some(NavxSim::new(now, faults, Rng::stream(seed, 9998)));
         }
         // Sensors read the modules from power-up (before the first physics tick).
         for i in 0..robot.modules.len() {
@@ -539,6 +550,18 @@ impl SimRobot {
                     }
                 }
             }
+            FaultKind::NavxUnplugged { after_ms } => {
+                self.need_navx(at)?;
+                self.navx_faults.unplugged_after = Some(Duration::from_millis(*after_ms));
+            }
+            FaultKind::NavxCalibrating { ms } => {
+                self.need_navx(at)?;
+                self.navx_faults.calibrating_for = Some(Duration::from_millis(*ms));
+            }
+            FaultKind::NavxCorrupt { fraction } => {
+                self.need_navx(at)?;
+                self.navx_faults.corrupt_fraction = Some(*fraction);
+            }
             FaultKind::LegacyFirmware => {
                 let slots: Vec<usize> = match &fault.target {
                     Target::Device(DeviceRef::Spark(id)) => vec![self.spark_slot(*id, at)?],
@@ -582,6 +605,17 @@ impl SimRobot {
         Ok(())
     }
 
+    fn need_navx(&self, at: &str) -> Result<(), SimError> {
+        if self.spec.gyro == GyroSpec::NavX {
+            Ok(())
+        } else {
+            Err(fault_err(
+                at,
+                "this fault needs a robot whose gyro is a navX (`[gyro] kind = \"navx\"`)",
+            ))
+        }
+    }
+
     fn announce(&mut self) {
         let mut ev = Vec::new();
         for s in &self.slots {
@@ -615,7 +649,7 @@ impl SimRobot {
         }
         if self.gyro_present {
             match self.spec.gyro {
-                GyroSpec::NavX => ev.push(SimEvent::DeviceUp("navx (in-process)".into())),
+                GyroSpec::NavX => ev.push(SimEvent::DeviceUp("navx (USB serial)".into())),
                 GyroSpec::Canandgyro { id } => {
                     ev.push(SimEvent::DeviceUp(format!("canandgyro:{id}")));
                 }
@@ -825,6 +859,9 @@ impl SimRobot {
         }
         let heading = self.pose.heading - self.gyro_zero;
         let rate = self.speeds.omega;
+        if let Some(n) = &mut self.navx {
+            n.periodic(now, heading);
+        }
         if let Some(g) = &mut self.canandgyro
             && self.gyro_present
         {
@@ -1004,6 +1041,26 @@ impl SimRobot {
         })
     }
 
+    /// Runs `f` on the navX device (with the robot's time and the chassis heading, rad, CCW,
+    /// relative to the gyro's zero), if the robot has one.
+    pub fn with_navx<R>(&mut self, f: impl FnOnce(&mut NavxSim, Duration, f64) -> R) -> Option<R> {
+        let (now, heading) = (self.now, self.pose.heading - self.gyro_zero);
+        self.navx.as_mut().map(|n| f(n, now, heading))
+    }
+
+    /// Whether the robot has a navX device (a navX gyro that the scenario does not make
+    /// missing).
+    #[must_use]
+    pub const fn has_navx(&self) -> bool {
+        self.navx.is_some()
+    }
+
+    /// A person turns the whole robot by hand by `delta_rad` (counter-clockwise seen from above),
+    /// as on the bench for `swerve gyro --expect-turn`.
+    pub fn turn_robot_by_hand(&mut self, delta_rad: f64) {
+        self.pose.heading += delta_rad;
+    }
+
     /// Zeroes the gyro (NavX `zeroYaw()`; the Canandgyro's yaw likewise).
     pub fn zero_gyro(&mut self) {
         self.gyro_zero = self.pose.heading;
@@ -1015,6 +1072,7 @@ impl SimRobot {
             .iter_mut()
             .find(|m| m.encoder_spec == EncoderSpec::Cancoder { id } && !m.encoder.faults.missing)
             .ok_or_else(|| CtreError::NotResponding {
+                device: crate::devices::ctre_phoenix::CANCODER,
                 id,
                 bus: "sim".into(),
                 detail: "no simulated CANcoder with this ID".into(),
@@ -1027,6 +1085,7 @@ impl SimRobot {
         let m = self.cancoder_module(id)?;
         if m.encoder_silent_after.is_some_and(|t| now >= t) {
             return Err(CtreError::NotResponding {
+                device: crate::devices::ctre_phoenix::CANCODER,
                 id,
                 bus: "sim".into(),
                 detail: "CANcoder went silent".into(),

@@ -140,6 +140,18 @@ pub enum FaultKind {
         /// With `corners`: only the spin (`Some(true)`) or drive (`Some(false)`) SPARKs.
         spin: Option<bool>,
     },
+    /// The navX's USB port disappears `after_ms` after power-up.
+    NavxUnplugged {
+        after_ms: u64,
+    },
+    /// The navX's startup calibration runs for `ms` after power-up.
+    NavxCalibrating {
+        ms: u64,
+    },
+    /// This fraction of the navX's packets is corrupt (a bad checksum, or torn).
+    NavxCorrupt {
+        fraction: f64,
+    },
     /// The tool's adapter is unplugged `after_ms` into the session.
     AdapterUnplugged {
         after_ms: u64,
@@ -222,6 +234,9 @@ enum RawKind {
     BusSilentAfterMs,
     LegacyFirmware,
     PersistedParams,
+    NavxUnplugged,
+    NavxCalibrating,
+    NavxCorrupt,
     AdapterUnplugged,
     LaptopFreeze,
 }
@@ -240,6 +255,7 @@ struct RawFault {
     ms: Option<Spanned<i64>>,
     params: Option<Spanned<RawParams>>,
     role: Option<Spanned<String>>,
+    fraction: Option<Spanned<f64>>,
 }
 
 /// Line and column (1-based, columns in characters) of a byte offset.
@@ -337,6 +353,9 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::BusSilentAfterMs => "bus_silent_after_ms",
         RawKind::LegacyFirmware => "legacy_firmware",
         RawKind::PersistedParams => "persisted_params",
+        RawKind::NavxUnplugged => "navx_unplugged",
+        RawKind::NavxCalibrating => "navx_calibrating",
+        RawKind::NavxCorrupt => "navx_corrupt",
         RawKind::AdapterUnplugged => "adapter_unplugged",
         RawKind::LaptopFreeze => "laptop_freeze",
     }
@@ -469,6 +488,7 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         "after_ms",
         &[
             RawKind::RoborioPresent,
+            RawKind::NavxUnplugged,
             RawKind::AdapterUnplugged,
             RawKind::LaptopFreeze,
         ],
@@ -476,7 +496,16 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
     only(
         f.ms.as_ref().map(Spanned::span),
         "ms",
-        &[RawKind::BusSilentAfterMs, RawKind::LaptopFreeze],
+        &[
+            RawKind::BusSilentAfterMs,
+            RawKind::NavxCalibrating,
+            RawKind::LaptopFreeze,
+        ],
+    )?;
+    only(
+        f.fraction.as_ref().map(Spanned::span),
+        "fraction",
+        &[RawKind::NavxCorrupt],
     )?;
     only(
         f.params.as_ref().map(Spanned::span),
@@ -664,6 +693,54 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
                 .collect::<Result<Vec<_>, _>>()?;
             FaultKind::PersistedParams { params, spin }
         }
+        RawKind::NavxUnplugged | RawKind::NavxCalibrating | RawKind::NavxCorrupt => {
+            if !matches!(target, Target::Robot | Target::Device(DeviceRef::Gyro)) {
+                return Err(bad_target("no target, or `device = \"gyro\"` (the navX)"));
+            }
+            match kind {
+                RawKind::NavxUnplugged => {
+                    let v = f.after_ms.as_ref().ok_or_else(|| {
+                        ctx.err(
+                            &kspan,
+                            "kind \"navx_unplugged\" needs `after_ms` (when the port disappears)",
+                        )
+                    })?;
+                    FaultKind::NavxUnplugged {
+                        after_ms: positive_ms(v, "after_ms")?,
+                    }
+                }
+                RawKind::NavxCalibrating => {
+                    let v = f.ms.as_ref().ok_or_else(|| {
+                        ctx.err(
+                            &kspan,
+                            "kind \"navx_calibrating\" needs `ms` (how long calibration runs)",
+                        )
+                    })?;
+                    FaultKind::NavxCalibrating {
+                        ms: positive_ms(v, "ms")?,
+                    }
+                }
+                _ => {
+                    let fraction = match &f.fraction {
+                        None => 0.1,
+                        Some(v)
+                            if v.get_ref().is_finite()
+                                && (0.0..=1.0).contains(v.get_ref())
+                                && *v.get_ref() > 0.0 =>
+                        {
+                            *v.get_ref()
+                        }
+                        Some(v) => {
+                            return Err(ctx.err(
+                                &v.span(),
+                                "`fraction` must be a number greater than 0 and at most 1",
+                            ));
+                        }
+                    };
+                    FaultKind::NavxCorrupt { fraction }
+                }
+            }
+        }
         RawKind::AdapterUnplugged | RawKind::LaptopFreeze => {
             if target != Target::Robot {
                 return Err(bad_target(
@@ -741,7 +818,7 @@ mod tests {
         assert_eq!(
             err("[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 5\nms = 3\n"),
             "s.toml:4:6: `ms` only applies to kind = \"bus_silent_after_ms\" or \
-             \"laptop_freeze\", not \"adapter_unplugged\""
+             \"navx_calibrating\" or \"laptop_freeze\", not \"adapter_unplugged\""
         );
     }
 

@@ -798,8 +798,8 @@ fn gyro_port(inp: &Inputs) -> Check {
         return Check::new(
             "gyro_port",
             Status::Skip,
-            "the profile names a navX but no serial port for it (pass --gyro-port PATH, e.g. \
-             /dev/ttyACM0)",
+            "the profile names a navX but no serial port for it, and none was found by its USB \
+             IDs (set `[gyro] port` in the profile, or pass --gyro-port PATH, e.g. /dev/ttyACM0)",
         );
     };
     port_check(p)
