@@ -451,7 +451,14 @@ fn the_profiles_gyro_port_is_validated_with_file_line_col() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(text.contains("robot.toml:38:8"), "{text}");
+    // The line of `port = ""` in the file as written (the seed profile's layout may change).
+    let line = std::fs::read_to_string(&bad)
+        .unwrap()
+        .lines()
+        .position(|l| l == "port = \"\"")
+        .unwrap()
+        + 1;
+    assert!(text.contains(&format!("robot.toml:{line}:8")), "{text}");
     assert!(text.contains("gyro.port"), "{text}");
     let mut f = std::fs::File::create(dir.path().join("robot.toml")).unwrap();
     let text = std::fs::read_to_string(root().join("profiles/redux-mk4i-example.toml")).unwrap();
@@ -474,5 +481,11 @@ fn the_profiles_gyro_port_is_validated_with_file_line_col() {
         text.contains("a canandgyro gyro has no serial port"),
         "{text}"
     );
-    assert!(text.contains("robot.toml:30:"), "{text}");
+    let line = std::fs::read_to_string(dir.path().join("robot.toml"))
+        .unwrap()
+        .lines()
+        .position(|l| l == "port = \"/dev/ttyACM0\"")
+        .unwrap()
+        + 1;
+    assert!(text.contains(&format!("robot.toml:{line}:8")), "{text}");
 }
