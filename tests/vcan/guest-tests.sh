@@ -647,12 +647,17 @@ t_drive() {
     flat=$(json_flat "$json")
     echo "$flat" | grep -q '"arms":1' || fail "swerve drive --arm did not arm"
     hb=$(echo "$flat" | sed -n 's/.*"heartbeats":\([0-9]*\).*/\1/p')
-    [ "${hb:-0}" -gt 100 ] || fail "only ${hb:-0} heartbeats in about 3 s armed"
+    armed=$(echo "$flat" | sed -n 's/.*"armed_s":\([0-9.eE+-]*\).*/\1/p')
+    # Arming configures the SPARKs first (0.3-0.8 s in this VM), so the time armed is what the
+    # script leaves after that: the heartbeat (every 20 ms, bringup::safety::HEARTBEAT_PERIOD)
+    # must have kept at least 80 % of its 50 Hz over the armed time, and armed at least 1 s.
+    awk -v hb="${hb:-0}" -v s="${armed:-0}" 'BEGIN { exit !(s >= 1 && hb >= 0.8 * 50 * s) }' ||
+        fail "only ${hb:-0} heartbeats in ${armed:-0} s armed (50 Hz expected)"
     x=$(echo "$flat" | sed -n 's/.*"pose":\[\([-0-9.e]*\),.*/\1/p')
     awk -v x="$x" 'BEGIN { exit !(x > 0.2) }' || fail "odometry x = $x m after driving forward"
     grep -q "heartbeat fresh" "$OUT/logs/$CURRENT.sim.log" \
         || fail "the simulated SPARKs never saw a fresh heartbeat"
-    note "armed once, $hb heartbeats, odometry x $x m"
+    note "armed once for $armed s, $hb heartbeats, odometry x $x m"
 }
 
 t_check_finds_swapped_corners() {
