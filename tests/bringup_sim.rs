@@ -393,8 +393,13 @@ fn calibrated_profile(name: &str) -> Profile {
     let mut p = seed_profile();
     let sc = scenario(name);
     for c in &mut p.corners {
-        let t = sc.true_offset_rotations[&Corner::parse(&c.name).unwrap()];
-        c.calibration.offset_rad = Some(t * std::f64::consts::TAU);
+        // A scenario without [true_offset_rotations] is the robot as the profile records it.
+        if let Some(t) = sc
+            .true_offset_rotations
+            .get(&Corner::parse(&c.name).unwrap())
+        {
+            c.calibration.offset_rad = Some(t * std::f64::consts::TAU);
+        }
     }
     p
 }
@@ -568,8 +573,8 @@ fn check_flags_an_inverted_drive() {
 
 #[test]
 fn check_flags_wrong_offsets_when_aligned() {
-    // The seed profile's offsets are not this robot's.
-    let r = check_on(&seed_profile(), "healthy", true);
+    // The encoders were remounted since the seed profile was calibrated.
+    let r = check_on(&seed_profile(), "stale_offsets", true);
     assert_eq!(
         status_of(&r, "offsets.front_left"),
         check::CheckStatus::Fail
@@ -663,8 +668,13 @@ fn shipped_calibrated(file: &str, name: &str) -> Profile {
         .profile;
     let sc = scenario(name);
     for c in &mut p.corners {
-        let t = sc.true_offset_rotations[&Corner::parse(&c.name).unwrap()];
-        c.calibration.offset_rad = Some(t * std::f64::consts::TAU);
+        // A scenario without [true_offset_rotations] is the robot as the profile records it.
+        if let Some(t) = sc
+            .true_offset_rotations
+            .get(&Corner::parse(&c.name).unwrap())
+        {
+            c.calibration.offset_rad = Some(t * std::f64::consts::TAU);
+        }
     }
     p
 }

@@ -197,7 +197,7 @@ fn offsets_sim_json_and_write_round_trip() {
     let p = path.display().to_string();
     swerve()
         .args(["offsets", "--sim", "--profile", &p])
-        .args(["--scenario", &scenario("healthy"), "--write"])
+        .args(["--scenario", &scenario("stale_offsets"), "--write"])
         .assert()
         .code(1) // the scenario's offsets differ from the profile's: warned, and written
         .stdout(predicate::str::contains("wrote 4 offsets"));

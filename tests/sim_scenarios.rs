@@ -123,7 +123,11 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|e| e == "toml") {
             let s = Scenario::load(&p).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(s.true_offset_rotations.len(), 4, "{}", p.display());
+            // Only the scenario about offsets sets them; the others are the robot as its
+            // profile records it (a baseline that passes `check` on every profile).
+            let stem = p.file_stem().unwrap().to_string_lossy();
+            let want = if stem == "stale_offsets" { 4 } else { 0 };
+            assert_eq!(s.true_offset_rotations.len(), want, "{}", p.display());
             assert!(
                 s.description.as_ref().is_some_and(|d| !d.is_empty()),
                 "{}",
@@ -149,6 +153,7 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             "noisy_encoder",
             "roborio_present",
             "slipping_magnet",
+            "stale_offsets",
             "swapped_corners"
         ]
     );
@@ -421,7 +426,7 @@ fn outputs_go_neutral_within_100_ms_of_the_last_heartbeat_on_the_bus() {
 
 #[test]
 fn cancoder_backend_reads_true_offset_and_zeroing_makes_forward_read_zero() {
-    let mut s = start(SimSpec::seed_robot(), "healthy");
+    let mut s = start(SimSpec::seed_robot(), "stale_offsets");
     run(&mut s, MS * 20, None);
     let mut cc = s.sim.cancoders();
     let fl = s.sim.lock().module_truth(Corner::FrontLeft).unwrap();
@@ -492,8 +497,8 @@ fn odometry_from_the_bus_matches_the_true_pose() {
         Pose2d, Rotation2d, SwerveKinematics, SwerveModulePosition, SwerveOdometry, Translation2d,
     };
     let spec = SimSpec::seed_robot();
-    let mut s = start(spec.clone(), "healthy");
-    let offsets = scenario("healthy").true_offset_rotations;
+    let mut s = start(spec.clone(), "stale_offsets");
+    let offsets = scenario("stale_offsets").true_offset_rotations;
     // Module order and IDs: (corner, drive, spin, cancoder).
     let order: Vec<(Corner, u8, u8, u8)> = spec
         .modules
@@ -677,7 +682,7 @@ fn analog_encoder_reports_in_status_3() {
     for m in &mut spec.modules {
         m.encoder = EncoderSpec::SparkAnalog;
     }
-    let mut s = start(spec, "healthy");
+    let mut s = start(spec, "stale_offsets");
     s.bus
         .send(&Frame::extended(arb_id(api::SET_STATUSES_ENABLED, 8), &[8, 0, 8, 0]).unwrap())
         .unwrap();
@@ -734,11 +739,11 @@ fn in_process_for_a_profile_and_scenario_file() {
 fn wheels_aligned_by_hand_read_the_true_offsets() {
     // What `swerve offsets` discovers: with every wheel lined up forward, each CANcoder reads its
     // module's true offset (here the scenario's), quantised to 1/4096 rotation.
-    let mut s = start(SimSpec::seed_robot(), "healthy");
+    let mut s = start(SimSpec::seed_robot(), "stale_offsets");
     run(&mut s, MS * 50, None);
     s.sim.lock().align_wheels_forward_by_hand();
     run(&mut s, MS * 5, None);
-    let offsets = scenario("healthy").true_offset_rotations;
+    let offsets = scenario("stale_offsets").true_offset_rotations;
     let mut cc = s.sim.cancoders();
     for m in SimSpec::seed_robot().modules {
         let EncoderSpec::Cancoder { id } = m.encoder else {
@@ -771,7 +776,7 @@ fn offsets_stored_in_the_device_make_forward_read_zero() {
     let mut seed = SimSpec::seed_robot();
     seed.modules[0].offset_in_device = true; // front right, CANcoder 20
     for (spec, wire) in [(spec, true), (seed, false)] {
-        let mut s = start(spec, "healthy");
+        let mut s = start(spec, "stale_offsets");
         s.sim.lock().align_wheels_forward_by_hand();
         let frames = run(&mut s, MS * 50, None);
         let reading = if wire {

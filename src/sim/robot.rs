@@ -381,14 +381,39 @@ impl SimRobot {
         self.modules
             .iter()
             .position(|m| m.corner == corner)
-            .ok_or_else(|| fault_err(at, format!("this robot has no `{corner}` module")))
+            .ok_or_else(|| {
+                let names: Vec<String> =
+                    self.modules.iter().map(|m| m.corner.to_string()).collect();
+                fault_err(
+                    at,
+                    format!(
+                        "this robot has no `{corner}` module (its corners: {}): adapt the \
+                         scenario's corner names to this profile",
+                        names.join(", ")
+                    ),
+                )
+            })
     }
 
     fn spark_slot(&self, id: u8, at: &str) -> Result<usize, SimError> {
         self.slots
             .iter()
             .position(|s| s.spark.can_id() == id)
-            .ok_or_else(|| fault_err(at, format!("this robot has no SPARK with CAN ID {id}")))
+            .ok_or_else(|| {
+                let mut ids: Vec<u8> = self.slots.iter().map(|s| s.spark.can_id()).collect();
+                ids.sort_unstable();
+                ids.dedup();
+                let ids: Vec<String> = ids.iter().map(ToString::to_string).collect();
+                fault_err(
+                    at,
+                    format!(
+                        "this robot has no SPARK with CAN ID {id}: the scenario was written for \
+                         another profile; adapt it with `device = \"spark:N\"` for one of this \
+                         robot's SPARKs ({}), or name the module with `corners = [...]`",
+                        ids.join(", ")
+                    ),
+                )
+            })
     }
 
     /// Corners a fault applies to (its `corners`, or the corner of its `device`).
