@@ -307,7 +307,16 @@ fn check_sim_json_junit_and_faults() {
     );
     assert_eq!(v["schema"], 1);
     let checks = v["checks"].as_array().unwrap();
-    assert!(checks.iter().all(|c| c["status"] == "pass"), "{v:#}");
+    // The offsets rows compare nothing without --aligned: skipped, naming the flag.
+    for c in checks {
+        if c["name"].as_str().unwrap().starts_with("offsets.") {
+            assert_eq!(c["status"], "skip", "{c}");
+            assert!(c["detail"].as_str().unwrap().contains("--aligned"), "{c}");
+        } else {
+            assert_eq!(c["status"], "pass", "{c}");
+        }
+    }
+    assert_eq!(checks.len(), 1 + 4 + 4 + 4 + 1 + 1, "{v:#}");
     let xml = std::fs::read_to_string(&junit).unwrap();
     assert!(xml.contains("<testcase classname=\"swerve.check\" name=\"module_order\""));
     assert!(xml.contains("failures=\"0\""));

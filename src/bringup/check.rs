@@ -118,22 +118,7 @@ impl CheckReport {
 }
 
 /// The plan: which checks to run and their settings (`--plan FILE`, TOML). Every key is
-/// optional.
-///
-/// ```toml
-/// checks = ["probe", "offsets", "step", "drive_direction", "module_order", "gyro_sign"]
-/// [probe]
-/// listen_s = 2.5
-/// [offsets]
-/// samples = 20
-/// aligned = false        # true: the wheels face forward now; compare with the profile
-/// tolerance_deg = 2.0
-/// [step]
-/// sequence_deg = [0, 90, -90, 179, -179, 0]
-/// [drive]
-/// duty = 0.1
-/// time_s = 0.6
-/// ```
+/// optional; [`PLAN_EXAMPLE`] is a complete one (what `swerve check --help` shows).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Plan {
@@ -170,6 +155,27 @@ pub struct DrivePlan {
     pub duty: f64,
     pub time_s: f64,
 }
+
+/// A complete plan with every key at its default, but with the wheels declared aligned: shown by
+/// `swerve check --help` (a test parses it from there).
+pub const PLAN_EXAMPLE: &str = "\
+checks = [\"probe\", \"offsets\", \"step\", \"drive_direction\", \"module_order\", \"gyro_sign\"]
+
+[probe]
+listen_s = 2.5
+
+[offsets]
+samples = 20
+aligned = true        # the wheels face forward now: compare with the profile (= --aligned)
+tolerance_deg = 2.0
+
+[step]
+sequence_deg = [0, 90, -90, 179, -179, 0]
+
+[drive]
+duty = 0.1
+time_s = 0.6
+";
 
 /// Every check, in order.
 pub const ALL_CHECKS: [&str; 6] = [
@@ -288,6 +294,49 @@ struct Runner<'o> {
 }
 
 impl Runner<'_> {
+    /// Which of `names` (checks this run already made) failed.
+    fn failed_among(&self, names: &[String]) -> Vec<String> {
+        self.checks
+            .iter()
+            .filter(|c| c.status == CheckStatus::Fail && names.contains(&c.name))
+            .map(|c| c.name.clone())
+            .collect()
+    }
+
+    /// Fails `name` with its findings (each what was seen, and the advice for it); when a check
+    /// it depends on already failed, the advice is left out: the cause is most likely that
+    /// failure, so the detail names it instead.
+    fn fail_with(
+        &mut self,
+        name: &str,
+        findings: &[(String, String)],
+        depends_on: &[String],
+        time: Duration,
+    ) {
+        let failed = self.failed_among(depends_on);
+        let detail = if failed.is_empty() {
+            findings
+                .iter()
+                .map(|(what, advice)| {
+                    if advice.is_empty() {
+                        what.clone()
+                    } else {
+                        format!("{what}: {advice}")
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        } else {
+            let what: Vec<&str> = findings.iter().map(|(w, _)| w.as_str()).collect();
+            format!(
+                "{}; depends on {}, which failed: fix that first (this result follows from it)",
+                what.join("; "),
+                failed.join(", ")
+            )
+        };
+        self.push(name, CheckStatus::Fail, detail, time);
+    }
+
     fn push(&mut self, name: &str, status: CheckStatus, detail: String, time: Duration) {
         self.obs.event(&Event::Check {
             name,
@@ -374,27 +423,40 @@ pub fn check(
                 .cloned()
                 .collect();
             if !corner.calibration.is_calibrated() {
-                problems.push(format!("module {} has no offset", c.module));
+                problems.push(format!(
+                    "module {} has never been calibrated: with the wheel facing forward run \
+                     `swerve offsets --corner {} --write`",
+                    c.module, c.corner
+                ));
             }
             let mut detail = format!("reads {:.2}° (spread {:.2}°)", c.offset_deg, c.spread_deg);
+            let mut compared = false;
             if plan.offsets.aligned {
                 if let Some(d) = c.change_deg {
+                    compared = true;
                     detail = format!("{detail}, {d:+.2}° from the profile");
                     if d.abs() > plan.offsets.tolerance_deg {
                         problems.push(format!(
                             "measured offset is {d:+.2}° from the profile's (tolerance ±{}°): \
-                             re-run `swerve offsets --write`, or check for a slipped magnet",
-                            plan.offsets.tolerance_deg
+                             with the wheels facing forward run `swerve offsets --corner {} \
+                             --write`, or check for a slipped magnet",
+                            plan.offsets.tolerance_deg, c.corner
                         ));
                     }
                 }
             } else {
-                detail.push_str("; not compared with the profile (wheels not declared aligned)");
+                detail.push_str(
+                    "; not compared with the profile: turn every wheel to face forward and pass \
+                     --aligned (or set aligned = true under [offsets] in the plan)",
+                );
             }
-            if problems.is_empty() {
+            if !problems.is_empty() {
+                r.push(&name, CheckStatus::Fail, problems.join("; "), dt);
+            } else if compared {
                 r.push(&name, CheckStatus::Pass, detail, dt);
             } else {
-                r.push(&name, CheckStatus::Fail, problems.join("; "), dt);
+                // A reading that was compared with nothing has not passed anything.
+                r.push(&name, CheckStatus::Skip, detail, dt);
             }
         }
     }
@@ -556,13 +618,18 @@ fn motion_tests(
                 (Some(a), Some(b)) => Some(b - a),
                 _ => None,
             };
-            let mut problems = Vec::new();
+            let corner = modules[i].corner.name.clone();
+            let mut problems: Vec<(String, String)> = Vec::new();
             let mut notes = Vec::new();
             match counted {
-                None => problems.push("no drive-motor position (STATUS_2) heard".to_string()),
-                Some(c) if c <= 0.05 => problems.push(format!(
-                    "the drive encoder counted {c:+.2} rotations for a forward command: the \
-                     motor is not turning forward (drive_inverted, wiring, or not enabled)"
+                None => problems.push((
+                    "no drive-motor position (STATUS_2) heard".to_string(),
+                    String::new(),
+                )),
+                Some(c) if c <= 0.05 => problems.push((
+                    format!("the drive encoder counted {c:+.2} rotations for a forward command"),
+                    "the motor is not turning forward (drive_inverted, wiring, or not enabled)"
+                        .to_string(),
                 )),
                 Some(c) => notes.push(format!("encoder {c:+.2} rot")),
             }
@@ -570,16 +637,20 @@ fn motion_tests(
             let expected = -y.signum();
             match yaw {
                 Some(w) if w.to_degrees().abs() >= 0.5 && w * expected < 0.0 => {
-                    problems.push(format!(
-                        "the robot turned {:+.1}° ({}), the opposite of a forward push at this \
-                         corner: the wheel rolls backwards (drive_inverted, or the module is \
-                         mounted the other way round)",
-                        w.to_degrees(),
-                        if w > 0.0 {
-                            "counter-clockwise"
-                        } else {
-                            "clockwise"
-                        }
+                    problems.push((
+                        format!(
+                            "the robot turned {:+.1}° ({}), the opposite of a forward push at \
+                             this corner",
+                            w.to_degrees(),
+                            if w > 0.0 {
+                                "counter-clockwise"
+                            } else {
+                                "clockwise"
+                            }
+                        ),
+                        "the wheel rolls backwards (drive_inverted, or the module is mounted the \
+                         other way round)"
+                            .to_string(),
                     ));
                 }
                 Some(w) if w.to_degrees().abs() >= 0.5 => {
@@ -593,10 +664,22 @@ fn motion_tests(
             if problems.is_empty() {
                 r.push(&name, CheckStatus::Pass, notes.join("; "), dt);
             } else {
-                r.push(&name, CheckStatus::Fail, problems.join("; "), dt);
+                // A wheel that cannot steer to 0° (its step failed) is not pointing forward.
+                let deps = [
+                    format!("step.{corner}"),
+                    "step".to_string(),
+                    format!("offsets.{corner}"),
+                ];
+                r.fail_with(&name, &problems, &deps, dt);
             }
         }
     }
+    // `step` alone is the row of a step test that could not run at all.
+    let steps: Vec<String> = modules
+        .iter()
+        .map(|m| format!("step.{}", m.corner.name))
+        .chain(std::iter::once("step".to_string()))
+        .collect();
     if plan.wants("module_order") {
         let t0 = rig.now();
         let n = modules.len();
@@ -606,7 +689,7 @@ fn motion_tests(
             .collect();
         steer_all(modules, &angles);
         hold(rig, modules, settle)?;
-        let mut problems = Vec::new();
+        let mut problems: Vec<(String, String)> = Vec::new();
         let mut readings = Vec::new();
         for (i, m) in modules.iter().enumerate() {
             let got = wrap_pi(m.abs_unwrapped);
@@ -618,16 +701,21 @@ fn motion_tests(
                     .filter(|&j| j != i)
                     .map(|j| modules[j].corner.name.clone());
                 problems.push(match other {
-                    Some(o) => format!(
-                        "{}'s encoder reads the angle commanded to {o}: the two corners' motors \
-                         (CAN IDs or cables) are swapped",
-                        m.corner.name
+                    Some(o) => (
+                        format!(
+                            "{}'s encoder reads the angle commanded to {o}",
+                            m.corner.name
+                        ),
+                        "the two corners' motors (CAN IDs or cables) are swapped".to_string(),
                     ),
-                    None => format!(
-                        "{} commanded {:.0}°, its encoder reads {:.0}°",
-                        m.corner.name,
-                        angles[i].to_degrees(),
-                        got.to_degrees()
+                    None => (
+                        format!(
+                            "{} commanded {:.0}°, its encoder reads {:.0}°",
+                            m.corner.name,
+                            angles[i].to_degrees(),
+                            got.to_degrees()
+                        ),
+                        String::new(),
                     ),
                 });
             }
@@ -636,7 +724,7 @@ fn motion_tests(
         if problems.is_empty() {
             r.push("module_order", CheckStatus::Pass, readings.join(", "), dt);
         } else {
-            r.push("module_order", CheckStatus::Fail, problems.join("; "), dt);
+            r.fail_with("module_order", &problems, &steps, dt);
         }
     }
     if plan.wants("gyro_sign") {
@@ -680,13 +768,24 @@ fn motion_tests(
                         dt,
                     );
                 } else {
-                    r.push(
+                    // A spin that turned the wrong way because a module steers or drives
+                    // wrongly says nothing about the gyro.
+                    let mut deps = steps.clone();
+                    deps.extend(
+                        modules
+                            .iter()
+                            .map(|m| format!("drive_direction.{}", m.corner.name)),
+                    );
+                    deps.push("module_order".to_string());
+                    r.fail_with(
                         "gyro_sign",
-                        CheckStatus::Fail,
-                        format!(
-                            "commanded counter-clockwise spin read {d:+.1}°: the gyro is \
-                             clockwise-positive; flip gyro.yaw_inverted in the profile"
-                        ),
+                        &[(
+                            format!("commanded counter-clockwise spin read {d:+.1}°"),
+                            "the gyro is clockwise-positive; flip gyro.yaw_inverted in the \
+                             profile"
+                                .to_string(),
+                        )],
+                        &deps,
                         dt,
                     );
                 }

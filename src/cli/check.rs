@@ -18,9 +18,7 @@ use crate::bringup::check::{self, CheckOptions, CheckStatus, Plan};
 /// checks run only with --arm (otherwise they are skipped). Exit 0: nothing failed; 1: a check
 /// failed; 2: could not run.
 #[derive(Debug, Clone, Args)]
-#[command(
-    after_help = "Examples:\n  swerve check --profile robot.toml --arm --junit check.xml\n  swerve check --sim --arm --json\n\nA plan (TOML) selects checks and settings:\n  checks = [\"probe\", \"offsets\", \"step\", \"drive_direction\", \"module_order\", \"gyro_sign\"]\n  [probe]   listen_s = 2.5\n  [offsets] samples = 20, aligned = false, tolerance_deg = 2.0\n  [step]    sequence_deg = [0, 90, -90, 179, -179, 0]\n  [drive]   duty = 0.1, time_s = 0.6"
-)]
+#[command(after_help = after_help())]
 pub struct CheckArgs {
     #[command(flatten)]
     pub bus: BusArgs,
@@ -36,14 +34,44 @@ pub struct CheckArgs {
     /// Allow the motion checks to move the wheels.
     #[arg(long)]
     pub arm: bool,
+
+    /// Every wheel faces forward now: compare each measured offset with the profile's (the
+    /// offsets rows are skipped otherwise). The same as aligned = true under [offsets] in a plan.
+    #[arg(long)]
+    pub aligned: bool,
+}
+
+/// The heading that introduces the plan example in `--help` (a test finds the example by it).
+pub const PLAN_HEADING: &str =
+    "A plan (--plan FILE, TOML) selects checks and settings; every key is optional:";
+
+fn after_help() -> String {
+    let example: String = check::PLAN_EXAMPLE
+        .lines()
+        .map(|l| {
+            if l.is_empty() {
+                "\n".to_string()
+            } else {
+                format!("  {l}\n")
+            }
+        })
+        .collect();
+    format!(
+        "Examples:\n  swerve check --profile robot.toml --arm --junit check.xml\n  swerve check --sim --arm --json\n  swerve check --sim --arm --aligned --scenario tests/scenarios/healthy.toml\n\n{PLAN_HEADING}\n\n{example}"
+    )
 }
 
 pub fn run(args: &CheckArgs) -> Result<u8> {
-    let plan = match &args.plan {
+    let mut plan = match &args.plan {
         Some(p) => Plan::load(p).map_err(|e| anyhow::anyhow!("{e}"))?,
         None => Plan::default(),
     };
+    plan.offsets.aligned |= args.aligned;
     let mut s = Session::open(&args.bus)?;
+    if plan.offsets.aligned && s.sim.is_some() {
+        eprintln!("simulated: every wheel is turned to face forward by hand first (--aligned)");
+        s.sim_align_by_hand();
+    }
     let mut progress = s.progress();
     let opts = CheckOptions {
         plan,
