@@ -173,7 +173,8 @@ fn no_robot_is_a_clear_error_exit_2() {
         .code(2)
         .stdout(predicate::str::is_empty())
         .stderr(predicate::str::contains(
-            "no robot given: pass --profile PATH, or --module X,Y",
+            "no robot given: no --profile and no ./swerve.toml here; pass --profile PATH, or \
+             --module X,Y",
         ));
 }
 

@@ -170,7 +170,11 @@ fn profile_comes_from_flag_then_env_then_default() {
         .current_dir(empty.path())
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("cannot read profile swerve.toml"));
+        .stderr(predicate::str::contains("no ./swerve.toml here"))
+        // The way out is a command that runs as printed.
+        .stderr(predicate::str::contains(
+            "`swerve profile new --from a05annex-mk4 --name \"My robot\" swerve.toml`",
+        ));
     fs::copy(&path, dir.path().join("swerve.toml")).unwrap();
     swerve()
         .args(["profile", "check"])
@@ -417,11 +421,71 @@ fn export_formats() {
         .get_output()
         .stdout
         .clone();
-    assert_eq!(json_of(&out)["written"].as_array().unwrap().len(), 6);
+    let v = json_of(&out);
+    assert_eq!(v["written"].as_array().unwrap().len(), 7);
+    assert!(
+        v["notes"][0].as_str().unwrap().contains("navX"),
+        "the navX YAGSL cannot configure is said: {v}"
+    );
     let fl: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(deploy.join("modules/frontleft.json")).unwrap())
             .unwrap();
+    assert_eq!(fl["absoluteEncoder"]["id"], 23);
+    assert!(deploy.join("modules/pidfproperties.json").is_file());
+}
+
+#[test]
+fn export_yagsl_2025_keeps_last_seasons_layout() {
+    // Last season's YAGSL: the classic layout, six files, as before.
+    let seed = manifest("profiles/a05annex-mk4-2022.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let old = dir.path().join("swerve-2025");
+    let out = swerve()
+        .args([
+            "profile",
+            "export",
+            "--format",
+            "yagsl",
+            "--yagsl-format",
+            "2025",
+        ])
+        .args(["--json", "--out"])
+        .arg(&old)
+        .arg("--profile")
+        .arg(&seed)
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(json_of(&out)["written"].as_array().unwrap().len(), 6);
+    let fl: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(old.join("modules/frontleft.json")).unwrap())
+            .unwrap();
     assert_eq!(fl["encoder"]["id"], 23);
+    let stdout = swerve()
+        .args([
+            "profile",
+            "export",
+            "--format",
+            "yagsl",
+            "--yagsl-format",
+            "2025",
+        ])
+        .arg("--profile")
+        .arg(&seed)
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(
+        String::from_utf8(stdout).unwrap(),
+        fs::read_to_string(manifest(
+            "tests/fixtures/export/a05annex-mk4-2022.yagsl-2025.json"
+        ))
+        .unwrap()
+    );
 }
 
 #[test]

@@ -17,7 +17,14 @@ fn interface_is_required() {
         .arg("sim")
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("--interface <IFACE>"));
+        .stderr(predicate::str::contains("--iface <IFACE>"));
+    // The old spelling is still accepted (a hidden alias): it gets past argument parsing to
+    // opening the interface.
+    swerve()
+        .args(["sim", "--interface", "nosuchcan9", "--duration", "0.1"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("unexpected argument").not());
 }
 
 #[test]

@@ -38,7 +38,13 @@ fn shipped_profiles_export_exactly_as_the_golden_files() {
             .profile;
         golden(
             &format!("{stem}.yagsl.json"),
-            &export::yagsl_bundle(&p).unwrap(),
+            &export::yagsl_bundle(&p, export::YagslFormat::Current).unwrap(),
+            &mut failures,
+        );
+        // Last season's layout, byte for byte what it was before YAGSL changed its format.
+        golden(
+            &format!("{stem}.yagsl-2025.json"),
+            &export::yagsl_bundle(&p, export::YagslFormat::Classic2025).unwrap(),
             &mut failures,
         );
         golden(
@@ -70,7 +76,9 @@ fn yagsl_offsets_are_degrees_and_locations_inches() {
     let files = export::yagsl(&p).unwrap();
     let fr = &files["modules/frontright.json"];
     // Seed RF: CANcoder 20, module MK4-01 at 0.3765 rotations = 135.54°.
-    assert_eq!(fr["encoder"]["id"], 20);
+    assert_eq!(fr["absoluteEncoder"]["type"], "cancoder_can");
+    assert_eq!(fr["absoluteEncoder"]["id"], 20);
+    assert_eq!(fr["absoluteEncoder"]["canbus"], "");
     assert_eq!(fr["absoluteEncoderOffset"].as_f64().unwrap(), 135.54);
     // (+wheelbase/2, −track/2) = (0.287 m, −0.2885 m) = (11.2992 in, −11.3583 in).
     assert_eq!(fr["location"]["front"].as_f64().unwrap(), 11.2992);
@@ -85,11 +93,45 @@ fn yagsl_offsets_are_degrees_and_locations_inches() {
         ])
     );
     assert_eq!(
-        files["modules/physicalproperties.json"]["conversionFactors"]["drive"]["diameter"]
+        files["modules/physicalproperties.json"]["gearing"]["drive"]["diameter"]
             .as_f64()
             .unwrap(),
         4.0
     );
+    // The 2025 layout keeps its names.
+    let old = export::yagsl_2025(&p).unwrap();
+    assert_eq!(old["modules/frontright.json"]["encoder"]["id"], 20);
+    assert_eq!(
+        old["modules/physicalproperties.json"]["conversionFactors"]["drive"]["diameter"],
+        4.0
+    );
+}
+
+/// The gains come from the profile, in YAMS's units (volts; module rotations for the angle
+/// loop): the seed's spin kP 0.25 duty per NEO rotation × 12 V × 12.8 NEO rotations per
+/// module rotation = 38.4 V per module rotation.
+#[test]
+fn yagsl_gains_are_the_profiles_in_yams_units() {
+    let p = seed();
+    let e = export::yagsl_export(&p, export::YagslFormat::Current).unwrap();
+    let pidf = &e.files["modules/pidfproperties.json"];
+    assert_eq!(pidf["angle"]["p"].as_f64().unwrap(), 38.4);
+    assert_eq!(pidf["angle"]["i"].as_f64().unwrap(), 0.0);
+    // The navX on USB is not a gyro YAGSL 2026 configures: "custom", and the export says so.
+    assert_eq!(e.files["swervedrive.json"]["gyro"]["type"], "custom");
+    assert!(e.notes.iter().any(|n| n.contains("navX")), "{:?}", e.notes);
+    // A Falcon 500 is not in YAGSL 2026's motor types: refused, naming the way out.
+    let falcon = include_str!("../profiles/a05annex-mk4-2022.toml")
+        .replace(
+            "drive_controller = \"spark-max\"",
+            "drive_controller = \"talon-fx\"",
+        )
+        .replace("drive_motor = \"neo\"", "drive_motor = \"falcon-500\"");
+    if let (Some(p), _) = profile::check_text(&falcon, "falcon.toml") {
+        let err = export::yagsl(&p).unwrap_err().to_string();
+        assert!(err.contains("--yagsl-format 2025"), "{err}");
+        assert!(export::yagsl_2025(&p).is_ok());
+    }
 }
 
 #[test]

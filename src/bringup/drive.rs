@@ -288,6 +288,15 @@ impl Script {
         self.steps.iter().any(|s| s.1 == Operator::Arm)
     }
 
+    /// How many commands ask for motion (sticks off centre).
+    #[must_use]
+    pub fn motion_commands(&self) -> usize {
+        self.steps
+            .iter()
+            .filter(|s| matches!(&s.1, Operator::Sticks(i) if *i != DriverInput::default()))
+            .count()
+    }
+
     /// The script without its `arm` commands.
     #[must_use]
     pub fn without_arm(self) -> Self {

@@ -351,6 +351,14 @@ fn assess(
              cannot be trusted"
                 .into(),
         ),
+        // Through a SPARK's data port the only health there is: a duty-cycle signal or none.
+        Some(MagnetHealth::Invalid) if c.encoder == Encoder::SparkDutyCycle => {
+            warnings.push(format!(
+                "SPARK {} hears no duty-cycle signal on its data port: the absolute encoder is \
+             unplugged or unpowered, so these readings mean nothing",
+                c.spin_id
+            ));
+        }
         Some(MagnetHealth::Invalid) => {
             warnings.push("magnet health could not be determined".into());
         }

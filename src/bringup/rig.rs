@@ -369,11 +369,9 @@ impl<'a> Rig<'a> {
                 .and_then(|s| s.duty)
                 .map(|(duty, signal, at)| AbsSample {
                     raw_rotations: wrap_unit(duty),
-                    health: Some(if signal {
-                        MagnetHealth::Green
-                    } else {
-                        MagnetHealth::Invalid
-                    }),
+                    // A SPARK reports no magnet health (REV STATUS_6 has only
+                    // DUTY_CYCLE_NO_SIGNAL): none is shown unless the signal itself is gone.
+                    health: (!signal).then_some(MagnetHealth::Invalid),
                     at,
                 })),
             Encoder::SparkAnalog => Ok(self

@@ -6,7 +6,7 @@
 use anyhow::{Result, bail};
 use clap::Args;
 
-use super::common::{BusArgs, Session, print_json, status};
+use super::common::{BusArgs, CornerArgs, Session, print_json, status};
 use crate::bringup::align::{self, AlignOptions};
 
 /// Bring every wheel to 0° to confirm the offsets by eye (moves: needs --arm).
@@ -16,8 +16,8 @@ use crate::bringup::align::{self, AlignOptions};
 #[derive(Debug, Clone, Args)]
 #[command(after_help = "Example:\n  swerve align --profile robot.toml --arm")]
 pub struct AlignArgs {
-    /// Corners to align (default: all).
-    pub corners: Vec<String>,
+    #[command(flatten)]
+    pub corners: CornerArgs,
 
     #[command(flatten)]
     pub bus: BusArgs,
@@ -49,7 +49,7 @@ pub fn run(args: &AlignArgs) -> Result<u8> {
     let mut progress = s.progress();
     let hold = std::time::Duration::from_secs_f64(args.hold);
     let opts = AlignOptions {
-        corners: args.corners.clone(),
+        corners: args.corners.corners(),
         tolerance_deg: args.tolerance,
         hold,
         timeout: hold + std::time::Duration::from_secs(3),

@@ -32,7 +32,8 @@ pub const SEED_PROFILE_NAME: &str = "<built-in a05annex-mk4-2022>";
 /// Options shared by every command that talks to a robot.
 #[derive(Debug, Clone, Default, Args)]
 pub struct BusArgs {
-    /// The robot profile (TOML). Under --sim the built-in seed robot's profile is the default.
+    /// The robot profile (TOML) [default: ./swerve.toml if it exists; else, with --sim only, the
+    /// built-in seed robot]. The profile used is named on stderr.
     #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH")]
     pub profile: Option<PathBuf>,
 
@@ -62,6 +63,41 @@ pub struct BusArgs {
     #[arg(long, value_enum, value_name = "WHICH", requires = "sim")]
     #[allow(clippy::doc_markdown)] // --help text: no Markdown
     pub cancoders: Option<SimCancoderChoice>,
+
+    /// Print every profile warning (by default they are shown once per change of the profile,
+    /// and a one-line count otherwise).
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+/// Which corners a procedure works on: `--corner` repeated or comma-separated, the same in every
+/// subcommand (`step` and `align` also take them as bare words, their old spelling).
+#[derive(Debug, Clone, Default, Args)]
+pub struct CornerArgs {
+    /// Only these corners (default: all): --corner front_left --corner back_right, or
+    /// --corner front_left,back_right.
+    #[allow(clippy::doc_markdown)] // --help text: no Markdown
+    #[arg(long = "corner", value_name = "CORNER", value_delimiter = ',')]
+    pub corner: Vec<String>,
+
+    /// Corners as bare words (the old spelling of --corner).
+    #[arg(value_name = "CORNER", hide = true)]
+    pub bare: Vec<String>,
+}
+
+impl CornerArgs {
+    /// The corners asked for, in the order given (empty: all).
+    #[must_use]
+    pub fn corners(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for c in self.corner.iter().chain(&self.bare) {
+            let c = c.trim();
+            if !c.is_empty() && !out.iter().any(|o| o == c) {
+                out.push(c.to_string());
+            }
+        }
+        out
+    }
 }
 
 /// Whose CANcoders a simulated robot has (`--cancoders`).
@@ -317,26 +353,194 @@ impl Session {
     }
 }
 
-fn load_profile(args: &BusArgs) -> Result<(Profile, Option<PathBuf>, String)> {
-    match &args.profile {
-        Some(path) => {
-            let loaded = profile::load(path).map_err(|e| anyhow!("{e}"))?;
-            if !loaded.report.diagnostics.is_empty() {
-                eprint!("{}", loaded.report.render());
-            }
-            let name = path.display().to_string();
-            Ok((loaded.profile, Some(path.clone()), name))
+/// The profile file used when neither `--profile` nor `SWERVE_PROFILE` is given, if it exists.
+pub const DEFAULT_PROFILE: &str = "swerve.toml";
+
+/// Which profile a command uses: the one rule every command follows.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ProfileChoice {
+    /// `--profile PATH` or `SWERVE_PROFILE` (clap reads both into the flag).
+    Given(PathBuf),
+    /// `./swerve.toml`, which exists.
+    Cwd(PathBuf),
+    /// The built-in seed robot (only where a simulated robot is asked for).
+    Seed,
+}
+
+impl ProfileChoice {
+    /// The file, unless it is the built-in seed robot.
+    #[must_use]
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            Self::Given(p) | Self::Cwd(p) => Some(p),
+            Self::Seed => None,
         }
-        None if args.sim => {
-            let (p, report) = profile::check_text(SEED_PROFILE, SEED_PROFILE_NAME);
-            let p = p.ok_or_else(|| anyhow!("built-in profile is invalid: {report}"))?;
-            Ok((p, None, SEED_PROFILE_NAME.to_string()))
-        }
-        None => bail!(
-            "no robot profile: pass --profile PATH (or set SWERVE_PROFILE), or use --sim for the \
-             built-in simulated robot; start from profiles/a05annex-mk4-2022.toml"
-        ),
     }
+
+    /// How it is named on stderr: `profile: ./swerve.toml`, `profile: built-in seed robot`.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        match self {
+            Self::Given(p) | Self::Cwd(p) => display_path(p),
+            Self::Seed => format!("built-in seed robot ({SEED_TEMPLATE})"),
+        }
+    }
+}
+
+/// The seed robot's template name (`swerve profile new --from …`).
+const SEED_TEMPLATE: &str = "a05annex-mk4";
+
+/// A path as the user would type it again: relative ones start with `./`.
+#[must_use]
+pub fn display_path(p: &Path) -> String {
+    let s = p.display().to_string();
+    if p.is_relative() && !s.starts_with("./") && !s.starts_with("../") {
+        format!("./{s}")
+    } else {
+        s
+    }
+}
+
+/// The profile rule: `--profile` (or `SWERVE_PROFILE`), else `./swerve.toml` if it exists,
+/// else — only when `sim` (a simulated robot was asked for) — the built-in seed robot. Without
+/// any of them the error says how to get a profile.
+pub fn choose_profile(flag: Option<&Path>, sim: bool) -> Result<ProfileChoice> {
+    if let Some(p) = flag {
+        return Ok(ProfileChoice::Given(p.to_path_buf()));
+    }
+    let cwd = PathBuf::from(DEFAULT_PROFILE);
+    if cwd.is_file() {
+        return Ok(ProfileChoice::Cwd(cwd));
+    }
+    if sim {
+        return Ok(ProfileChoice::Seed);
+    }
+    bail!("{}", no_profile_hint())
+}
+
+/// What to do without a profile: every way to get one, each a command that runs as printed.
+#[must_use]
+pub fn no_profile_hint() -> String {
+    format!(
+        "no robot profile: no --profile, no SWERVE_PROFILE, and no ./{DEFAULT_PROFILE} here. \
+         Create one with `swerve profile new --from {SEED_TEMPLATE} --name \"My robot\" \
+         {DEFAULT_PROFILE}` (templates: `swerve profile new --list-templates`), pass --profile \
+         PATH, or add --sim to use the built-in simulated seed robot"
+    )
+}
+
+/// Prints which profile is used (every command does, on stderr).
+pub fn announce_profile(choice: &ProfileChoice) {
+    eprintln!("profile: {}", choice.describe());
+}
+
+/// Loads the chosen profile, announcing it and its warnings (see [`show_warnings`]).
+pub fn load_choice(choice: &ProfileChoice, verbose: bool) -> Result<Profile> {
+    announce_profile(choice);
+    if let Some(path) = choice.path() {
+        let loaded = profile::load(path).map_err(|e| load_error(path, &e))?;
+        show_warnings(path, &loaded.report, verbose);
+        Ok(loaded.profile)
+    } else {
+        let (p, report) = profile::check_text(SEED_PROFILE, SEED_PROFILE_NAME);
+        p.ok_or_else(|| anyhow!("built-in profile is invalid: {report}"))
+    }
+}
+
+/// A profile that cannot be loaded; a missing file names the command that makes one.
+#[must_use]
+pub fn load_error(path: &Path, e: &profile::LoadError) -> anyhow::Error {
+    match e {
+        profile::LoadError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            anyhow!(
+                "{e}: create it with `swerve profile new --from {SEED_TEMPLATE} --name \"My robot\" \
+                 {}` (templates: `swerve profile new --list-templates`)",
+                display_path(path)
+            )
+        }
+        _ => anyhow!("{e}"),
+    }
+}
+
+/// A profile's warnings, quiet by default: all of them the first time this profile's text is
+/// used (and again whenever it changes), or with `verbose`; otherwise one line that says how
+/// many there are and how to list them. What was shown is remembered per file in the state
+/// directory (`SWERVE_STATE_DIR`, as `swerve doctor`'s counters); without one, every run shows
+/// them.
+pub fn show_warnings(path: &Path, report: &profile::Report, verbose: bool) {
+    let n = report.diagnostics.len();
+    if n == 0 {
+        return;
+    }
+    let key = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let fingerprint = fingerprint(&report.render());
+    if verbose || !seen_warnings::seen(&key, fingerprint) {
+        eprint!("{}", report.render());
+        seen_warnings::remember(&key, fingerprint);
+    } else {
+        eprintln!(
+            "profile: {n} warning{} (unchanged since shown; `swerve profile check {}` lists them, \
+             or pass --verbose)",
+            if n == 1 { "" } else { "s" },
+            display_path(path)
+        );
+    }
+}
+
+/// A stable 64-bit FNV-1a hash of the warnings' text.
+fn fingerprint(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The warnings already shown: `profile-warnings.json` in the state directory, path →
+/// fingerprint.
+mod seen_warnings {
+    use std::collections::BTreeMap;
+    use std::path::{Path, PathBuf};
+
+    const FILE: &str = "profile-warnings.json";
+
+    fn file() -> Option<PathBuf> {
+        super::super::doctor::state_dir().map(|d| d.join(FILE))
+    }
+
+    fn read() -> BTreeMap<String, u64> {
+        file()
+            .and_then(|f| std::fs::read_to_string(f).ok())
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default()
+    }
+
+    pub fn seen(key: &Path, fingerprint: u64) -> bool {
+        read().get(&key.display().to_string()) == Some(&fingerprint)
+    }
+
+    /// Best effort: a state directory that cannot be written only means the warnings show again.
+    pub fn remember(key: &Path, fingerprint: u64) {
+        let Some(f) = file() else { return };
+        let mut all = read();
+        all.insert(key.display().to_string(), fingerprint);
+        if let Some(dir) = f.parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        let tmp = f.with_extension("json.tmp");
+        let text = serde_json::to_string_pretty(&all).unwrap_or_default();
+        if std::fs::write(&tmp, text).is_ok() {
+            let _ = std::fs::rename(&tmp, &f);
+        }
+    }
+}
+
+fn load_profile(args: &BusArgs) -> Result<(Profile, Option<PathBuf>, String)> {
+    let choice = choose_profile(args.profile.as_deref(), args.sim)?;
+    let profile = load_choice(&choice, args.verbose)?;
+    let name = match choice.path() {
+        Some(p) => display_path(p),
+        None => SEED_PROFILE_NAME.to_string(),
+    };
+    Ok((profile, choice.path().map(Path::to_path_buf), name))
 }
 
 fn has_cancoders(p: &Profile) -> bool {

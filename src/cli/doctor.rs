@@ -59,7 +59,7 @@ const STATE_FILE: &str = "doctor-counters.json";
     after_help = "Examples:\n  swerve doctor --profile robot.toml\n  swerve doctor -i can0 --fix\n  swerve doctor -i vcan0 --json\n  swerve doctor --profile robot.toml --gyro-port /dev/serial/by-id/usb-*Kauai*"
 )]
 pub struct DoctorArgs {
-    /// The robot profile (TOML) [default: ./swerve.toml].
+    /// The robot profile (TOML) [default: ./swerve.toml]. The profile used is named on stderr.
     #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH")]
     pub profile: Option<PathBuf>,
 
@@ -140,6 +140,12 @@ pub fn run(args: &DoctorArgs) -> Result<u8> {
         ProgressLines::new()
     };
     let listen = Duration::from_secs_f64(args.listen);
+    let path = profile_path(args);
+    eprintln!(
+        "profile: {}{}",
+        super::common::display_path(&path),
+        if path.is_file() { "" } else { " (not found)" }
+    );
     let mut inputs = gather(args, listen, &stop, &mut progress)?;
     let mut report = doctor::diagnose(&inputs);
     let mut fixes = Vec::new();
@@ -496,7 +502,7 @@ fn line(c: &Check, shown: &[(&[String], &str)], out: &mut String) {
 // ---------------------------------------------------------------------------------------------
 // The state file: the counters of the last run, per interface.
 
-fn state_dir() -> Option<PathBuf> {
+pub(crate) fn state_dir() -> Option<PathBuf> {
     if let Some(d) = std::env::var_os(ENV_STATE_DIR).filter(|d| !d.is_empty()) {
         return Some(PathBuf::from(d));
     }

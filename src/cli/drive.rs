@@ -148,8 +148,19 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
                 .chain(script.into_steps())
                 .collect(),
         );
-    } else if script.contains_arm() {
-        eprintln!("warning: the script arms, but --arm was not given: running disarmed");
+    } else if args.script.is_some() {
+        // Nothing moves without --arm: say so, or a script that "worked" moved nothing silently.
+        let moves = script.motion_commands();
+        eprintln!(
+            "warning: --arm was not given, so motion was ignored: the script runs disarmed \
+             ({moves} drive command{} ignored{}, nothing moves); add --arm to drive it",
+            if moves == 1 { "" } else { "s" },
+            if script.contains_arm() {
+                ", its `arm` too"
+            } else {
+                ""
+            }
+        );
         script = script.without_arm();
     }
     headless_run(session, cfg, script, args.arm)

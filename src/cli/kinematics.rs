@@ -144,9 +144,16 @@ struct RobotModel {
 }
 
 fn robot_for(robot: &RobotArgs) -> Result<RobotModel> {
-    if let Some(path) = &robot.profile {
+    // The one profile rule, unless the robot is given as --module positions.
+    let choice = if robot.modules.is_empty() {
+        super::common::choose_profile(robot.profile.as_deref(), false).ok()
+    } else {
+        None
+    };
+    if let Some(path) = choice.as_ref().and_then(super::common::ProfileChoice::path) {
+        super::common::announce_profile(choice.as_ref().expect("chosen"));
         // A bad profile is reported with every problem at file:line:col (profile::LoadError).
-        let loaded = crate::profile::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let loaded = crate::profile::load(path).map_err(|e| super::common::load_error(path, &e))?;
         let p = loaded.profile;
         let positions: Vec<Translation2d> = p
             .corners
@@ -163,8 +170,9 @@ fn robot_for(robot: &RobotArgs) -> Result<RobotModel> {
     }
     if robot.modules.is_empty() {
         bail!(
-            "no robot given: pass --profile PATH, or --module X,Y once per module (metres from \
-             the robot centre, +x forward, +y left, in module order)"
+            "no robot given: no --profile and no ./swerve.toml here; pass --profile PATH, or \
+             --module X,Y once per module (metres from the robot centre, +x forward, +y left, in \
+             module order)"
         );
     }
     let kinematics = SwerveKinematics::new(&robot.modules).context("invalid --module positions")?;

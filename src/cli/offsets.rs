@@ -6,7 +6,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::common::{BusArgs, Session, print_json, status};
+use super::common::{BusArgs, CornerArgs, Session, print_json, status};
 use crate::bringup::offsets::{self, OffsetsOptions};
 
 /// Measure each module's absolute-encoder offset with the wheels forward (--write records).
@@ -34,7 +34,7 @@ pub struct OffsetsArgs {
     #[arg(long, value_name = "N", default_value_t = offsets::DEFAULT_SAMPLES)]
     pub samples: usize,
 
-    /// Record the offsets in the profile (needs --profile).
+    /// Record the offsets in the profile file (./swerve.toml, or --profile PATH).
     #[arg(long)]
     pub write: bool,
 
@@ -43,22 +43,29 @@ pub struct OffsetsArgs {
     #[arg(long)]
     pub write_device: bool,
 
-    /// Only these corners (default: all).
-    #[arg(long = "corner", value_name = "CORNER")]
-    pub corners: Vec<String>,
+    #[command(flatten)]
+    pub corners: CornerArgs,
 }
 
 pub fn run(args: &OffsetsArgs) -> Result<u8> {
     if args.samples == 0 || args.samples > 100_000 {
         bail!("--samples {}: give 1 to 100000", args.samples);
     }
-    if args.write && args.bus.profile.is_none() {
-        bail!("--write records into the profile file: pass --profile PATH");
+    if args.write
+        && super::common::choose_profile(args.bus.profile.as_deref(), args.bus.sim)?
+            .path()
+            .is_none()
+    {
+        bail!(
+            "--write records into a profile file, and the built-in seed robot has none: create \
+             one with `swerve profile new --from a05annex-mk4 --name \"My robot\" swerve.toml` \
+             (it is used from then on in this folder), or pass --profile PATH"
+        );
     }
     if args.write_device && !args.write {
         bail!(
             "--write-device writes the offsets into the CANcoders and records them in the profile: \
-             add --write (and --profile PATH)"
+             add --write"
         );
     }
     let mut s = Session::open(&args.bus)?;
@@ -72,7 +79,7 @@ pub fn run(args: &OffsetsArgs) -> Result<u8> {
     let mut progress = s.progress();
     let opts = OffsetsOptions {
         samples: args.samples,
-        corners: args.corners.clone(),
+        corners: args.corners.corners(),
     };
     let interactive = s.output.interactive();
     let title = format!("swerve offsets — {}", s.profile.robot.name);
@@ -150,7 +157,10 @@ fn write(
     args: &OffsetsArgs,
     report: &offsets::OffsetsReport,
 ) -> Result<(Option<offsets::Written>, Vec<offsets::DeviceWritten>)> {
-    let path = s.profile_path.clone().context("--write needs --profile")?;
+    let path = s
+        .profile_path
+        .clone()
+        .context("--write needs a profile file")?;
     let mut device_written = Vec::new();
     if args.write_device {
         let b = s.cancoders.as_deref_mut().context("no CANcoder backend")?;
@@ -188,7 +198,10 @@ fn check_write_device(s: &mut Session, args: &OffsetsArgs) -> Result<()> {
         .profile
         .corners
         .iter()
-        .filter(|c| args.corners.is_empty() || args.corners.contains(&c.name))
+        .filter(|c| {
+            let want = args.corners.corners();
+            want.is_empty() || want.contains(&c.name)
+        })
         .filter_map(|c| offsets::device_offset_target(c).err())
         .collect();
     if !not_cancoders.is_empty() {

@@ -12,7 +12,7 @@ use super::{EXIT_ERROR, EXIT_OK};
 use crate::profile::{self, EditError, LoadError, Profile, ProfileEditor, Report, export};
 
 /// The profile used when neither `--profile` nor `SWERVE_PROFILE` is given.
-pub const DEFAULT_PROFILE: &str = "swerve.toml";
+pub use super::common::DEFAULT_PROFILE;
 
 /// Built-in templates for `swerve profile new --from` (the shipped example profiles).
 pub const TEMPLATES: &[(&str, &str, &str)] = &[
@@ -53,6 +53,9 @@ pub struct ProfileArgs {
     /// Print one JSON object on stdout instead of text (diagnostics included)
     #[arg(long, global = true)]
     pub json: bool,
+    /// Print every profile warning (by default they are shown once per change of the profile)
+    #[arg(long, global = true)]
+    pub verbose: bool,
     #[command(subcommand)]
     pub command: ProfileCommand,
 }
@@ -61,12 +64,18 @@ pub struct ProfileArgs {
 pub enum ProfileCommand {
     /// Write a commented starting profile, copied from a template with its calibration cleared
     ///
-    /// Offsets and calibration history are removed (they belong to someone else's modules):
-    /// measure your own with `swerve offsets`.
+    /// Offsets and calibration history are removed (they belong to someone else's modules), and
+    /// so is the template's description of its own robot: measure your own offsets with
+    /// `swerve offsets --write`. The robot's name is --name, or asked for on a terminal.
     New {
         /// Built-in template name (see --list-templates) or path to an existing profile
         #[arg(long, value_name = "TEMPLATE", default_value = "a05annex-mk4")]
         from: String,
+        /// Your robot's name (shown in every report) [default: asked on a terminal, else
+        /// "unnamed robot"]
+        #[allow(clippy::doc_link_with_quotes)] // --help text: no Markdown
+        #[arg(long, value_name = "NAME")]
+        name: Option<String>,
         /// List the built-in templates and exit
         #[arg(long)]
         list_templates: bool,
@@ -108,8 +117,13 @@ pub enum ProfileCommand {
     },
     /// Turn the profile into what robot code consumes
     ///
-    /// yagsl: YAGSL's deploy/swerve JSON files (absoluteEncoderOffset in degrees, locations in
-    /// inches) — printed as one JSON object of file name → contents, or written under --out DIR.
+    /// yagsl: YAGSL's configuration directory in its current (2026) format — swervedrive.json,
+    /// modules/<corner>.json (absoluteEncoderOffset in degrees, locations in inches),
+    /// modules/physicalproperties.json (gearing, current limits) and modules/pidfproperties.json
+    /// (the gains) — printed as one JSON object of file name → contents, or written under --out
+    /// DIR (your robot project's src/main/deploy/swerve). What YAGSL cannot take from the profile
+    /// (a navX on USB, gains the profile does not set) is said on stderr.
+    /// --yagsl-format 2025 writes last season's layout instead.
     /// wpilib-java: a constants class (offsets in radians, translations in metres).
     /// json: the resolved profile (SI units, radians).
     Export {
@@ -118,6 +132,10 @@ pub enum ProfileCommand {
         /// Write here instead of stdout (a directory for yagsl, a file otherwise)
         #[arg(long, value_name = "PATH")]
         out: Option<PathBuf>,
+        /// With --format yagsl: YAGSL's configuration layout (2026: the current one; 2025: the
+        /// classic one, for last season's YAGSL)
+        #[arg(long, value_enum, value_name = "YEAR", default_value = "2026")]
+        yagsl_format: YagslFormatArg,
         /// Java package for wpilib-java
         #[arg(long, default_value = "frc.robot")]
         package: String,
@@ -125,6 +143,26 @@ pub enum ProfileCommand {
         #[arg(long, default_value = "SwerveConstants")]
         class: String,
     },
+}
+
+/// YAGSL's configuration layouts (`--yagsl-format`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum YagslFormatArg {
+    /// YAGSL's current format (January 2026 on).
+    #[value(name = "2026")]
+    Y2026,
+    /// The classic format of YAGSL 2025.
+    #[value(name = "2025")]
+    Y2025,
+}
+
+impl From<YagslFormatArg> for export::YagslFormat {
+    fn from(f: YagslFormatArg) -> Self {
+        match f {
+            YagslFormatArg::Y2026 => Self::Current,
+            YagslFormatArg::Y2025 => Self::Classic2025,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -140,6 +178,7 @@ pub fn run(args: &ProfileArgs) -> ExitCode {
     let result = match &args.command {
         ProfileCommand::New {
             from,
+            name,
             list_templates,
             force,
             path,
@@ -150,6 +189,7 @@ pub fn run(args: &ProfileArgs) -> ExitCode {
                 new(
                     args,
                     from,
+                    name.as_deref(),
                     path.as_deref().unwrap_or(Path::new(DEFAULT_PROFILE)),
                     *force,
                 )
@@ -166,9 +206,17 @@ pub fn run(args: &ProfileArgs) -> ExitCode {
         ProfileCommand::Export {
             format,
             out,
+            yagsl_format,
             package,
             class,
-        } => export_cmd(args, *format, out.as_deref(), package, class),
+        } => export_cmd(
+            args,
+            *format,
+            (*yagsl_format).into(),
+            out.as_deref(),
+            package,
+            class,
+        ),
     };
     match result {
         Ok(code) => ExitCode::from(code),
@@ -219,7 +267,9 @@ impl Failure {
 impl From<LoadError> for Failure {
     fn from(e: LoadError) -> Self {
         match e {
-            LoadError::Io { .. } => Self::new("io", e.to_string()),
+            LoadError::Io { ref path, .. } => {
+                Self::new("io", super::common::load_error(path, &e).to_string())
+            }
             LoadError::Invalid(report) => invalid(report),
         }
     }
@@ -273,18 +323,24 @@ fn print_text(s: &str) {
     let _ = out.write_all(s.as_bytes());
 }
 
-fn profile_path(args: &ProfileArgs) -> PathBuf {
-    args.profile
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(DEFAULT_PROFILE))
+/// The profile a subcommand works on, by the one rule (`--profile`, `SWERVE_PROFILE`, else
+/// `./swerve.toml`), named on stderr.
+fn profile_path(args: &ProfileArgs) -> Result<PathBuf, Failure> {
+    let choice = super::common::choose_profile(args.profile.as_deref(), false)
+        .map_err(|e| Failure::new("no_profile", e.to_string()))?;
+    if !args.json {
+        super::common::announce_profile(&choice);
+    }
+    Ok(choice
+        .path()
+        .expect("only --sim chooses the built-in robot")
+        .to_path_buf())
 }
 
-fn print_warnings(report: &Report, as_json: bool) {
-    if !as_json {
-        for w in report.warnings() {
-            eprint!("{}", w.render(&report.origin, &report.text));
-            eprintln!();
-        }
+/// Warnings of a profile a subcommand uses (quiet by default: see `common::show_warnings`).
+fn print_warnings(loaded: &profile::Loaded, args: &ProfileArgs) {
+    if !args.json {
+        super::common::show_warnings(&loaded.path, &loaded.report, args.verbose);
     }
 }
 
@@ -305,30 +361,114 @@ fn list(as_json: bool) -> u8 {
     EXIT_OK
 }
 
-/// A template's text with every module's calibration removed.
-fn strip_calibration(text: &str) -> Result<String, Failure> {
+/// The header a new profile starts with, in place of the template's description of its robot.
+fn new_header(name: &str, from: &str, description: Option<&str>) -> String {
+    let what = description.map_or_else(|| format!("`{from}`"), |d| format!("`{from}` ({d})"));
+    format!(
+        "# swerve-bringup robot profile — {name}.\n\
+         #\n\
+         # Made by `swerve profile new` from {what},\n\
+         # with its calibration cleared. Edit the names, CAN IDs and geometry to match your robot,\n\
+         # then, with every wheel facing forward, measure each module's offset:\n\
+         # `swerve offsets --write`.\n\
+         #\n\
+         # Units are in every key name: _m metres, _mps metres per second, _rotations encoder\n\
+         # rotations, _deg degrees. Positions use WPILib's robot frame: +x forward, +y left,\n\
+         # counter-clockwise positive.\n\
+         #\n\
+         # Check it with `swerve profile check`; see the resolved robot with `swerve profile show`.\n\
+         # The tool edits this file for you (offsets, module swaps) and keeps every comment; it\n\
+         # saves the previous version as PATH.bak.\n\n"
+    )
+}
+
+/// A template's text for a new robot: its leading description replaced by [`new_header`], the
+/// robot named `name`, and every module's calibration and notes removed (they describe someone
+/// else's modules: a "calibrated on the bench" comment would now be false).
+fn strip_calibration(
+    text: &str,
+    name: &str,
+    from: &str,
+    description: Option<&str>,
+) -> Result<String, Failure> {
+    // The leading comment block is the template's description of its own robot.
+    let body_at = text
+        .lines()
+        .scan(0usize, |at, line| {
+            let start = *at;
+            *at += line.len() + 1;
+            Some((start, line.trim()))
+        })
+        .find(|(_, l)| !l.is_empty() && !l.starts_with('#'))
+        .map_or(text.len(), |(start, _)| start);
+    let text = format!(
+        "{}{}",
+        new_header(name, from, description),
+        &text[body_at..]
+    );
     let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e| {
         Failure::new(
             "invalid_profile",
             format!("template is not valid TOML: {e}"),
         )
     })?;
+    if let Some(robot) = doc
+        .get_mut("robot")
+        .and_then(toml_edit::Item::as_table_like_mut)
+    {
+        robot.insert("name", toml_edit::value(name));
+    }
     if let Some(mods) = doc
         .get_mut("modules")
         .and_then(toml_edit::Item::as_table_like_mut)
     {
         for (_, m) in mods.iter_mut() {
+            if let Some(t) = m.as_table_mut() {
+                t.decor_mut().set_suffix("");
+            }
             if let Some(t) = m.as_table_like_mut() {
                 t.remove("offset_rotations");
                 t.remove("history");
+                t.remove("notes");
             }
         }
     }
     Ok(doc.to_string())
 }
 
-fn new(args: &ProfileArgs, from: &str, path: &Path, force: bool) -> Result<u8, Failure> {
-    let template = if let Some((_, _, text)) = TEMPLATES.iter().find(|(n, _, _)| *n == from) {
+/// The robot's name: `--name`, else asked on a terminal, else "unnamed robot".
+fn robot_name(given: Option<&str>) -> Result<String, Failure> {
+    use std::io::IsTerminal as _;
+    if let Some(n) = given {
+        let n = n.trim();
+        if n.is_empty() {
+            return Err(Failure::new("usage", "--name: give the robot a name"));
+        }
+        return Ok(n.to_string());
+    }
+    if std::io::stdin().is_terminal() && std::io::stderr().is_terminal() {
+        eprint!("robot name (shown in every report): ");
+        let mut line = String::new();
+        std::io::stdin()
+            .read_line(&mut line)
+            .map_err(|e| Failure::new("io", format!("cannot read the name: {e}")))?;
+        let n = line.trim();
+        if !n.is_empty() {
+            return Ok(n.to_string());
+        }
+    }
+    Ok("unnamed robot".to_string())
+}
+
+fn new(
+    args: &ProfileArgs,
+    from: &str,
+    name: Option<&str>,
+    path: &Path,
+    force: bool,
+) -> Result<u8, Failure> {
+    let builtin = TEMPLATES.iter().find(|(n, _, _)| *n == from);
+    let template = if let Some((_, _, text)) = builtin {
         (*text).to_string()
     } else if Path::new(from).is_file() {
         std::fs::read_to_string(from)
@@ -354,7 +494,8 @@ fn new(args: &ProfileArgs, from: &str, path: &Path, force: bool) -> Result<u8, F
             ),
         ));
     }
-    let text = strip_calibration(&template)?;
+    let robot = robot_name(name)?;
+    let text = strip_calibration(&template, &robot, from, builtin.map(|t| t.1))?;
     let (prof, report) = profile::check_text(&text, &path.display().to_string());
     let Some(prof) = prof else {
         return Err(invalid(report));
@@ -366,9 +507,21 @@ fn new(args: &ProfileArgs, from: &str, path: &Path, force: bool) -> Result<u8, F
             "corners": prof.corners.len(), "modules": prof.modules.len(),
         }));
     } else {
+        let shown = super::common::display_path(path);
+        let named = if name.is_none() && robot == "unnamed robot" {
+            " (name it with --name, or edit robot.name)"
+        } else {
+            ""
+        };
+        let profile_flag = if path == Path::new(DEFAULT_PROFILE) {
+            String::new()
+        } else {
+            format!(" --profile {shown}")
+        };
         print_text(&format!(
-            "wrote {} from `{from}`: {} corners, {} modules in the library.\nCalibration was cleared: edit names, IDs and geometry, then measure offsets with `swerve offsets`.\n",
-            path.display(),
+            "wrote {shown} from `{from}` for \"{robot}\"{named}: {} corners, {} modules in the library.\n\
+             Calibration was cleared. Next: edit the CAN IDs and geometry (`swerve profile show{profile_flag}`), \
+             then with every wheel facing forward `swerve offsets{profile_flag} --write`.\n",
             prof.corners.len(),
             prof.modules.len()
         ));
@@ -377,7 +530,10 @@ fn new(args: &ProfileArgs, from: &str, path: &Path, force: bool) -> Result<u8, F
 }
 
 fn check(args: &ProfileArgs, path: Option<&Path>) -> Result<u8, Failure> {
-    let path = path.map_or_else(|| profile_path(args), Path::to_path_buf);
+    let path = match path {
+        Some(p) => p.to_path_buf(),
+        None => profile_path(args)?,
+    };
     let text = std::fs::read_to_string(&path)
         .map_err(|e| Failure::new("io", format!("cannot read profile {}: {e}", path.display())))?;
     let (prof, report) = profile::check_text(&text, &path.display().to_string());
@@ -529,8 +685,8 @@ fn round4(v: f64) -> f64 {
 }
 
 fn show(args: &ProfileArgs) -> Result<u8, Failure> {
-    let loaded = profile::load(&profile_path(args))?;
-    print_warnings(&loaded.report, args.json);
+    let loaded = profile::load(&profile_path(args)?)?;
+    print_warnings(&loaded, args);
     if args.json {
         let mut v = export::json(&loaded.profile);
         v["file"] = json!(loaded.path.display().to_string());
@@ -552,7 +708,7 @@ fn swap(
     force: bool,
     dry_run: bool,
 ) -> Result<u8, Failure> {
-    let path = profile_path(args);
+    let path = profile_path(args)?;
     let mut ed = ProfileEditor::open(&path)?;
     let swapped = ed.swap(corner, module, force)?;
     let changes = ed.changes().to_vec();
@@ -571,7 +727,10 @@ fn swap(
         } else {
             let cal = match swapped.offset_rotations {
                 Some(r) => format!("offset {r:.4} rot ({:.2}°)", r * 360.0),
-                None => "NEVER CALIBRATED: run `swerve offsets` before driving".to_string(),
+                None => format!(
+                    "NEVER CALIBRATED: with its wheel facing forward, run `swerve offsets \
+                     --corner {corner} --write` before driving"
+                ),
             };
             let _ = writeln!(
                 s,
@@ -600,12 +759,13 @@ fn swap(
 fn export_cmd(
     args: &ProfileArgs,
     format: ExportFormat,
+    yagsl_format: export::YagslFormat,
     out: Option<&Path>,
     package: &str,
     class: &str,
 ) -> Result<u8, Failure> {
-    let loaded = profile::load(&profile_path(args))?;
-    print_warnings(&loaded.report, args.json);
+    let loaded = profile::load(&profile_path(args)?)?;
+    print_warnings(&loaded, args);
     let origin = loaded.path.display().to_string();
     let p = &loaded.profile;
     let exp = |e: export::ExportError| Failure::new("export", e.to_string());
@@ -617,9 +777,11 @@ fn export_cmd(
         profile::edit::replace_file(path, text.as_bytes(), None, true, None).map_err(Failure::from)
     };
     let mut written = Vec::new();
+    let mut notes = Vec::new();
     match (format, out) {
         (ExportFormat::Yagsl, Some(dir)) => {
-            for (name, v) in export::yagsl(p).map_err(exp)? {
+            let e = export::yagsl_export(p, yagsl_format).map_err(exp)?;
+            for (name, v) in e.files {
                 let path = dir.join(&name);
                 write(
                     &path,
@@ -627,10 +789,14 @@ fn export_cmd(
                 )?;
                 written.push(path);
             }
+            notes = e.notes;
         }
         (ExportFormat::Yagsl, None) => {
-            let bundle = export::yagsl_bundle(p).map_err(exp)?;
-            print_text(&bundle);
+            let e = export::yagsl_export(p, yagsl_format).map_err(exp)?;
+            for n in &e.notes {
+                eprintln!("note: {n}");
+            }
+            print_text(&export::bundle(&e.files));
             return Ok(EXIT_OK);
         }
         (ExportFormat::WpilibJava, out) => {
@@ -666,11 +832,14 @@ fn export_cmd(
     }
     if args.json {
         let w: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-        print_json(&json!({ "schema_version": 1, "ok": true, "written": w }));
+        print_json(&json!({ "schema_version": 1, "ok": true, "written": w, "notes": notes }));
     } else {
         let mut s = String::new();
         for w in &written {
             let _ = writeln!(s, "wrote {}", w.display());
+        }
+        for n in &notes {
+            eprintln!("note: {n}");
         }
         print_text(&s);
     }

@@ -1,7 +1,7 @@
 //! `swerve sim -i IFACE [--profile P] [--scenario S]`: play a simulated robot on a CAN interface.
 
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -41,12 +41,18 @@ bus_silent_after_ms (ms), legacy_firmware; each names its `device` ("spark:7",
 #[derive(Debug, Args)]
 pub struct SimArgs {
     /// CAN interface to play the robot on (`vcan0`, `can0`).
-    #[arg(short = 'i', long = "interface", value_name = "IFACE")]
+    #[arg(
+        short = 'i',
+        long = "iface",
+        alias = "interface",
+        env = "SWERVE_IFACE",
+        value_name = "IFACE"
+    )]
     pub interface: String,
 
     /// Robot profile (TOML) to simulate [default: ./swerve.toml if it exists, else the seed
     /// robot (team 6831's 2022 MK4)].
-    #[arg(long, env = "SWERVE_PROFILE", value_name = "FILE")]
+    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH")]
     pub profile: Option<PathBuf>,
 
     /// Scenario file: offsets, noise seed and faults (see above).
@@ -85,14 +91,17 @@ fn parse_duration(s: &str) -> Result<Duration, String> {
 
 /// Loads what to simulate: the profile's robot (or the seed robot) with the scenario.
 fn load(args: &SimArgs) -> Result<(SimRobot, String, Vec<String>)> {
-    // Like the other commands: --profile / SWERVE_PROFILE, else ./swerve.toml; the simulator
-    // alone falls back to the seed robot when there is no profile at all.
-    let path = args.profile.clone().or_else(|| {
-        let default = PathBuf::from(super::profile::DEFAULT_PROFILE);
-        default.is_file().then_some(default)
-    });
+    // The one profile rule (`common::choose_profile`); `swerve sim` is a simulated robot, so
+    // without any profile it plays the seed robot.
+    let choice = super::common::choose_profile(args.profile.as_deref(), true)?;
+    super::common::announce_profile(&choice);
+    let path = choice.path().map(Path::to_path_buf);
     let loaded = match &path {
-        Some(p) => Some(crate::profile::load(p).map_err(|e| anyhow!("{e}"))?),
+        Some(p) => {
+            let l = crate::profile::load(p).map_err(|e| super::common::load_error(p, &e))?;
+            super::common::show_warnings(p, &l.report, false);
+            Some(l)
+        }
         None => None,
     };
     let name = match &loaded {

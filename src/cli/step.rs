@@ -8,7 +8,7 @@ use std::time::Duration;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use super::common::{BusArgs, Session, print_json, status};
+use super::common::{BusArgs, CornerArgs, Session, print_json, status};
 use crate::bringup::step::{self, StepOptions, Thresholds};
 
 /// Step the spin motors and measure the response (moves: needs --arm).
@@ -26,19 +26,20 @@ use crate::bringup::step::{self, StepOptions, Thresholds};
     after_help = "Examples:\n  swerve step --profile robot.toml --arm\n  swerve step front_left --sequence 0,45,-45,0 --profile robot.toml --arm\n  swerve step --sim --arm --json"
 )]
 pub struct StepArgs {
-    /// Corners to step (default: all).
-    pub corners: Vec<String>,
+    #[command(flatten)]
+    pub corners: CornerArgs,
 
     #[command(flatten)]
     pub bus: BusArgs,
 
-    /// Module angles to step to, degrees.
+    /// Module angles to step to, degrees, comma-separated (negative ones as written:
+    /// --sequence -90,90).
     #[arg(
         long,
         value_name = "DEG,...",
         value_delimiter = ',',
-        allow_negative_numbers = true,
-        default_values_t = step::DEFAULT_SEQUENCE
+        allow_hyphen_values = true,
+        default_value = "0,90,-90,179,-179,0"
     )]
     pub sequence: Vec<f64>,
 
@@ -59,6 +60,19 @@ pub struct StepArgs {
     pub arm: bool,
 }
 
+/// What the step table's columns mean, printed under it.
+pub const STEP_LEGEND: &str = "\
+TARGET     the module angle asked for.
+COMMANDED  where the wheel was steered: a target more than 90° from the wheel is reached by
+           pointing it the opposite way and driving backwards (the seed's Step 3), so -90° may be
+           commanded as 90°, with TURN 0° when the wheel already points there.
+TURN       how far the wheel turned to get there, degrees.
+RISE       time from 10% to 90% of TURN; OVERSHOOT past the commanded angle, % of TURN
+           (both \"-\" for a turn too small to time).
+SETTLING   time until it stayed near the commanded angle (0 ms: it was already there).
+ERROR      final error against the absolute encoder; FAIL past --max-error or --max-settling.
+";
+
 pub fn run(args: &StepArgs) -> Result<u8> {
     if args
         .sequence
@@ -76,7 +90,7 @@ pub fn run(args: &StepArgs) -> Result<u8> {
     let mut s = Session::open(&args.bus)?;
     let mut progress = s.progress();
     let opts = StepOptions {
-        corners: args.corners.clone(),
+        corners: args.corners.corners(),
         sequence: args.sequence.clone(),
         step_time: Duration::from_secs_f64(args.step_time),
         thresholds: Thresholds {
@@ -141,6 +155,7 @@ pub fn run(args: &StepArgs) -> Result<u8> {
                 println!("  problem: {p}");
             }
         }
+        print!("{STEP_LEGEND}");
     }
     Ok(status(report.ok()))
 }

@@ -57,10 +57,17 @@ pub enum EditError {
     )]
     AlreadyInstalled { module: String, corner: String },
     #[error(
-        "module \"{module}\" has never been calibrated, so the wheel's forward direction is unknown; \
-         calibrate it first (`swerve offsets`), or pass --force and calibrate it before driving"
+        "module \"{module}\" has never been calibrated, so the wheel's forward direction is unknown. \
+         A spare is calibrated where it is installed: install it anyway with `swerve profile swap \
+         {corner} {module_word} --force`, then, with its wheel facing forward, `swerve offsets \
+         --corner {corner} --write`"
     )]
-    Uncalibrated { module: String },
+    Uncalibrated {
+        module: String,
+        corner: String,
+        /// The serial as it can be pasted into a shell.
+        module_word: String,
+    },
     #[error("offset {0} is not a finite number of rotations")]
     BadOffset(f64),
     #[error("spread {0}° is not a finite, non-negative number of degrees")]
@@ -296,6 +303,8 @@ impl ProfileEditor {
         if offset_rotations.is_none() && !force {
             return Err(EditError::Uncalibrated {
                 module: module.to_string(),
+                corner: corner.to_string(),
+                module_word: super::parse::shell_word(module),
             });
         }
         let path = format!("corners.{}.module", super::parse::key_text(corner));

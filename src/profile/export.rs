@@ -1,9 +1,13 @@
 //! Turning a profile into what robot code consumes.
 //!
-//! * [`yagsl`] — YAGSL's classic `deploy/swerve/` JSON layout (SWERVE.md §4.1): `swervedrive.json`,
-//!   one `modules/<corner>.json` per corner (`absoluteEncoderOffset` in degrees, `location` in
-//!   inches from the robot centre) and `modules/physicalproperties.json` (gear ratios, wheel
-//!   diameter in inches).
+//! * [`yagsl`] — YAGSL's `src/main/deploy/swerve/` JSON directory in its current (2026) layout,
+//!   the one YAGSL's own JSON Schemas describe (`Yet-Another-Software-Suite/YAGSL`,
+//!   `vendordep/src/test/resources/schemas/`): `swervedrive.json` (`gyro`, `gyroAxis`,
+//!   `gyroInvert`, `modules`), one `modules/<corner>.json` per corner (`absoluteEncoder`,
+//!   `absoluteEncoderOffset` in degrees, `location` in inches from the robot centre),
+//!   `modules/physicalproperties.json` (`gearing`, `statorCurrentLimit`) and
+//!   `modules/pidfproperties.json` (the gains, in YAMS's units). [`yagsl_2025`] keeps the classic
+//!   layout (SWERVE.md §4.1) for teams still on last season's YAGSL.
 //! * [`wpilib_java`] — a Java constants class for WPILib robot code: offsets in radians, module
 //!   translations in metres, a `SwerveDriveKinematics` in WPILib's FL, FR, BL, BR order.
 //! * [`json`] — the resolved profile itself.
@@ -27,11 +31,22 @@ const INCH_M: f64 = 0.0254;
 pub enum ExportError {
     #[error(
         "corner `{corner}` has module \"{module}\", which has never been calibrated; refusing to \
-         export a made-up offset (calibrate it with `swerve offsets`, or swap in a calibrated module)"
+         export a made-up offset (with its wheel facing forward run `swerve offsets --corner \
+         {corner} --write`, or swap in a calibrated module with `swerve profile swap {corner} \
+         SERIAL`)"
     )]
     Uncalibrated { corner: String, module: String },
-    #[error("YAGSL has no gyro type for `{0}`")]
+    #[error("YAGSL 2025 has no gyro type for `{0}`")]
     UnsupportedGyro(String),
+    #[error(
+        "YAGSL 2026 has no motor type for a {motor} on a {controller} (its module.json lists \
+         talonfx_krakenx44/60, sparkmax_*, sparkflex_*, talonfxs_*, nova_*); \
+         `--yagsl-format 2025` writes last season's layout"
+    )]
+    UnsupportedMotor {
+        controller: &'static str,
+        motor: &'static str,
+    },
 }
 
 fn round(v: f64, places: i32) -> f64 {
@@ -49,7 +64,265 @@ fn exported_offset_rad(c: &Corner) -> Result<f64, ExportError> {
         })
 }
 
-/// YAGSL's motor `type` for a controller + motor pair (YAGSL `DeviceJson`, SWERVE.md §4.2).
+/// Which YAGSL configuration layout to write (`--yagsl-format`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum YagslFormat {
+    /// YAGSL's current layout (January 2026, "Updated JSON to be sensibly named"): `gyro` and
+    /// `gyroInvert`, `absoluteEncoder`, transport-suffixed types (`cancoder_can`), string
+    /// `canbus`, `gearing` and `statorCurrentLimit` in `physicalproperties.json`, and
+    /// `pidfproperties.json` with `s`/`v`/`a`. What YAGSL's own JSON Schemas describe.
+    #[default]
+    Current,
+    /// The classic layout of YAGSL 2025 (`imu`, `invertedIMU`, `encoder`, `conversionFactors`),
+    /// for teams still on last season's YAGSL.
+    Classic2025,
+}
+
+/// A YAGSL configuration directory: relative file name → JSON document, and what the user must
+/// know about it (a gyro YAGSL cannot configure, gains the profile does not give).
+#[derive(Debug, Clone, PartialEq)]
+pub struct YagslExport {
+    pub files: BTreeMap<String, Value>,
+    pub notes: Vec<String>,
+}
+
+/// The motor configuration an export carries, in the profile's own units (duty cycle out; the
+/// motor's shaft in; see [`super::model`]): the one place every export takes gains and current
+/// limits from, so a profile key added for them is read here and nowhere else.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotorConfig {
+    /// Proportional, integral, derivative gain and velocity feedforward (0 for a spin motor).
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    pub kv: f64,
+    /// The stator (stall) current limit, A, when the profile sets one.
+    pub current_limit_a: Option<f64>,
+    /// Volts that full output means (the voltage compensation, else a 12 V battery).
+    pub full_output_v: f64,
+}
+
+/// The spin and drive motors' configuration as the profile gives it.
+#[must_use]
+pub fn motor_config(p: &Profile) -> (MotorConfig, Option<MotorConfig>) {
+    let spin = MotorConfig {
+        kp: p.drivetrain.spin_kp,
+        ki: 0.0,
+        kd: 0.0,
+        kv: 0.0,
+        current_limit_a: None,
+        full_output_v: NOMINAL_V,
+    };
+    // This profile schema has no drive-motor gains or current limits yet.
+    (spin, None)
+}
+
+/// The battery voltage full duty cycle means without voltage compensation.
+const NOMINAL_V: f64 = 12.0;
+
+/// YAGSL's configuration directory in `format`.
+pub fn yagsl_export(p: &Profile, format: YagslFormat) -> Result<YagslExport, ExportError> {
+    match format {
+        YagslFormat::Current => yagsl_current(p),
+        YagslFormat::Classic2025 => Ok(YagslExport {
+            files: yagsl_2025(p)?,
+            notes: Vec::new(),
+        }),
+    }
+}
+
+/// YAGSL's configuration directory in its current layout, as a map from relative file name to
+/// JSON document.
+pub fn yagsl(p: &Profile) -> Result<BTreeMap<String, Value>, ExportError> {
+    Ok(yagsl_current(p)?.files)
+}
+
+/// The YAGSL files as one pretty-printed JSON object (file name → contents), for stdout.
+pub fn yagsl_bundle(p: &Profile, format: YagslFormat) -> Result<String, ExportError> {
+    Ok(bundle(&yagsl_export(p, format)?.files))
+}
+
+/// Files as one pretty-printed JSON object (file name → contents).
+#[must_use]
+pub fn bundle(files: &BTreeMap<String, Value>) -> String {
+    let files: serde_json::Map<String, Value> =
+        files.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    format!("{:#}\n", Value::Object(files))
+}
+
+/// YAGSL 2026's `type` for a controller + motor pair: `<controller>_<motor>` (YAGSL
+/// `swervelib/parser/json/DeviceJson.java` `getSmartMotorController`/`getDCMotor`; the enum of
+/// YAGSL's `module.json` schema). YAGSL 2026 has no Falcon 500.
+fn yagsl_motor_2026(ctrl: MotorController, motor: Motor) -> Result<&'static str, ExportError> {
+    Ok(match (ctrl, motor) {
+        (MotorController::SparkMax, Motor::Neo) => "sparkmax_neo",
+        (MotorController::SparkMax, Motor::Neo550) => "sparkmax_neo550",
+        (MotorController::SparkMax, Motor::NeoVortex) => "sparkmax_vortex",
+        (MotorController::SparkFlex, Motor::Neo) => "sparkflex_neo",
+        (MotorController::SparkFlex, Motor::Neo550) => "sparkflex_neo550",
+        (MotorController::SparkFlex, Motor::NeoVortex) => "sparkflex_vortex",
+        (MotorController::TalonFx, Motor::KrakenX60) => "talonfx_krakenx60",
+        (ctrl, motor) => {
+            return Err(ExportError::UnsupportedMotor {
+                controller: ctrl.name(),
+                motor: motor.name(),
+            });
+        }
+    })
+}
+
+/// The gains YAGSL 2026 takes, from the profile's. YAGSL hands them to YAMS
+/// (`SmartMotorControllerConfig.withClosedLoopController`: "the units passed in are in Rotations
+/// (or Meters if Mechanism Circumference is configured), the outputs are in Volts";
+/// `withFeedforward`: "units are in Rotations"), after `withGearing` (and, for the drive,
+/// `withWheelDiameter`): so the angle loop is volts per module rotation, the drive loop volts per
+/// metre per second of wheel speed, and the drive feedforward volts per wheel rotation per
+/// second. The profile's gains are duty cycle per motor rotation (per second), so each is scaled
+/// by the volts full output means and by motor rotations per mechanism unit.
+fn yagsl_pidf(m: &MotorConfig, per_loop_unit: f64, per_ff_unit: f64) -> Value {
+    let k = |g: f64| round(g * m.full_output_v * per_loop_unit, 6);
+    json!({
+        "p": k(m.kp), "i": k(m.ki), "d": k(m.kd),
+        "s": 0.0,
+        "v": round(m.kv * m.full_output_v * per_ff_unit, 6),
+        "a": 0.0,
+    })
+}
+
+/// A CAN device in YAGSL 2026's form. `canbus` names the roboRIO's bus, not this laptop's
+/// interface: "" is the default bus.
+fn yagsl_can_device(ty: &str, id: u8) -> Value {
+    json!({ "type": ty, "id": id, "canbus": "" })
+}
+
+/// `swervedrive.json`'s `gyro` (its schema's types: `navx3_can`, `pigeon2_can`, `canandgyro_can`,
+/// `systemcore_internal`, `custom`), with a note when robot code must supply it.
+fn yagsl_gyro(kind: GyroKind, notes: &mut Vec<String>) -> Value {
+    match kind {
+        GyroKind::Canandgyro { id } => yagsl_can_device("canandgyro_can", id),
+        GyroKind::Pigeon2 { id } => yagsl_can_device("pigeon2_can", id),
+        GyroKind::Navx => {
+            notes.push(
+                "swervedrive.json: gyro \"custom\": YAGSL 2026 configures a navX only as a navX3 \
+                 on CAN (navx3_can), so give your navX to SwerveDriveConfig in robot code"
+                    .to_string(),
+            );
+            yagsl_can_device("custom", 0)
+        }
+        GyroKind::None => {
+            notes.push(
+                "swervedrive.json: gyro \"custom\": the profile has no gyro; give one to \
+                 SwerveDriveConfig in robot code"
+                    .to_string(),
+            );
+            yagsl_can_device("custom", 0)
+        }
+    }
+}
+
+fn yagsl_current(p: &Profile) -> Result<YagslExport, ExportError> {
+    let dt = &p.drivetrain;
+    let mut files = BTreeMap::new();
+    let mut notes = Vec::new();
+    let can = yagsl_can_device;
+    let gyro = yagsl_gyro(p.gyro.kind, &mut notes);
+    let module_files: Vec<String> = p
+        .corners
+        .iter()
+        .map(|c| yagsl_module_file(&c.name))
+        .collect();
+    files.insert(
+        "swervedrive.json".to_string(),
+        json!({
+            "gyro": gyro,
+            "gyroAxis": "yaw",
+            "gyroInvert": p.gyro.yaw_inverted,
+            "modules": module_files,
+        }),
+    );
+    let drive_type = yagsl_motor_2026(dt.drive_controller, dt.drive_motor)?;
+    let angle_type = yagsl_motor_2026(dt.spin_controller, dt.spin_motor)?;
+    for (c, file) in p.corners.iter().zip(&module_files) {
+        let offset_deg = round(exported_offset_rad(c)?.to_degrees(), 4);
+        // YAGSL's absolute-encoder types (module.json schema; DeviceJson.getAbsoluteEncoder):
+        // `_can` devices by CAN ID; `_attached` ones are read through the angle motor
+        // controller (its data port), and their `id` is ignored: the spin SPARK's is given.
+        let encoder =
+            |ty: &str, id: u8| json!({ "type": ty, "id": id, "channel": 0, "canbus": "" });
+        let absolute = match c.encoder {
+            Encoder::Cancoder { id } => encoder("cancoder_can", id),
+            Encoder::Canandmag { id } => encoder("canandmag_can", id),
+            Encoder::SparkDutyCycle => encoder("dutycycle_attached", c.spin_id),
+            Encoder::SparkAnalog => encoder("analog_attached", c.spin_id),
+        };
+        files.insert(
+            format!("modules/{file}"),
+            json!({
+                "drive": can(drive_type, c.drive_id),
+                "angle": can(angle_type, c.spin_id),
+                "inverted": { "drive": c.calibration.drive_inverted, "angle": c.calibration.spin_inverted },
+                "absoluteEncoder": absolute,
+                "absoluteEncoderOffset": offset_deg,
+                "absoluteEncoderInverted": c.calibration.encoder_inverted,
+                "location": {
+                    "front": round(c.position.x_m / INCH_M, 4),
+                    "left": round(c.position.y_m / INCH_M, 4),
+                },
+            }),
+        );
+    }
+    let (spin, drive) = motor_config(p);
+    let mut physical = json!({
+        "gearing": {
+            "drive": { "gearRatio": round(dt.drive_ratio, 6), "diameter": round(dt.wheel_diameter_m / INCH_M, 4) },
+            "angle": { "gearRatio": round(dt.steer_ratio, 6) },
+        },
+    });
+    // YAGSL reads `statorCurrentLimit` at the top level (PhysicalPropertiesJson; its defaults
+    // are 40 A drive, 20 A angle when absent).
+    let mut limits = serde_json::Map::new();
+    if let Some(a) = drive.and_then(|d| d.current_limit_a) {
+        limits.insert("drive".into(), json!(a));
+    }
+    if let Some(a) = spin.current_limit_a {
+        limits.insert("angle".into(), json!(a));
+    }
+    if limits.len() < 2 {
+        notes.push(
+            "modules/physicalproperties.json: the profile sets no current limit for the \
+             drive or the angle motors, so YAGSL uses its defaults (40 A drive, 20 A angle)"
+                .to_string(),
+        );
+    }
+    if !limits.is_empty() {
+        physical["statorCurrentLimit"] = Value::Object(limits);
+    }
+    files.insert("modules/physicalproperties.json".to_string(), physical);
+    // Motor rotations per module rotation (angle); per metre and per wheel rotation (drive).
+    let per_metre = dt.drive_ratio / (std::f64::consts::PI * dt.wheel_diameter_m);
+    let drive_pidf = drive.map_or_else(
+        || {
+            notes.push(
+                "modules/pidfproperties.json: the profile gives no drive-motor gains, so the \
+                 drive loop is exported as 0 (YAGSL then computes the drive feedforward kV \
+                 itself); tune p before relying on it"
+                    .to_string(),
+            );
+            json!({ "p": 0.0, "i": 0.0, "d": 0.0, "s": 0.0, "v": 0.0, "a": 0.0 })
+        },
+        |d| yagsl_pidf(&d, per_metre, dt.drive_ratio),
+    );
+    files.insert(
+        "modules/pidfproperties.json".to_string(),
+        json!({
+            "drive": drive_pidf,
+            "angle": yagsl_pidf(&spin, dt.steer_ratio, dt.steer_ratio),
+        }),
+    );
+    Ok(YagslExport { files, notes })
+}
+
+/// YAGSL 2025's motor `type` for a controller + motor pair (YAGSL `DeviceJson`, SWERVE.md §4.2).
 fn yagsl_motor(ctrl: MotorController, motor: Motor) -> &'static str {
     match (ctrl, motor) {
         (MotorController::SparkMax, Motor::Neo550) => "sparkmax_neo550",
@@ -75,8 +348,9 @@ pub fn yagsl_module_file(corner: &str) -> String {
     format!("{stem}.json")
 }
 
-/// YAGSL's configuration directory as a map from relative file name to JSON document.
-pub fn yagsl(p: &Profile) -> Result<BTreeMap<String, Value>, ExportError> {
+/// YAGSL 2025's (classic `swervelib`) configuration directory, as it was exported before YAGSL
+/// changed its format: `imu`, `invertedIMU`, `encoder`, `conversionFactors`.
+pub fn yagsl_2025(p: &Profile) -> Result<BTreeMap<String, Value>, ExportError> {
     let dt = &p.drivetrain;
     let mut files = BTreeMap::new();
     let imu = match p.gyro.kind {
@@ -140,12 +414,6 @@ pub fn yagsl(p: &Profile) -> Result<BTreeMap<String, Value>, ExportError> {
         }),
     );
     Ok(files)
-}
-
-/// The YAGSL files as one pretty-printed JSON object (file name → contents), for stdout.
-pub fn yagsl_bundle(p: &Profile) -> Result<String, ExportError> {
-    let files: serde_json::Map<String, Value> = yagsl(p)?.into_iter().collect();
-    Ok(format!("{:#}\n", Value::Object(files)))
 }
 
 /// The resolved profile as JSON.

@@ -64,6 +64,19 @@ pub fn check_text(text: &str, origin: &str) -> (Option<Profile>, Report) {
     (profile, report)
 }
 
+/// A word as it can be pasted into a shell: quoted when it holds anything but [A-Za-z0-9._-].
+#[must_use]
+pub(crate) fn shell_word(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
 /// Formats one key for a dotted path, quoting it when it is not a bare key.
 #[must_use]
 pub fn key_text(key: &str) -> String {
@@ -1371,18 +1384,31 @@ impl Walker {
             let path = format!("modules.{}", key_text(serial));
             match m.module.calibration.offset_rotations() {
                 None => {
-                    let msg = match installed_at(serial) {
-                        Some(c) => format!(
-                            "module \"{serial}\" (installed at `{c}`) has never been calibrated"
+                    let (msg, label) = match installed_at(serial) {
+                        Some(c) => (
+                            format!(
+                                "module \"{serial}\" (installed at `{c}`) has never been calibrated"
+                            ),
+                            format!(
+                                "no offset_rotations: with its wheel facing forward, run `swerve \
+                                 offsets --corner {c} --write` before driving it"
+                            ),
                         ),
-                        None => format!("spare module \"{serial}\" has never been calibrated"),
+                        // `offsets` measures installed modules: a spare is calibrated in place.
+                        None => (
+                            format!("spare module \"{serial}\" has never been calibrated"),
+                            format!(
+                                "no offset_rotations: to calibrate it, install it with `swerve \
+                                 profile swap CORNER {} --force`, then run `swerve offsets \
+                                 --corner CORNER --write`",
+                                shell_word(serial)
+                            ),
+                        ),
                     };
                     self.push(
                         Diagnostic::warning(msg, m.span.clone())
                             .with_path(path.clone())
-                            .with_label(
-                                "no offset_rotations: run `swerve offsets` before driving it",
-                            ),
+                            .with_label(label),
                     );
                 }
                 Some(0.0) => {
