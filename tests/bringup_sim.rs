@@ -169,7 +169,9 @@ fn probe_lists_sparks_the_profile_does_not_know() {
 #[test]
 fn probe_notices_a_bus_gone_silent() {
     let r = probe_scenario("bus_silent_after_ms");
-    for d in r.devices.iter().filter(|d| d.kind == "REV SPARK") {
+    let sparks: Vec<_> = r.devices.iter().filter(|d| d.kind == "REV SPARK").collect();
+    assert_eq!(sparks.len(), 8, "{:#?}", r.devices);
+    for d in sparks {
         assert_eq!(d.status, Status::Missing, "{d:#?}");
         assert!(
             d.detail.as_deref().unwrap().contains("then silent"),
@@ -344,6 +346,7 @@ fn offsets_warn_on_a_noisy_encoder_and_not_on_a_healthy_one() {
         .collect();
     assert!(!noisy.is_empty(), "{r:#?}");
     let (r, _) = offsets_scenario("healthy");
+    assert_eq!(r.corners.len(), 4);
     // The scenario's offsets differ from the profile's, so only "from the profile" warnings.
     for c in &r.corners {
         assert!(
@@ -423,6 +426,7 @@ fn corner_step<'r>(r: &'r step::StepReport, name: &str) -> &'r step::CornerStep 
 fn step_passes_on_a_healthy_robot() {
     let p = calibrated_profile("healthy");
     let r = step_on(&p, &p, "healthy");
+    assert_eq!(r.corners.len(), 4);
     for c in &r.corners {
         assert!(c.passed, "{c:#?}");
         assert_eq!(c.direction_ok, Some(true));
@@ -455,6 +459,7 @@ fn step_flags_a_wrong_ratio() {
     let mut tool_p = robot_p.clone();
     tool_p.drivetrain.steer_ratio = 150.0 / 7.0; // an MK4i's ratio on an MK4 robot
     let r = step_on(&robot_p, &tool_p, "healthy");
+    assert_eq!(r.corners.len(), 4);
     for c in &r.corners {
         assert_eq!(c.ratio_ok, Some(false), "{c:#?}");
         let m = c.measured_ratio.unwrap();
@@ -706,6 +711,7 @@ fn every_shipped_profile_brings_up_cleanly() {
             });
             (o, s)
         };
+        assert_eq!(o.corners.len(), 4, "{file}: {o:#?}");
         for c in &o.corners {
             let err = circ_diff_deg(c.offset_rotations, true_offset(&s, &c.corner));
             assert!(err.abs() < 0.1, "{file} {}: {err}°", c.corner);
