@@ -76,7 +76,7 @@ fn ik_json_has_schema_modules_and_values() {
 
 #[test]
 fn ik_desaturates_to_max_speed() {
-    let mut args: Vec<&str> = "kinematics ik --vx 3 --omega 4 --max-speed 3.6"
+    let mut args: Vec<&str> = "kinematics ik --vx 3 --omega 4 --max-speed-mps 3.6"
         .split(' ')
         .collect();
     args.extend(SEED_ROBOT);

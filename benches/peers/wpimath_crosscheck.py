@@ -53,7 +53,7 @@ def main():
         dt = rng.choice([0.005, 0.02, 0.1])
         ours = swerve(["kinematics", "ik", "--vx", repr(vx), "--vy", repr(vy), "--omega", repr(w),
                        "--field", "--heading-deg", repr(heading), "--discretize", repr(dt),
-                       "--cor", f"{cor[0]!r},{cor[1]!r}", "--max-speed", repr(vmax), *margs])
+                       "--cor", f"{cor[0]!r},{cor[1]!r}", "--max-speed-mps", repr(vmax), *margs])
         kin = SwerveDrive4Kinematics(*[Translation2d(x, y) for x, y in mods])
         robot = ChassisSpeeds.fromFieldRelativeSpeeds(vx, vy, w, Rotation2d.fromDegrees(heading))
         robot = ChassisSpeeds.discretize(robot, dt)

@@ -40,7 +40,7 @@ pub enum KinematicsCommand {
 }
 
 const IK_EXAMPLES: &str = "Examples (the seed's 0.574 m x 0.577 m robot):
-  swerve kinematics ik --vx 1 --vy 0.5 --omega 1 --max-speed 3.6 \\
+  swerve kinematics ik --vx 1 --vy 0.5 --omega 1 --max-speed-mps 3.6 \\
     --module 0.287,0.2885 --module 0.287,-0.2885 --module -0.287,0.2885 --module -0.287,-0.2885
   swerve kinematics ik --vx 1 --field --heading-deg 90 --json \\
     --module 0.287,0.2885 --module 0.287,-0.2885 --module -0.287,0.2885 --module -0.287,-0.2885";
@@ -58,7 +58,7 @@ pub struct RobotArgs {
     pub modules: Vec<Translation2d>,
 
     /// Take the robot from a profile instead: its corners (in the profile's order) give the
-    /// module positions and names, and its `robot.max_speed_mps` is the default `--max-speed`.
+    /// module positions and names, and its `robot.max_speed_mps` is the default `--max-speed-mps`.
     #[arg(
         long,
         env = "SWERVE_PROFILE",
@@ -105,7 +105,13 @@ pub struct IkArgs {
 
     /// Desaturate so no module exceeds this speed, m/s (WPILib's simple desaturation: every
     /// module scaled by the same factor). Without it the speeds are printed as computed.
-    #[arg(long, value_name = "M_S", value_parser = parse_positive)]
+    /// (`--max-speed` is its old spelling; `drive --max-speed` is a fraction of full speed.)
+    #[arg(
+        long = "max-speed-mps",
+        alias = "max-speed",
+        value_name = "M_S",
+        value_parser = parse_positive
+    )]
     pub max_speed: Option<f64>,
 
     #[command(flatten)]
@@ -346,7 +352,7 @@ fn ik(a: &IkArgs) -> Result<String> {
             )?;
         }
         Some(m) => writeln!(s, "Within the max speed {m} m/s: not scaled.")?,
-        None => s += "Not desaturated (no --max-speed given).\n",
+        None => s += "Not desaturated (no --max-speed-mps given).\n",
     }
     Ok(s)
 }
