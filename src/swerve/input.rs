@@ -49,6 +49,17 @@ impl StickShaping {
         t.powf(self.exponent)
     }
 
+    /// The stick deflection (0..1) that [`shape_magnitude`](Self::shape_magnitude) turns into
+    /// `output` (0..1): its inverse, for a key that should give a fraction of full speed.
+    #[must_use]
+    pub fn stick_for(&self, output: f64) -> f64 {
+        if !output.is_finite() || output <= 0.0 {
+            return 0.0;
+        }
+        let t = output.min(1.0).powf(1.0 / self.exponent);
+        self.deadband + (1.0 - self.deadband) * t
+    }
+
     /// Shapes a signed single axis (for example rotation).
     #[must_use]
     pub fn shape_axis(&self, v: f64) -> f64 {

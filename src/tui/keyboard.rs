@@ -5,7 +5,7 @@
 //! | `W` `S` / `↑` `↓` | forward / back |
 //! | `A` `D` / `←` `→` | strafe left / right |
 //! | `Q` `E` | rotate counter-clockwise / clockwise |
-//! | Shift + any of those | slow ([`SLOW`] of full stick) |
+//! | Shift + any of those | slow ([`SLOW_SPEED`] of full speed, through the stick shaping) |
 //! | `Enter` twice within 2 s | arm (seeds the modules, checks for a roboRIO) |
 //! | `Backspace` / `X` | disarm |
 //! | `Space` | **emergency stop** (latched until restart) |
@@ -29,14 +29,23 @@ use std::time::{Duration, Instant};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 use crate::bringup::drive::Operator;
-use crate::swerve::DriverInput;
+use crate::swerve::{DriverInput, StickShaping};
 
 /// Without key-release events: a key is released this long after its last press or repeat.
 pub const REPEAT_SILENCE: Duration = Duration::from_millis(250);
 /// With key-release events: a key with no event for this long is released anyway.
 pub const RELEASED_FALLBACK: Duration = Duration::from_secs(1);
-/// Stick fraction with the slow modifier held.
-pub const SLOW: f64 = 0.3;
+/// Fraction of full speed with the slow modifier held (what the help's "Shift = slow (30 %)"
+/// promises).
+pub const SLOW_SPEED: f64 = 0.3;
+
+/// The stick deflection the slow modifier gives: the one the drive loop's stick shaping (the
+/// seed's deadband and power curve, [`StickShaping::default`]) turns into [`SLOW_SPEED`] — a
+/// 0.3 stick would be only about 5 % after the square curve.
+#[must_use]
+pub fn slow_stick() -> f64 {
+    StickShaping::default().stick_for(SLOW_SPEED)
+}
 /// Two Enter presses within this arm.
 pub const ARM_CONFIRM: Duration = Duration::from_secs(2);
 
@@ -165,7 +174,7 @@ impl Keyboard {
         let v = |a: Axis| {
             self.held
                 .get(&a)
-                .map_or(0.0, |&(_, slow)| if slow { SLOW } else { 1.0 })
+                .map_or(0.0, |&(_, slow)| if slow { slow_stick() } else { 1.0 })
         };
         DriverInput {
             forward: v(Axis::Forward) - v(Axis::Back),
@@ -232,9 +241,21 @@ mod tests {
         );
         k.key(press(KeyCode::Char('e')), t0);
         let s = k.sticks(t0);
-        assert_eq!((s.forward, s.left, s.rotate_ccw), (SLOW, SLOW, -1.0));
+        assert_eq!(
+            (s.forward, s.left, s.rotate_ccw),
+            (slow_stick(), slow_stick(), -1.0)
+        );
         k.key(press(KeyCode::Char('s')), t0);
-        assert_eq!(k.sticks(t0).forward, SLOW - 1.0);
+        assert_eq!(k.sticks(t0).forward, slow_stick() - 1.0);
+    }
+
+    /// Shift gives 30 % of full speed after the drive loop's shaping (it gave about 5 % when the
+    /// key set the stick to 0.3 before the square curve).
+    #[test]
+    fn shift_is_thirty_percent_of_full_speed_after_shaping() {
+        let shaped = StickShaping::default().shape_magnitude(slow_stick());
+        assert!((shaped - 0.3).abs() < 1e-12, "{shaped}");
+        assert!(slow_stick() > 0.5 && slow_stick() < 0.7, "{}", slow_stick());
     }
 
     #[test]
