@@ -475,18 +475,18 @@ fn render_step(f: &mut Frame<'_>, area: Rect, s: &LiveState) {
 }
 
 /// Runs `procedure` on this thread while a live view of its events is drawn on the terminal,
-/// then waits for a key (or `linger`) and restores the terminal. `procedure` gets the observer
+/// then shows "done — … (any key to leave)" and waits for a key (or `linger`, when given: a view
+/// that closes by itself flashes its result past the user) and restores the terminal. `procedure` gets the observer
 /// to report through and returns its result. A panic in `procedure` ends the view at once (the
 /// panic hook has restored the terminal already). While it runs, Ctrl-C, Space, Esc and `q` set
 /// the process's [`StopFlag`](crate::bringup::safety::StopFlag) — in raw mode Ctrl-C is a key,
 /// not a signal — so a procedure that moves wheels stops exactly as it would on SIGINT.
 ///
 /// ```no_run
-/// # use std::time::Duration;
 /// # use swerve_bringup::tui::procedures::{run_live_with, Procedure};
 /// # fn probe(_: &mut dyn swerve_bringup::bringup::Observer) -> Option<swerve_bringup::bringup::probe::ProbeReport> { None }
 /// // In a CLI, when `session.output.interactive()`:
-/// let report = run_live_with(Procedure::Probe, "swerve probe", Duration::from_secs(3),
+/// let report = run_live_with(Procedure::Probe, "swerve probe", None,
 ///     |obs| probe(obs),
 ///     |r, view| view.probe = r.clone())?;
 /// # Ok::<(), std::io::Error>(())
@@ -494,7 +494,7 @@ fn render_step(f: &mut Frame<'_>, area: Rect, s: &LiveState) {
 pub fn run_live<T>(
     procedure: Procedure,
     title: &str,
-    linger: Duration,
+    linger: Option<Duration>,
     run: impl FnOnce(&mut dyn Observer) -> T,
 ) -> std::io::Result<T> {
     run_live_with(procedure, title, linger, run, |_, _| {})
@@ -505,7 +505,7 @@ pub fn run_live<T>(
 pub fn run_live_with<T>(
     procedure: Procedure,
     title: &str,
-    linger: Duration,
+    linger: Option<Duration>,
     run: impl FnOnce(&mut dyn Observer) -> T,
     finish: impl FnOnce(&T, &mut LiveState),
 ) -> std::io::Result<T> {
@@ -541,7 +541,7 @@ pub fn run_live_with<T>(
                     ABORT => return Ok(()),
                     DONE => {
                         let t = *done_at.get_or_insert_with(Instant::now);
-                        if t.elapsed() >= linger {
+                        if linger.is_some_and(|l| t.elapsed() >= l) {
                             return Ok(());
                         }
                     }
@@ -587,8 +587,9 @@ pub fn run_live_with<T>(
     })
 }
 
-/// How long a finished live view stays up (any key leaves sooner).
-pub const LINGER: Duration = Duration::from_secs(3);
+/// How long a finished live view stays up: until a key is pressed (it never closes by itself,
+/// so the result is read on the screen, then printed as text).
+pub const LINGER: Option<Duration> = None;
 
 /// Runs a procedure with a live view when `interactive` and stdin is a terminal (a screen needs
 /// keys too), else with the plain `progress` observer. `finish` puts the result into the view.
