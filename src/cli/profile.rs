@@ -82,8 +82,9 @@ pub enum ProfileCommand {
         /// Overwrite PATH if it exists (the old file is kept as PATH.bak)
         #[arg(long)]
         force: bool,
-        /// Where to write the new profile
-        #[arg(value_name = "PATH", required_unless_present = "list_templates")]
+        /// Where to write the new profile [default: ./swerve.toml, the file every command
+        /// uses when there is no --profile]
+        #[arg(value_name = "PATH")]
         path: Option<PathBuf>,
     },
     /// Validate a profile: every problem at once, as `file:line:col` with the offending line
