@@ -470,3 +470,111 @@ fn one_name_per_concept_and_the_old_spellings_still_parse() {
     let help = String::from_utf8(help.stdout).unwrap();
     assert!(help.contains("--max-speed <FRACTION>"), "{help}");
 }
+
+#[test]
+fn a_failure_that_follows_from_an_earlier_one_names_it_instead_of_advising() {
+    let out = swerve_in(&root())
+        .args(["check", "--sim", "--arm", "--json", "--scenario"])
+        .arg(root().join("tests/scenarios/inverted_spin.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let row = |name: &str| {
+        v["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap_or_else(|| panic!("no {name} in {v:#}"))
+            .clone()
+    };
+    assert_eq!(row("step.front_left")["status"], "fail");
+    // The front-left wheel cannot steer, so its drive direction is wrong too: that row says
+    // why, and gives no drive_inverted advice of its own.
+    let dd = row("drive_direction.front_left");
+    let detail = dd["detail"].as_str().unwrap();
+    assert_eq!(dd["status"], "fail", "{dd}");
+    assert!(
+        detail.contains("depends on step.front_left, which failed"),
+        "{dd}"
+    );
+    assert!(!detail.contains("drive_inverted"), "{dd}");
+    // An independent failure keeps its advice.
+    let out = swerve_in(&root())
+        .args(["check", "--sim", "--arm", "--json", "--scenario"])
+        .arg(root().join("tests/scenarios/inverted_drive.toml"))
+        .output()
+        .unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let br = v["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "drive_direction.back_right")
+        .unwrap()
+        .clone();
+    assert!(
+        br["detail"].as_str().unwrap().contains("drive_inverted"),
+        "{br}"
+    );
+}
+
+#[test]
+fn profile_warnings_show_once_per_change_then_as_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    swerve_in(dir.path())
+        .args(["profile", "new", "--name", "Quiet bot"])
+        .assert()
+        .code(0);
+    let stderr = |args: &[&str]| {
+        let out = swerve_in(dir.path()).args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(0));
+        String::from_utf8(out.stderr).unwrap()
+    };
+    let first = stderr(&["probe", "--sim"]);
+    assert!(first.contains("has never been calibrated"), "{first}");
+    let second = stderr(&["probe", "--sim"]);
+    assert!(!second.contains("has never been calibrated"), "{second}");
+    assert!(
+        second.contains("warnings (unchanged since shown; `swerve profile check ./swerve.toml`"),
+        "{second}"
+    );
+    assert!(stderr(&["probe", "--sim", "--verbose"]).contains("has never been calibrated"));
+    // A change of the profile that changes its warnings (one module calibrated) shows them
+    // again.
+    stderr(&["offsets", "--sim", "--corner", "front_left", "--write"]);
+    let after = stderr(&["probe", "--sim"]);
+    assert!(after.contains("has never been calibrated"), "{after}");
+    assert!(
+        !after.contains("\"MK4-04\" (installed at `front_left`)"),
+        "{after}"
+    );
+}
+
+/// Every example in every `--help` (the lines that start with `swerve `) parses as printed.
+#[test]
+fn every_example_in_help_parses_as_printed() {
+    use clap::CommandFactory;
+    fn walk(cmd: &mut clap::Command, path: &str, n: &mut usize) {
+        let help = cmd.render_long_help().to_string();
+        for line in help.lines().map(str::trim) {
+            if line.starts_with("swerve ") {
+                // Help examples put their description after two or more spaces.
+                let line = line.split("  ").next().unwrap();
+                let line = line.strip_suffix('\\').unwrap_or(line).trim_end();
+                // A continued example (its next lines are its --module flags) is checked up to
+                // the break.
+                parse(line).unwrap_or_else(|e| panic!("{path} --help: {e}"));
+                *n += 1;
+            }
+        }
+        for sub in cmd.get_subcommands_mut() {
+            let name = format!("{path} {}", sub.get_name());
+            walk(sub, &name, n);
+        }
+    }
+    let mut n = 0;
+    walk(&mut Cli::command(), "swerve", &mut n);
+    assert!(n >= 20, "{n} examples");
+}

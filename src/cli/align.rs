@@ -14,7 +14,9 @@ use crate::bringup::align::{self, AlignOptions};
 /// The enable ritual: bring every wheel to 0° (facing forward) so a person can confirm the
 /// offsets at a glance. THE WHEELS TURN: stand clear and pass --arm.
 #[derive(Debug, Clone, Args)]
-#[command(after_help = "Example:\n  swerve align --profile robot.toml --arm")]
+#[command(
+    after_help = "Examples:\n  swerve align --profile robot.toml --arm\n  swerve align --corner front_left,back_right --profile robot.toml --arm"
+)]
 pub struct AlignArgs {
     #[command(flatten)]
     pub corners: CornerArgs,

@@ -23,7 +23,7 @@ use crate::bringup::step::{self, StepOptions, Thresholds};
 /// pass --arm. Ctrl-C stops at once (neutral setpoints, heartbeat off).
 #[derive(Debug, Clone, Args)]
 #[command(
-    after_help = "Examples:\n  swerve step --profile robot.toml --arm\n  swerve step front_left --sequence 0,45,-45,0 --profile robot.toml --arm\n  swerve step --sim --arm --json"
+    after_help = "Examples:\n  swerve step --profile robot.toml --arm\n  swerve step --corner front_left --sequence -45,45,0 --profile robot.toml --arm\n  swerve step --sim --arm --json"
 )]
 pub struct StepArgs {
     #[command(flatten)]
