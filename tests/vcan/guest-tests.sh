@@ -488,7 +488,8 @@ t_probe_finds_faults() {
 t_offsets() {
     need_cmd sim offsets
     need_profile
-    scenario_file healthy
+    # The one scenario whose true offsets differ from the profile's (the others follow it).
+    scenario_file stale_offsets
     # `swerve offsets` measures with the wheels facing forward: a person lines them up first. The
     # in-process tests do that through the simulator's API; across processes `swerve sim` must
     # offer it as an option.
