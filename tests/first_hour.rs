@@ -214,6 +214,19 @@ fn the_readme_first_hour_runs_on_the_simulator_as_written() {
         .unwrap()
         .profile;
     assert_eq!(p.robot.name, "My robot");
+    // `profile new` cleared the template's description of its own robot and modules.
+    let text = std::fs::read_to_string(dir.path().join("swerve.toml")).unwrap();
+    assert!(
+        text.starts_with("# swerve-bringup robot profile — My robot."),
+        "{text}"
+    );
+    for theirs in [
+        "This is the seed robot",
+        "A05annex",
+        "calibrated in a front_left jig",
+    ] {
+        assert!(!text.contains(theirs), "{theirs:?} left in:\n{text}");
+    }
     assert!(p.corners.iter().all(|c| c.calibration.is_calibrated()));
     assert_eq!(p.corner("front_left").unwrap().module, "MK4-05");
     assert!(

@@ -7,11 +7,13 @@
 //! shipped profile, through the library and through `swerve profile export --out`.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use assert_cmd::Command;
 use serde_json::Value;
 use swerve_bringup::profile::{self, export};
+
+mod support;
 
 const PROFILES: [&str; 3] = [
     "a05annex-mk4-2022",
@@ -27,7 +29,6 @@ struct Schemas {
 
 impl Schemas {
     fn load() -> Option<Self> {
-        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/yagsl");
         let mut schemas = boon::Schemas::new();
         let mut compiler = boon::Compiler::new();
         let mut index = BTreeMap::new();
@@ -37,19 +38,9 @@ impl Schemas {
             "physicalproperties.json",
             "pidfproperties.json",
         ] {
-            let path = dir.join(name);
-            let Ok(text) = std::fs::read_to_string(&path) else {
-                let msg = format!(
-                    "{} is missing: YAGSL's schemas live in ../shared beside the clone",
-                    path.display()
-                );
-                assert!(
-                    std::env::var_os("CI").is_none(),
-                    "CI is set, so the YAGSL schema test must run: {msg}"
-                );
-                eprintln!("SKIPPED (not failed): {msg}");
-                return None;
-            };
+            // Missing outside CI: said, and skipped; under CI a failure (support::reference).
+            let path = support::reference(&format!("yagsl/{name}"))?;
+            let text = std::fs::read_to_string(&path).unwrap();
             let schema: Value = serde_json::from_str(&text).unwrap();
             let url = format!("file:///yagsl/{name}");
             compiler.add_resource(&url, schema).unwrap();
