@@ -524,11 +524,14 @@ mod seen_warnings {
     pub fn remember(key: &Path, fingerprint: u64) {
         let Some(f) = file() else { return };
         let mut all = read();
+        // Profiles deleted since (a scratch folder's) are forgotten, so the file stays small.
+        all.retain(|k, _| Path::new(k).exists());
         all.insert(key.display().to_string(), fingerprint);
         if let Some(dir) = f.parent() {
             let _ = std::fs::create_dir_all(dir);
         }
-        let tmp = f.with_extension("json.tmp");
+        // One temporary file per process: two commands finishing together never mix their text.
+        let tmp = f.with_extension(format!("json.{}.tmp", std::process::id()));
         let text = serde_json::to_string_pretty(&all).unwrap_or_default();
         if std::fs::write(&tmp, text).is_ok() {
             let _ = std::fs::rename(&tmp, &f);
