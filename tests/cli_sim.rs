@@ -63,6 +63,11 @@ fn bad_scenario_names_file_line_and_column_before_touching_the_bus() {
         .code(2)
         .stderr(predicate::str::contains(
             ":3:10: this robot has no SPARK with CAN ID 40",
+        ))
+        // ... and how to adapt the scenario: this robot's own SPARK IDs.
+        .stderr(predicate::str::contains(
+            "adapt it with `device = \"spark:N\"` for one of this robot's SPARKs (1, 2, 3, 4, 5, \
+             6, 7, 8)",
         ));
 }
 
