@@ -28,6 +28,11 @@ Drive the robot: sticks → the seed's radial deadband and power curve → field
 gyro (or robot-relative) → kinematics → desaturation → Step-3 spin control → SPARK setpoints \
 (velocity for drive, position for spin), the SPARK heartbeat and odometry, 50 times a second.
 
+The gyro is the profile's (a navX on USB serial, a Pigeon 2 through CTRE's Phoenix 6, a \
+Canandgyro on CAN). Field-relative needs it fresh and calibrated: a gyro that is calibrating, \
+silent or unplugged at the start — or lost while driving — drops the loop to robot-relative \
+with a notice on screen and in the report (F turns field-relative back on once it is back).
+
 On a terminal this is a live screen: four wheel vectors, chassis velocity, a field plot with \
 the odometry trail (and the simulator's true pose under --sim), loop timing, bus load and the \
 arm state. Keys: Enter twice to ARM, Space for a latched EMERGENCY STOP, X to disarm, WASD or \
@@ -119,7 +124,13 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
         }
         None => None,
     };
-    let session = Session::open(&args.bus)?;
+    // The navX streams at 100 Hz, or 200 Hz for a loop faster than 100 Hz (the realisable rates
+    // at or above the loop's, GYRO.md §1.4).
+    let navx = crate::devices::navx::driver::NavxConfig {
+        update_hz: if args.rate > 100.0 { 200 } else { 100 },
+        ..Default::default()
+    };
+    let session = Session::open_with(&args.bus, navx, true)?;
     let terminal = session.output.interactive() && std::io::stdin().is_terminal();
     let headless = args.arm || script.is_some() || args.duration.is_some();
     if terminal && !headless {
@@ -253,6 +264,7 @@ fn headless_run(session: Session, cfg: DriveConfig, mut script: Script, arm: boo
         profile,
         mut bus,
         mut cancoders,
+        mut heading,
         sim,
         output,
         stop,
@@ -261,7 +273,12 @@ fn headless_run(session: Session, cfg: DriveConfig, mut script: Script, arm: boo
     let sparks = Rig::profile_sparks(&profile);
     let report = {
         let guard = ArmGuard::new(&mut *bus, &sparks, stop);
-        let mut rig = rig(guard, &profile, cancoders.as_deref_mut(), sim.as_ref());
+        let mut rig = rig(
+            guard,
+            &profile,
+            cancoders.as_deref_mut(),
+            heading.as_deref_mut(),
+        );
         let mut dl = DriveLoop::new(&profile, cfg).map_err(|e| anyhow!("{e}"))?;
         dl.run(&mut rig, &mut script, &mut progress, &mut |_| {})
             .map_err(|e| anyhow!("{e}"))?
@@ -273,16 +290,13 @@ fn rig<'a>(
     guard: ArmGuard<'a>,
     profile: &'a crate::profile::Profile,
     cancoders: Option<&'a mut (dyn crate::devices::ctre_phoenix::CancoderBackend + 'static)>,
-    sim: Option<&SimHandle>,
+    heading: Option<&'a mut (dyn crate::bringup::heading::HeadingSource + 'static)>,
 ) -> Rig<'a> {
     // Re-borrow the boxed backend for the rig's lifetime (`&mut dyn` is invariant in its bound).
     let cc = cancoders.map(|c| -> &'a mut dyn crate::devices::ctre_phoenix::CancoderBackend { c });
     let rig = Rig::new(guard, profile, cc);
-    match sim {
-        Some(s) => {
-            let s = s.clone();
-            rig.with_heading(move || s.navx().map(|n| n.heading_rad))
-        }
+    match heading {
+        Some(h) => rig.with_heading(h),
         None => rig,
     }
 }
@@ -341,6 +355,7 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
         profile,
         bus,
         mut cancoders,
+        mut heading,
         sim,
         stop,
         ..
@@ -390,7 +405,12 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
     let sparks = Rig::profile_sparks(&profile);
     let result = {
         let guard = ArmGuard::new(&mut *bus, &sparks, stop);
-        let mut rig = rig(guard, &profile, cancoders.as_deref_mut(), sim.as_ref());
+        let mut rig = rig(
+            guard,
+            &profile,
+            cancoders.as_deref_mut(),
+            heading.as_deref_mut(),
+        );
         let mut source = ChannelSource { rx, closed: false };
         let simh = sim.clone();
         dl.run(

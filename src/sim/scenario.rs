@@ -123,6 +123,18 @@ pub enum FaultKind {
         ms: u64,
     },
     LegacyFirmware,
+    /// The navX's USB port disappears `after_ms` after power-up.
+    NavxUnplugged {
+        after_ms: u64,
+    },
+    /// The navX's startup calibration runs for `ms` after power-up.
+    NavxCalibrating {
+        ms: u64,
+    },
+    /// This fraction of the navX's packets is corrupt (a bad checksum, or torn).
+    NavxCorrupt {
+        fraction: f64,
+    },
     /// The tool's adapter is unplugged `after_ms` into the session.
     AdapterUnplugged {
         after_ms: u64,
@@ -204,6 +216,9 @@ enum RawKind {
     RoborioPresent,
     BusSilentAfterMs,
     LegacyFirmware,
+    NavxUnplugged,
+    NavxCalibrating,
+    NavxCorrupt,
     AdapterUnplugged,
     LaptopFreeze,
 }
@@ -218,6 +233,7 @@ struct RawFault {
     drift_deg_per_s: Option<Spanned<f64>>,
     after_ms: Option<Spanned<i64>>,
     ms: Option<Spanned<i64>>,
+    fraction: Option<Spanned<f64>>,
 }
 
 /// Line and column (1-based, columns in characters) of a byte offset.
@@ -314,6 +330,9 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::RoborioPresent => "roborio_present",
         RawKind::BusSilentAfterMs => "bus_silent_after_ms",
         RawKind::LegacyFirmware => "legacy_firmware",
+        RawKind::NavxUnplugged => "navx_unplugged",
+        RawKind::NavxCalibrating => "navx_calibrating",
+        RawKind::NavxCorrupt => "navx_corrupt",
         RawKind::AdapterUnplugged => "adapter_unplugged",
         RawKind::LaptopFreeze => "laptop_freeze",
     }
@@ -354,6 +373,7 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         "after_ms",
         &[
             RawKind::RoborioPresent,
+            RawKind::NavxUnplugged,
             RawKind::AdapterUnplugged,
             RawKind::LaptopFreeze,
         ],
@@ -361,7 +381,16 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
     only(
         f.ms.as_ref().map(Spanned::span),
         "ms",
-        &[RawKind::BusSilentAfterMs, RawKind::LaptopFreeze],
+        &[
+            RawKind::BusSilentAfterMs,
+            RawKind::NavxCalibrating,
+            RawKind::LaptopFreeze,
+        ],
+    )?;
+    only(
+        f.fraction.as_ref().map(Spanned::span),
+        "fraction",
+        &[RawKind::NavxCorrupt],
     )?;
 
     if let (Some(d), Some(_)) = (&f.device, &f.corners) {
@@ -501,6 +530,54 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
             motor_target(&target)?;
             FaultKind::LegacyFirmware
         }
+        RawKind::NavxUnplugged | RawKind::NavxCalibrating | RawKind::NavxCorrupt => {
+            if !matches!(target, Target::Robot | Target::Device(DeviceRef::Gyro)) {
+                return Err(bad_target("no target, or `device = \"gyro\"` (the navX)"));
+            }
+            match kind {
+                RawKind::NavxUnplugged => {
+                    let v = f.after_ms.as_ref().ok_or_else(|| {
+                        ctx.err(
+                            &kspan,
+                            "kind \"navx_unplugged\" needs `after_ms` (when the port disappears)",
+                        )
+                    })?;
+                    FaultKind::NavxUnplugged {
+                        after_ms: positive_ms(v, "after_ms")?,
+                    }
+                }
+                RawKind::NavxCalibrating => {
+                    let v = f.ms.as_ref().ok_or_else(|| {
+                        ctx.err(
+                            &kspan,
+                            "kind \"navx_calibrating\" needs `ms` (how long calibration runs)",
+                        )
+                    })?;
+                    FaultKind::NavxCalibrating {
+                        ms: positive_ms(v, "ms")?,
+                    }
+                }
+                _ => {
+                    let fraction = match &f.fraction {
+                        None => 0.1,
+                        Some(v)
+                            if v.get_ref().is_finite()
+                                && (0.0..=1.0).contains(v.get_ref())
+                                && *v.get_ref() > 0.0 =>
+                        {
+                            *v.get_ref()
+                        }
+                        Some(v) => {
+                            return Err(ctx.err(
+                                &v.span(),
+                                "`fraction` must be a number greater than 0 and at most 1",
+                            ));
+                        }
+                    };
+                    FaultKind::NavxCorrupt { fraction }
+                }
+            }
+        }
         RawKind::AdapterUnplugged | RawKind::LaptopFreeze => {
             if target != Target::Robot {
                 return Err(bad_target(
@@ -578,7 +655,7 @@ mod tests {
         assert_eq!(
             err("[[fault]]\nkind = \"adapter_unplugged\"\nafter_ms = 5\nms = 3\n"),
             "s.toml:4:6: `ms` only applies to kind = \"bus_silent_after_ms\" or \
-             \"laptop_freeze\", not \"adapter_unplugged\""
+             \"navx_calibrating\" or \"laptop_freeze\", not \"adapter_unplugged\""
         );
     }
 
