@@ -205,7 +205,7 @@ fn offsets_sim_json_and_write_round_trip() {
     let p = path.display().to_string();
     swerve()
         .args(["offsets", "--sim", "--profile", &p])
-        .args(["--scenario", &scenario("healthy"), "--write"])
+        .args(["--scenario", &scenario("stale_offsets"), "--write"])
         .assert()
         .code(1) // the scenario's offsets differ from the profile's: warned, and written
         .stdout(predicate::str::contains("wrote 4 offsets"));
@@ -315,7 +315,19 @@ fn check_sim_json_junit_and_faults() {
     );
     assert_eq!(v["schema"], 1);
     let checks = v["checks"].as_array().unwrap();
-    assert!(checks.iter().all(|c| c["status"] == "pass"), "{v:#}");
+    // The offsets rows compare nothing without --aligned: skipped, naming the flag.
+    for c in checks {
+        if c["name"].as_str().unwrap().starts_with("offsets.") {
+            assert_eq!(c["status"], "skip", "{c}");
+            assert!(c["detail"].as_str().unwrap().contains("--aligned"), "{c}");
+        } else {
+            assert_eq!(c["status"], "pass", "{c}");
+        }
+    }
+    // Armed: configure first, then probe, 4 offsets, 4 steps, 4 drive directions, module
+    // order and gyro sign.
+    assert_eq!(checks[0]["name"], "configure", "{v:#}");
+    assert_eq!(checks.len(), 1 + 1 + 4 + 4 + 4 + 1 + 1, "{v:#}");
     let xml = std::fs::read_to_string(&junit).unwrap();
     assert!(xml.contains("<testcase classname=\"swerve.check\" name=\"module_order\""));
     assert!(xml.contains("failures=\"0\""));

@@ -161,47 +161,17 @@ fn persisted_params_probe_names_the_drift_and_dry_run_lists_the_changes() {
     assert!(inv["after"].is_null());
 }
 
-/// The seed profile calibrated to the true offsets `healthy` and `persisted_params` share
-/// (MK4-01 front right, -02 back right, -03 back left, -04 front left), in a scratch file.
-fn calibrated_seed_profile(dir: &std::path::Path) -> String {
-    let text = include_str!("../profiles/a05annex-mk4-2022.toml");
-    let mut out = String::new();
-    let mut module = String::new();
-    for line in text.lines() {
-        if let Some(m) = line.strip_prefix("[modules.\"") {
-            module = m.split('"').next().unwrap().to_string();
-        }
-        let offset = match module.as_str() {
-            "MK4-01" => Some("0.842"),
-            "MK4-02" => Some("0.618"),
-            "MK4-03" => Some("0.405"),
-            "MK4-04" => Some("0.137"),
-            _ => None,
-        };
-        match offset {
-            Some(o) if line.starts_with("offset_rotations = ") => {
-                out.push_str("offset_rotations = ");
-                out.push_str(o);
-                out.push('\n');
-            }
-            _ => {
-                out.push_str(line);
-                out.push('\n');
-            }
-        }
-    }
-    let path = dir.join("calibrated.toml");
-    std::fs::write(&path, out).unwrap();
-    path.display().to_string()
-}
-
 /// ...and step, check --arm and drive --arm --script behave exactly as on a clean robot.
 #[test]
 fn persisted_params_step_check_and_drive_behave_as_on_a_clean_robot() {
     let drifted = scenario("persisted_params");
     let clean = scenario("healthy");
-    let dir = tempfile::tempdir().unwrap();
-    let profile = calibrated_seed_profile(dir.path());
+    // The shipped seed profile: both scenarios play its recorded offsets (issue 18's baseline),
+    // so every check can pass on the clean robot.
+    let profile = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("profiles/a05annex-mk4-2022.toml")
+        .display()
+        .to_string();
     let step = |sc: &str| json_of(&["step", "--sim", "--arm", "--json", "--scenario", sc], 0);
     assert_eq!(step(&drifted)["corners"], step(&clean)["corners"]);
     let check = |sc: &str| {

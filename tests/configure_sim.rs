@@ -30,18 +30,13 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The seed robot's profile, calibrated to the true offsets the `healthy` and `persisted_params`
-/// scenarios share (so the wheels point where the tool thinks and every check can pass).
+/// The seed robot's shipped profile. The `healthy` and `persisted_params` scenarios have no
+/// `[true_offset_rotations]`: each encoder reads the offset the profile records with its wheel
+/// forward, so the wheels point where the tool thinks and every check can pass.
 fn seed_profile() -> Profile {
-    let mut p = profile::load(&root().join("profiles/a05annex-mk4-2022.toml"))
+    profile::load(&root().join("profiles/a05annex-mk4-2022.toml"))
         .unwrap()
-        .profile;
-    let sc = Scenario::load(&root().join("tests/scenarios/healthy.toml")).unwrap();
-    for c in &mut p.corners {
-        let t = sc.true_offset_rotations[&sim::Corner::parse(&c.name).unwrap()];
-        c.calibration.offset_rad = Some(t * std::f64::consts::TAU);
-    }
-    p
+        .profile
 }
 
 fn robot(p: &Profile, name: &str) -> InProcessSim {
