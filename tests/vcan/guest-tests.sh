@@ -690,7 +690,13 @@ t_navx_pty() {
     motion "$djson" "$djson.err" drive -i "$IFACE" --profile "$PROFILE" --arm --script "$script" --json
     drc=$rc
     cjson=$OUT/logs/$CURRENT.check.json
-    motion "$cjson" "$cjson.err" check -i "$IFACE" --profile "$PROFILE" --arm --json
+    # The checks that read the heading (drive direction, gyro sign; issue 11). The step
+    # sequence is the `check` test's: on this profile (spin SPARKs streaming their absolute
+    # encoders, status 5 and 6) beside the navX's stream it stalled the loop under TCG in 5 of 5
+    # tries on a lightly loaded host, a cost issue 15's event-driven waits address.
+    cplan=$OUT/logs/$CURRENT.plan.toml
+    printf 'checks = ["probe", "drive_direction", "gyro_sign"]\n' >"$cplan"
+    motion "$cjson" "$cjson.err" check -i "$IFACE" --profile "$PROFILE" --arm --plan "$cplan" --json
     crc=$rc
     stop_sim
     echo "--- gyro (exit $grc):"; cat "$gjson" "$gjson.err"
