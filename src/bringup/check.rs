@@ -846,7 +846,7 @@ fn motion_tests(
         r.push(
             "gyro_sign",
             CheckStatus::Fail,
-            format!("cannot check the gyro: {} ({})", g.summary(), gyro_hint(g)),
+            format!("cannot check the gyro: {} ({})", g.summary(), g.hint()),
             Duration::ZERO,
         );
     } else if plan.wants("gyro_sign") {
@@ -917,34 +917,13 @@ fn motion_tests(
                 format!(
                     "the gyro stopped giving a usable heading during the spin: {} ({})",
                     g.summary(),
-                    gyro_hint(&g)
+                    g.hint()
                 ),
                 dt,
             );
         }
     }
     Ok(())
-}
-
-/// What to do about a gyro that cannot be read.
-fn gyro_hint(g: &GyroReading) -> &'static str {
-    match g.state {
-        GyroState::Calibrating => {
-            "it did not finish calibrating: power it with the robot still and run again"
-        }
-        GyroState::Disconnected => match g.kind {
-            "navx" => {
-                "plug the navX's USB cable into this laptop, or set `gyro.port`; see the \
-                 README's gyro section for permissions"
-            }
-            "pigeon2" => "CTRE's Phoenix 6 runtime and the Pigeon 2's CAN ID (Tuner X)",
-            _ => "check its wiring and the profile's gyro",
-        },
-        GyroState::Stale | GyroState::NoData => {
-            "it stopped sending: check its cable and power (`swerve gyro` watches it live)"
-        }
-        GyroState::Ok | GyroState::None => "",
-    }
 }
 
 #[cfg(test)]

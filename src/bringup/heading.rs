@@ -105,6 +105,29 @@ impl GyroReading {
         }
     }
 
+    /// What a person can do about a gyro that cannot be steered by (empty when it can). The
+    /// advice that differs by device lives here, beside the sources, never in a procedure.
+    #[must_use]
+    pub fn hint(&self) -> &'static str {
+        match self.state {
+            GyroState::Calibrating => {
+                "it did not finish calibrating: power it with the robot still and run again"
+            }
+            GyroState::Disconnected => match self.kind {
+                "navx" => {
+                    "plug the navX's USB cable into this laptop, or set `gyro.port`; see the \
+                     README's gyro section for permissions"
+                }
+                "pigeon2" => "CTRE's Phoenix 6 runtime and the Pigeon 2's CAN ID (Tuner X)",
+                _ => "check its wiring and the profile's gyro",
+            },
+            GyroState::Stale | GyroState::NoData => {
+                "it stopped sending: check its cable and power (`swerve gyro` watches it live)"
+            }
+            GyroState::Ok | GyroState::None => "",
+        }
+    }
+
     /// The heading, only when it can be steered by.
     #[must_use]
     pub fn usable(&self) -> Option<f64> {
