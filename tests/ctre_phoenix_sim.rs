@@ -13,10 +13,12 @@
 
 #![allow(clippy::float_cmp)] // exact on purpose: positions are whole 1/4096 counts
 
+mod support;
+
 use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::Duration;
 
-use swerve_bringup::devices::ctre_phoenix::phoenix::{PhoenixBackend, Timeouts};
+use swerve_bringup::devices::ctre_phoenix::phoenix::PhoenixBackend;
 use swerve_bringup::devices::ctre_phoenix::{
     CancoderBackend, CancoderSimInputs, CtreError, MagnetConfig, MagnetHealth, SensorDirection,
     model,
@@ -28,36 +30,8 @@ const CW: SensorDirection = SensorDirection::ClockwisePositive;
 
 static BACKEND: OnceLock<Result<Mutex<PhoenixBackend>, String>> = OnceLock::new();
 
-/// The shared simulated backend, or `None` (after printing why) when CTRE's runtime is absent.
 fn sim(test: &str) -> Option<MutexGuard<'static, PhoenixBackend>> {
-    let backend = BACKEND.get_or_init(|| {
-        let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("ctre_phoenix_sim");
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("scratch dir");
-        std::env::set_current_dir(&dir).expect("enter scratch dir");
-        // Generous timeouts: CI machines are busy, and a fresh sample normally comes in 10 ms.
-        let timeouts = Timeouts {
-            signal: Duration::from_secs(2),
-            version: Duration::from_secs(3),
-            config: Duration::from_secs(2),
-        };
-        match PhoenixBackend::open_simulation() {
-            Ok(b) => Ok(Mutex::new(b.with_timeouts(timeouts))),
-            Err(CtreError::RuntimeUnavailable(why)) => Err(why),
-            Err(other) => panic!("CTRE's simulation runtime was found but failed: {other}"),
-        }
-    });
-    match backend {
-        Ok(m) => Some(m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)),
-        Err(why) => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "CI must run the CTRE simulation tests, but: {why}"
-            );
-            eprintln!("SKIPPED {test}: CTRE's Phoenix 6 runtime is not available here: {why}");
-            None
-        }
-    }
+    support::phoenix_sim(&BACKEND, "ctre_phoenix_sim", test)
 }
 
 fn cfg(offset: f64, direction: SensorDirection, disc: f64) -> MagnetConfig {

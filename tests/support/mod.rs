@@ -382,3 +382,50 @@ pub fn assert_ends_neutral(recs: &[swerve_bringup::can::LogRecord], sparks: &[u8
         .filter(|f| heartbeat(f).is_some_and(|m| m != 0))
         .count()
 }
+
+/// The process's shared CTRE simulated Phoenix 6 backend (one per test binary: the runtime is
+/// process-wide), opened once in a scratch directory named `scratch` under the target dir, or
+/// `None` (after saying why) when CTRE's runtime is absent. Under `CI` that is a failure.
+pub fn phoenix_sim(
+    cell: &'static std::sync::OnceLock<
+        Result<
+            std::sync::Mutex<swerve_bringup::devices::ctre_phoenix::phoenix::PhoenixBackend>,
+            String,
+        >,
+    >,
+    scratch: &str,
+    test: &str,
+) -> Option<
+    std::sync::MutexGuard<'static, swerve_bringup::devices::ctre_phoenix::phoenix::PhoenixBackend>,
+> {
+    use swerve_bringup::devices::ctre_phoenix::CtreError;
+    use swerve_bringup::devices::ctre_phoenix::phoenix::{PhoenixBackend, Timeouts};
+    let backend = cell.get_or_init(|| {
+        let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(scratch);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        std::env::set_current_dir(&dir).expect("enter scratch dir");
+        // Generous timeouts: CI machines are busy, and a fresh sample normally comes in 10 ms.
+        let timeouts = Timeouts {
+            signal: std::time::Duration::from_secs(2),
+            version: std::time::Duration::from_secs(3),
+            config: std::time::Duration::from_secs(2),
+        };
+        match PhoenixBackend::open_simulation() {
+            Ok(b) => Ok(std::sync::Mutex::new(b.with_timeouts(timeouts))),
+            Err(CtreError::RuntimeUnavailable(why)) => Err(why),
+            Err(other) => panic!("CTRE's simulation runtime was found but failed: {other}"),
+        }
+    });
+    match backend {
+        Ok(m) => Some(m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)),
+        Err(why) => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI must run the CTRE simulation tests, but: {why}"
+            );
+            eprintln!("SKIPPED {test}: CTRE's Phoenix 6 runtime is not available here: {why}");
+            None
+        }
+    }
+}
