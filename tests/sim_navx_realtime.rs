@@ -49,8 +49,9 @@ fn start(scenario: &str) -> Running {
     }
     {
         let (sim, stop) = (sim.clone(), Arc::clone(&stop));
+        let waker = sim.navx_waker().unwrap();
         threads.push(std::thread::spawn(move || {
-            serve_pty(pair, &stop, |f| {
+            serve_pty(pair, &stop, &waker, |f| {
                 sim.lock().with_navx(|d, now, heading| f(d, now, heading));
             })
             .unwrap();

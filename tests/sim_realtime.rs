@@ -152,3 +152,76 @@ fn a_stalled_runner_says_so() {
         "{stalls:?}"
     );
 }
+
+/// What lets the real-time runner sleep between frames (issue 15): no tick before the robot's
+/// `next_wake` sends anything, so sleeping until then and catching up in the same 1 ms ticks
+/// loses nothing and changes nothing. Checked tick by tick over 3 s of the seed robot and of the
+/// MAXSwerve profile's robot (navX, duty-cycle encoders on the SPARKs), with a SPARK enabled by a
+/// heartbeat halfway, against a twin that is stepped every tick and must end bit-identical.
+#[test]
+fn no_tick_before_next_wake_sends_anything_and_sleeping_changes_nothing() {
+    use swerve_bringup::devices::rev::{SetpointKind, SparkMessage};
+    let maxswerve = swerve_bringup::profile::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/profiles/rev-maxswerve-example.toml"
+    )))
+    .unwrap();
+    let specs = [
+        SimSpec::seed_robot(),
+        SimSpec::from_profile(&maxswerve.profile).unwrap().0,
+    ];
+    for spec in specs {
+        let tick = Duration::from_millis(1);
+        let drive = spec.modules[0].drive_id;
+        let mut ticked = SimRobot::new(spec.clone(), &Scenario::default(), Duration::ZERO).unwrap();
+        let mut slept = SimRobot::new(spec, &Scenario::default(), Duration::ZERO).unwrap();
+        let start = slept.truth();
+        // The first module's drive SPARK, enabled by heartbeat and given 20 % duty.
+        let heartbeat = SparkMessage::secondary_heartbeat_for(&[drive])
+            .encode(0)
+            .unwrap();
+        let duty = SparkMessage::setpoint(SetpointKind::DutyCycle, 0.2)
+            .encode(drive)
+            .unwrap();
+        let (mut wakes, mut ticks) = (0u32, 0u32);
+        let mut wake = slept.next_wake();
+        let end = Duration::from_secs(3);
+        let mut t = Duration::ZERO;
+        while t < end {
+            t += tick;
+            ticks += 1;
+            ticked.advance_to(t);
+            let due = ticked.has_outgoing() || ticked.navx_pending().0;
+            assert!(
+                !due || t >= wake,
+                "a frame at {t:?} before the wake-up at {wake:?}"
+            );
+            let ours = (ticked.take_outgoing(), ticked.with_navx(|d, _, _| d.take_out()));
+            // Every 20 ms from 1.5 s: a heartbeat and a setpoint arrive (both robots get them
+            // at the same time, so the sleeper wakes for them as the runner does for a frame).
+            let frame_now = t >= end / 2 && t.as_millis() % 20 == 0;
+            if t >= wake || frame_now {
+                wakes += 1;
+                slept.advance_to(t);
+                let theirs = (slept.take_outgoing(), slept.with_navx(|d, _, _| d.take_out()));
+                assert_eq!(theirs, ours, "at {t:?}");
+                wake = slept.next_wake();
+            }
+            if frame_now {
+                for f in [&heartbeat, &duty] {
+                    ticked.receive(f);
+                    slept.receive(f);
+                }
+                wake = wake.min(slept.next_wake());
+            }
+        }
+        slept.advance_to(end);
+        assert_eq!(slept.truth(), ticked.truth());
+        assert_ne!(
+            slept.truth().modules,
+            start.modules,
+            "the duty-cycle setpoint moved a module"
+        );
+        assert!(wakes < ticks, "{wakes} wake-ups for {ticks} ticks");
+    }
+}

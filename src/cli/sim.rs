@@ -347,11 +347,14 @@ fn start_navx_pty(
         path.display(),
         pair.slave_path().display()
     )));
+    let waker = handle
+        .navx_waker()
+        .map_err(|e| anyhow!("--navx-pty: {e}"))?;
     let (h, stop, link) = (handle.clone(), Arc::clone(stop), path.to_path_buf());
     let thread = std::thread::Builder::new()
         .name("swerve-sim-navx".into())
         .spawn(move || {
-            let r = crate::sim::navx::serve_pty(pair, &stop, |f| {
+            let r = crate::sim::navx::serve_pty(pair, &stop, &waker, |f| {
                 let mut robot = h.lock();
                 robot.with_navx(|d, now, heading| f(d, now, heading));
             });

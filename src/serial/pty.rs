@@ -21,6 +21,55 @@ use rustix::termios::{self, OptionalActions};
 
 use super::{SerialError, drain, wait_readable, write_fd};
 
+/// A wake-up another thread can send to a thread waiting on a pty master
+/// ([`PtyMaster::wait`]): an `eventfd(2)` counter. Clones share it. Waking is one `write(2)`;
+/// wake-ups sent while nobody waits are kept (as one) for the next wait.
+#[derive(Debug, Clone)]
+pub struct Waker {
+    fd: std::sync::Arc<OwnedFd>,
+}
+
+impl Waker {
+    /// A new wake-up counter.
+    pub fn new() -> Result<Self, SerialError> {
+        let fd = rustix::event::eventfd(
+            0,
+            rustix::event::EventfdFlags::NONBLOCK | rustix::event::EventfdFlags::CLOEXEC,
+        )
+        .map_err(|e| SerialError::Open {
+            path: "eventfd".into(),
+            message: format!(
+                "cannot create a wake-up counter: {}",
+                std::io::Error::from(e)
+            ),
+        })?;
+        Ok(Self {
+            fd: std::sync::Arc::new(fd),
+        })
+    }
+
+    /// Wakes the waiting thread (or the next wait).
+    pub fn wake(&self) {
+        // Only a counter overflow (2^64 − 1 wake-ups unread) could fail: the waiter is awake.
+        let _ = rustix::io::write(&*self.fd, &1u64.to_ne_bytes());
+    }
+
+    /// Clears pending wake-ups.
+    fn clear(&self) {
+        let mut b = [0u8; 8];
+        let _ = rustix::io::read(&*self.fd, &mut b);
+    }
+}
+
+/// What ended a [`PtyMaster::wait`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Ready {
+    /// The slave's user wrote something.
+    pub input: bool,
+    /// The [`Waker`] was woken.
+    pub woken: bool,
+}
+
 /// The master side of a pty (the device's end).
 #[derive(Debug)]
 pub struct PtyMaster {
@@ -110,6 +159,43 @@ impl PtyMaster {
             Ok(false) | Err(SerialError::Gone { .. }) => Ok(0),
             Err(e) => Err(e),
         }
+    }
+
+    /// Waits up to `timeout` until the slave's user writes something or `waker` is woken,
+    /// never polling: while nobody has the slave open (the master polls `POLLHUP` at once) only
+    /// the waker counts. Clears the waker.
+    pub fn wait(&self, waker: &Waker, timeout: Duration) -> Result<Ready, SerialError> {
+        let ts = Timespec::try_from(timeout).unwrap_or(Timespec {
+            tv_sec: i64::MAX / 2,
+            tv_nsec: 0,
+        });
+        let reader = self.has_reader();
+        let mut fds = [
+            PollFd::new(&*waker.fd, PollFlags::IN),
+            PollFd::new(&self.fd, PollFlags::IN),
+        ];
+        let n = if reader { 2 } else { 1 };
+        loop {
+            match rustix::event::poll(&mut fds[..n], Some(&ts)) {
+                Ok(_) => break,
+                Err(rustix::io::Errno::INTR) => {}
+                Err(e) => {
+                    return Err(SerialError::Io {
+                        path: self.name.clone(),
+                        op: "poll",
+                        message: std::io::Error::from(e).to_string(),
+                    });
+                }
+            }
+        }
+        let woken = fds[0].revents().contains(PollFlags::IN);
+        if woken {
+            waker.clear();
+        }
+        Ok(Ready {
+            input: n == 2 && fds[1].revents().contains(PollFlags::IN),
+            woken,
+        })
     }
 
     /// Whether some process has the slave open now (the master does not poll `POLLHUP`).

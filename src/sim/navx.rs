@@ -35,7 +35,7 @@ use crate::devices::navx::{
     BoardIdentity, DATA_BOARD_IDENTITY, Decoder, ImuStatus, Message, StreamResponse, cal, flags,
     id, integration, op, realised_rate_hz, sensor,
 };
-use crate::serial::pty::{PtyMaster, PtyPair};
+use crate::serial::pty::{PtyMaster, PtyPair, Waker};
 use crate::serial::{Link, OpenOptions, Port, SerialError};
 
 use super::rng::Rng;
@@ -103,6 +103,12 @@ impl NavxSim {
     #[must_use]
     pub const fn unplugged(&self) -> bool {
         self.unplugged
+    }
+
+    /// Whether packets are waiting to be sent.
+    #[must_use]
+    pub fn has_out(&self) -> bool {
+        !self.out.is_empty()
     }
 
     /// Packets to send, oldest first.
@@ -206,6 +212,30 @@ impl NavxSim {
                 _ => {}
             }
         }
+    }
+
+    /// The earliest time [`Self::periodic`] has something to do: the next update of the
+    /// stream, the end of startup calibration, the unplug (`Duration::MAX`: nothing, ever).
+    #[must_use]
+    pub fn next_due(&self) -> Duration {
+        if self.unplugged {
+            return Duration::MAX;
+        }
+        let since = |t: Duration| self.powered.saturating_add(t);
+        let mut due = self.faults.unplugged_after.map_or(Duration::MAX, since);
+        if !self.calibrated
+            && let Some(t) = self.faults.calibrating_for
+        {
+            due = due.min(since(t));
+        }
+        let silent = self.faults.silent_after.map(since);
+        let period_ns = 1_000_000_000 / u64::from(self.rate_hz);
+        let update =
+            self.schedule_start + Duration::from_nanos(period_ns * (self.sent_in_schedule + 1));
+        if silent.is_none_or(|s| update < s) {
+            due = due.min(update);
+        }
+        due
     }
 
     /// Runs the device to `now`, the chassis at `heading` (rad, CCW): calibration, faults and
@@ -463,21 +493,35 @@ impl Link for LedgerLink {
     }
 }
 
+/// The longest [`serve_pty`] waits without looking at its stop flag.
+pub const SERVE_MAX_SLEEP: Duration = Duration::from_millis(100);
+
 /// Plays `device` (shared with the robot that moves it) on the master of `pair` in real time
 /// until `stop` is set or the device is unplugged: what the host writes goes to the device, the
 /// device's packets go out while someone has the port open. `with_device` runs `f` on the
 /// device with the chassis heading at the robot's time (it locks the robot).
+///
+/// It waits for an event, never polling: bytes from the host, or `waker`, which whoever steps
+/// the robot wakes when the device has packets to send or was unplugged
+/// ([`crate::sim::run_realtime`] does, through [`crate::sim::SimHandle::navx_waker`]). So it
+/// costs one wake-up per packet, and takes the robot's lock only then.
 pub fn serve_pty(
     pair: PtyPair,
     stop: &AtomicBool,
+    waker: &Waker,
     mut with_device: impl FnMut(&mut dyn FnMut(&mut NavxSim, Duration, f64)),
 ) -> Result<(), SerialError> {
     let (mut master, _) = pair.into_parts();
     let mut buf = Vec::new();
     while !stop.load(Ordering::SeqCst) {
+        let ready = master.wait(waker, SERVE_MAX_SLEEP)?;
+        if !ready.input && !ready.woken {
+            continue;
+        }
         buf.clear();
-        master.read_into(&mut buf, Duration::from_millis(5))?;
-        let reader = master.has_reader();
+        if ready.input {
+            master.read_into(&mut buf, Duration::ZERO)?;
+        }
         let mut packets = Vec::new();
         let mut unplugged = false;
         with_device(&mut |d: &mut NavxSim, now, heading| {
@@ -490,7 +534,7 @@ pub fn serve_pty(
         if unplugged {
             return Ok(());
         }
-        if reader {
+        if !packets.is_empty() && master.has_reader() {
             for p in &packets {
                 // A reader that went away mid-write loses the packet, as USB would.
                 if master.write_all(p).is_err() {

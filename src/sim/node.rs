@@ -3,7 +3,7 @@
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, PoisonError};
 use std::time::Duration;
 
 use crate::can::clock::ManualClock;
@@ -13,6 +13,8 @@ use crate::devices::ctre_phoenix::{
     CancoderBackend, CancoderReading, CtreError, FirmwareVersion, MagnetConfig,
 };
 use crate::profile::Profile;
+use crate::serial::SerialError;
+use crate::serial::pty::Waker;
 
 use super::gyro::NavxReading;
 use super::navx::{InProcessNavx, NavxPort};
@@ -23,18 +25,41 @@ use super::spec::SimSpec;
 /// A shared handle to a simulated robot: the bus side steps it, tests and faces read its truth
 /// and its in-process devices (CANcoders, NavX). Clones are handles to the same robot.
 #[derive(Debug, Clone)]
-pub struct SimHandle(Arc<Mutex<SimRobot>>);
+pub struct SimHandle {
+    robot: Arc<Mutex<SimRobot>>,
+    /// Woken by the real-time runner when the navX has packets for its pty server.
+    navx_waker: Arc<OnceLock<Waker>>,
+}
 
 impl SimHandle {
     #[must_use]
     pub fn new(robot: SimRobot) -> Self {
-        Self(Arc::new(Mutex::new(robot)))
+        Self {
+            robot: Arc::new(Mutex::new(robot)),
+            navx_waker: Arc::new(OnceLock::new()),
+        }
     }
 
     /// Locks the robot (for anything not covered by the shortcuts below). Don't hold the guard
     /// across a `recv` on the tool's bus: the ticker needs the lock to step the robot.
     pub fn lock(&self) -> MutexGuard<'_, SimRobot> {
-        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+        self.robot.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// The wake-up [`run_realtime`] sends whenever the navX has packets to send (or was
+    /// unplugged): what [`super::navx::serve_pty`] waits on. Made on the first call.
+    pub fn navx_waker(&self) -> Result<Waker, SerialError> {
+        if let Some(w) = self.navx_waker.get() {
+            return Ok(w.clone());
+        }
+        let w = Waker::new()?;
+        Ok(self.navx_waker.get_or_init(|| w).clone())
+    }
+
+    fn wake_navx(&self) {
+        if let Some(w) = self.navx_waker.get() {
+            w.wake();
+        }
     }
 
     /// The ground truth now.
@@ -296,12 +321,20 @@ impl Drop for RealtimeSim {
 /// second, with the worst lag).
 pub const STALL_WARNING: Duration = Duration::from_millis(50);
 
+/// The longest the real-time runner sleeps without looking at its stop flag (a robot always
+/// has a frame due sooner; this bounds a robot with nothing on the bus at all).
+pub const MAX_SLEEP: Duration = Duration::from_millis(100);
+
 /// Plays the robot in real time on `bus` until `stop` is set (or the bus clock reaches
 /// `until`), calling `on_event` for everything worth telling a person (devices up, heartbeat
 /// fresh/stale, setpoints received).
 ///
-/// The robot's clock is the bus's clock. Physics runs in 1 ms ticks; frames are answered as they
-/// arrive. Returns when stopped, or with the bus error that ended it.
+/// The robot's clock is the bus's clock. It waits for the next event, never polling: it blocks
+/// on the bus until the earliest of the robot's next due frame ([`SimRobot::next_wake`]), an
+/// incoming frame, or `until`; then it runs the physics up to the bus's time in its fixed 1 ms
+/// ticks ([`SimRobot::advance_to`]), so a resting robot costs one wake-up per frame it sends and
+/// the results are those of ticking every millisecond. Frames are answered as they arrive.
+/// Returns when stopped, or with the bus error that ended it.
 pub fn run_realtime<B: Bus + ?Sized>(
     robot: &SimHandle,
     bus: &mut B,
@@ -321,41 +354,69 @@ pub fn run_realtime<B: Bus + ?Sized>(
     };
     let mut last_warning: Option<Duration> = None;
     let mut worst = Duration::ZERO;
-    while !stop.load(Ordering::SeqCst) && until.is_none_or(|t| bus.now() < t) {
-        let (frames, events, wait) = {
-            let mut r = robot.lock();
-            let lag = bus.now().saturating_sub(r.now());
-            if lag > STALL_WARNING && r.now() > Duration::ZERO {
-                worst = worst.max(lag);
-            }
-            // At most one warning a second, with the worst lag since the last one.
-            if worst > Duration::ZERO
-                && last_warning
-                    .is_none_or(|t| bus.now().saturating_sub(t) >= Duration::from_secs(1))
-            {
-                r.note(SimEvent::Stalled(worst));
-                last_warning = Some(bus.now());
-                worst = Duration::ZERO;
-            }
-            r.advance_to(bus.now());
-            let wait = r.next_tick().saturating_sub(bus.now());
-            (r.take_outgoing(), r.take_events(), wait)
-        };
-        for e in &events {
-            on_event(bus.now(), e);
-        }
-        send_all(bus, frames)?;
-        if let Some(f) = bus.recv(wait.max(Duration::from_micros(100)))? {
+    // When the robot next has something to send; the runner sleeps until then.
+    let mut wake = Duration::ZERO;
+    let mut navx_unplug_told = false;
+    loop {
+        let now = bus.now();
+        if stop.load(Ordering::SeqCst) || until.is_some_and(|t| now >= t) {
+            // The robot's time ends where the bus's did, as if it had ticked all along.
             let frames = {
+                let mut r = robot.lock();
+                r.advance_to(until.map_or(now, |t| now.min(t)));
+                r.take_outgoing()
+            };
+            return send_all(bus, frames);
+        }
+        if now >= wake {
+            let (frames, events) = {
+                let mut r = robot.lock();
+                // How late this wake-up is: the time the robot was due, against the bus.
+                let lag = now.saturating_sub(wake.max(r.now()));
+                if lag > STALL_WARNING && r.now() > Duration::ZERO {
+                    worst = worst.max(lag);
+                }
+                // At most one warning a second, with the worst lag since the last one.
+                if worst > Duration::ZERO
+                    && last_warning.is_none_or(|t| now.saturating_sub(t) >= Duration::from_secs(1))
+                {
+                    r.note(SimEvent::Stalled(worst));
+                    last_warning = Some(now);
+                    worst = Duration::ZERO;
+                }
+                r.advance_to(now);
+                wake = r.next_wake();
+                let (packets, unplugged) = r.navx_pending();
+                if packets || (unplugged && !navx_unplug_told) {
+                    navx_unplug_told |= unplugged;
+                    robot.wake_navx();
+                }
+                (r.take_outgoing(), r.take_events())
+            };
+            for e in &events {
+                on_event(now, e);
+            }
+            send_all(bus, frames)?;
+        }
+        let mut deadline = wake.min(now + MAX_SLEEP);
+        if let Some(t) = until {
+            deadline = deadline.min(t);
+        }
+        if let Some(f) = bus.recv(deadline.saturating_sub(bus.now()))? {
+            let (frames, events) = {
                 let mut r = robot.lock();
                 r.advance_to(bus.now());
                 r.receive(&f);
-                r.take_outgoing()
+                // An answer may be deferred, or a schedule changed (status periods).
+                wake = wake.min(r.next_wake());
+                (r.take_outgoing(), r.take_events())
             };
+            for e in &events {
+                on_event(bus.now(), e);
+            }
             send_all(bus, frames)?;
         }
     }
-    Ok(())
 }
 
 /// Why a simulated robot could not be set up for `--sim` / `swerve sim`.

@@ -761,6 +761,41 @@ impl SimRobot {
         self.now + TICK
     }
 
+    /// The earliest physics tick at which the robot does something another process can see:
+    /// a periodic frame or a deferred response falls due (every SPARK, Canandmag, Canandgyro,
+    /// the scenario's roboRIO), or the navX has an update to stream. Between now and then the
+    /// ticks change only the robot's own state, so a real-time runner can sleep until this time
+    /// (or until a frame arrives) and catch up with [`Self::advance_to`]: the same 1 ms ticks
+    /// run, only later, so the physics is identical. Always after [`Self::now`].
+    #[must_use]
+    pub fn next_wake(&self) -> Duration {
+        let mut due = Duration::MAX;
+        for s in self.slots.iter().filter(|s| s.present) {
+            due = due.min(s.spark.next_due());
+        }
+        for m in &self.modules {
+            if let Some(c) = &m.canandmag {
+                due = due.min(c.next_due());
+            }
+        }
+        if let Some(g) = &self.canandgyro
+            && self.gyro_present
+        {
+            due = due.min(g.next_due());
+        }
+        if let Some(n) = &self.navx {
+            due = due.min(n.next_due());
+        }
+        if let Some(from) = self.roborio_from {
+            due = due.min(from.max(self.roborio_next));
+        }
+        // Periodic work runs only on ticks: the first tick at or after `due` (a `due` that has
+        // passed, such as a device whose schedule waits on a sensor, is the next tick).
+        let after = due.saturating_sub(self.now);
+        let ticks = after.as_nanos().div_ceil(TICK.as_nanos()).max(1);
+        u32::try_from(ticks).map_or(Duration::MAX, |k| self.now + TICK * k)
+    }
+
     fn module_rot(&self, m: &ModuleSim) -> f64 {
         let spin = m
             .spin_slot
@@ -1078,6 +1113,14 @@ impl SimRobot {
     #[must_use]
     pub const fn has_navx(&self) -> bool {
         self.navx.is_some()
+    }
+
+    /// The navX's state for whoever serves its port: (packets waiting to be sent, unplugged).
+    #[must_use]
+    pub fn navx_pending(&self) -> (bool, bool) {
+        self.navx
+            .as_ref()
+            .map_or((false, false), |n| (n.has_out(), n.unplugged()))
     }
 
     /// A person turns the whole robot by hand by `delta_rad` (counter-clockwise seen from above),
