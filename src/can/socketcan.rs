@@ -423,10 +423,21 @@ pub fn from_socketcan(f: &CanFrame) -> Result<Frame, ErrorFrame> {
     }
 }
 
-/// Milliseconds for `poll(2)`, rounded up so a short wait never becomes a busy poll.
-fn poll_timeout(d: Duration) -> Duration {
-    let ms = d.as_micros().div_ceil(1000);
-    Duration::from_millis(u64::try_from(ms).unwrap_or(u64::MAX))
+/// Waits up to `timeout` for `sock` to be readable (a frame, or a pending socket error) with
+/// `ppoll(2)`, whose timeout is in nanoseconds: `poll(2)`'s whole milliseconds would wake a loop
+/// waiting for a deadline up to a millisecond late (or early, rounded down, into a busy poll).
+/// `Ok(false)` when the time ran out.
+fn wait_readable(sock: &CanSocket, timeout: Duration) -> io::Result<bool> {
+    use nix::poll::{PollFd, PollFlags, ppoll};
+    use nix::sys::time::TimeSpec;
+    use std::os::fd::AsFd as _;
+    // Beyond a day is "forever" for every caller (and stays within time_t).
+    let ts = TimeSpec::from_duration(timeout.min(Duration::from_secs(86_400)));
+    let mut fds = [PollFd::new(sock.as_fd(), PollFlags::POLLIN)];
+    match ppoll(&mut fds, Some(ts), None) {
+        Ok(n) => Ok(n > 0),
+        Err(e) => Err(io::Error::from(e)),
+    }
 }
 
 impl Bus for SocketCanBus {
@@ -449,7 +460,12 @@ impl Bus for SocketCanBus {
             let remaining = deadline.map_or(Duration::MAX, |d| {
                 d.saturating_duration_since(Instant::now())
             });
-            match self.sock.read_frame_timeout(poll_timeout(remaining)) {
+            let read = match wait_readable(&self.sock, remaining) {
+                Ok(true) => self.sock.read_frame(),
+                Ok(false) => Err(io::ErrorKind::TimedOut.into()),
+                Err(e) => Err(e),
+            };
+            match read {
                 Ok(f) => match from_socketcan(&f) {
                     Ok(frame) => {
                         self.stats.received += 1;
@@ -531,19 +547,6 @@ mod tests {
         let e = CanErrorFrame::new_error(0x40, &[0; 8]).unwrap();
         let got = from_socketcan(&CanFrame::Error(e)).unwrap_err();
         assert!(got.is_bus_off());
-    }
-
-    #[test]
-    fn poll_timeouts_round_up_to_whole_milliseconds() {
-        assert_eq!(poll_timeout(Duration::ZERO), Duration::ZERO);
-        assert_eq!(
-            poll_timeout(Duration::from_micros(1)),
-            Duration::from_millis(1)
-        );
-        assert_eq!(
-            poll_timeout(Duration::from_millis(20)),
-            Duration::from_millis(20)
-        );
     }
 
     #[test]
