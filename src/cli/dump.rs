@@ -171,10 +171,14 @@ fn dump_live<W: Write>(
     let start = bus.now();
     let limit = duration.map(Duration::from_secs_f64);
     while !stop.load(Ordering::SeqCst) && !dumper.done() {
-        if limit.is_some_and(|l| bus.now().saturating_sub(start) >= l) {
+        let elapsed = bus.now().saturating_sub(start);
+        if limit.is_some_and(|l| elapsed >= l) {
             break;
         }
-        match bus.recv(Duration::from_millis(100)) {
+        // Blocks until the next frame; wakes at least every 100 ms for Ctrl-C, and at the end
+        // of --duration exactly.
+        let wait = limit.map_or(STOP_CHECK, |l| (l - elapsed).min(STOP_CHECK));
+        match bus.recv(wait) {
             Ok(Some(f)) => dumper.frame(bus.now(), iface, &f)?,
             Ok(None) => {}
             // Bus problems reported by the controller: show them and keep listening.
@@ -187,6 +191,9 @@ fn dump_live<W: Write>(
     dumper.flush()?;
     Ok(())
 }
+
+/// The longest a live dump waits for a frame before it looks at its Ctrl-C flag again.
+const STOP_CHECK: Duration = Duration::from_millis(100);
 
 /// What the dumper shows.
 #[derive(Debug, Clone, Default)]
