@@ -19,9 +19,10 @@
 TESTS="vcan_interface_up cansend_candump_roundtrip cangen_burst socketcan_bus swerve_version swerve_help \
 dump_decodes_cansend sim_traffic dump_live dump_log configure probe probe_finds_faults offsets step \
 step_finds_fault check check_finds_fault check_finds_swapped_corners drive doctor_vcan doctor_not_can \
-doctor_fixes navx_pty"
+doctor_fixes navx_pty navx_pty_motion"
 # Tests that run only when --only (VCAN_ONLY) names them: each says why it is not in the suite.
-OPT_IN_TESTS="navx_pty_motion"
+# realtime_figures: a benchmark (benches/realtime/figures.sh), not a test; it asserts nothing.
+OPT_IN_TESTS="realtime_figures"
 
 # Seconds one test may take before it is killed and counted as failed.
 TEST_TIMEOUT=${VCAN_TEST_TIMEOUT:-240}
@@ -147,40 +148,23 @@ scenario_file() {
 }
 
 # motion OUT ERR ARGS...: `swerve ARGS >OUT 2>ERR` for a command that moves the simulated wheels;
-# sets rc. MOTION_EXPECT (default 0) is the exit status the test expects. Under TCG the guest can
-# be descheduled for longer than the control loop's 60 ms stall limit (the loop then disarms
-# itself: "stalled"), or the simulator can fall behind real time ("behind real time" in its log)
-# or see the heartbeat go stale and come back mid-run (two or more "heartbeat fresh" lines), so
-# the wheels answer late and a step misses its limits. Any of these is the VM failing to keep
-# time, not the bring-up failing: a run whose exit status is not the expected one and that shows
-# such evidence is retried (up to 5 attempts in all), saying so. Other runs are judged as they are.
+# sets rc. It runs once: a run that stalls, or that the simulator could not keep up with, fails
+# the test like any other failure. When the exit status is not MOTION_EXPECT (default 0), it says
+# whether the control loop stalled or the simulator fell behind real time, to tell a slow machine
+# from a wrong result in the log.
 motion() {
     m_out=$1; m_err=$2; shift 2
     m_sim=$OUT/logs/$CURRENT.sim.log
     m_expect=${MOTION_EXPECT:-0}
-    m_try=1
-    while :; do
-        m_lag0=$(grep -c 'behind real time' "$m_sim" 2>/dev/null || true)
-        m_hb0=$(grep -c 'heartbeat fresh' "$m_sim" 2>/dev/null || true)
-        "$SWERVE" "$@" >"$m_out" 2>"$m_err"
-        rc=$?
-        m_lag1=$(grep -c 'behind real time' "$m_sim" 2>/dev/null || true)
-        m_hb1=$(grep -c 'heartbeat fresh' "$m_sim" 2>/dev/null || true)
-        m_why=
-        if [ $rc -eq "$m_expect" ]; then
-            :
-        elif grep -q 'stalled' "$m_out" "$m_err"; then
-            m_why="the VM starved the control loop (stall limit 60 ms)"
-        elif [ "${m_lag1:-0}" != "${m_lag0:-0}" ]; then
-            m_why="the simulator fell behind real time during the run"
-        elif [ $((${m_hb1:-0} - ${m_hb0:-0})) -ge 2 ]; then
-            m_why="the simulated SPARKs saw the heartbeat go stale mid-run"
-        fi
-        [ -n "$m_why" ] && [ $m_try -lt 5 ] || break
-        m_try=$((m_try + 1))
-        echo "--- $m_why; exit $rc (expected $m_expect); attempt $m_try of 5:"
-        cat "$m_err"
-    done
+    m_lag0=$(grep -c 'behind real time' "$m_sim" 2>/dev/null || true)
+    "$SWERVE" "$@" >"$m_out" 2>"$m_err"
+    rc=$?
+    m_lag1=$(grep -c 'behind real time' "$m_sim" 2>/dev/null || true)
+    if [ $rc -ne "$m_expect" ]; then
+        grep -h 'stalled' "$m_out" "$m_err" | head -n 3 | sed 's/^/--- control loop: /'
+        [ "${m_lag1:-0}" != "${m_lag0:-0}" ] && echo "--- the simulator fell behind real time during the run:" &&
+            grep 'behind real time' "$m_sim" | tail -n 3
+    fi
 }
 
 SIM_PID=
@@ -768,10 +752,8 @@ t_navx_pty() {
     note "navX at $hz Hz over the pty"
 }
 
-# drive field-relative and check's heading checks with the navX on a pty. NOT in the default
-# list: under qemu TCG this profile's traffic plus the navX stream stalls the control loop
-# (> 60 ms) in every try, even on a quiet host (issue 15 works on the cost). Run it with
-# VCAN_ONLY=navx_pty_motion.
+# drive field-relative and check's heading checks with the navX on a pty (issue 11), on the
+# MAXSwerve profile whose SPARKs also stream their absolute encoders (status 5 and 6).
 t_navx_pty_motion() {
     need_cmd sim drive check
     navx_setup
@@ -796,6 +778,29 @@ t_navx_pty_motion() {
     [ $crc -eq 0 ] || fail "swerve check --arm exited $crc with the navX on a pty"
     json_flat "$cjson" | grep -q '"name":"gyro_sign","status":"pass"' || fail "check's gyro_sign did not pass"
     note "drive field-relative; gyro_sign passed"
+}
+
+# The real-time figures (benches/realtime/figures.sh): the simulator's CPU idle and under a 50 Hz
+# and a 250 Hz drive loop, the loop's CPU, jitter and worst period, the frames per second; then
+# the same on the navX profile with the navX on a pty. Run with VCAN_ONLY=realtime_figures.
+t_realtime_figures() {
+    need_cmd sim drive
+    need_profile
+    bench=$ROOT/benches/realtime/figures.sh
+    [ -f "$bench" ] || skip "no $bench"
+    sh "$bench" -i "$IFACE" --swerve "$SWERVE" --profile "$PROFILE" >"$OUT/logs/$CURRENT.txt" 2>&1 ||
+        fail "figures.sh exited $?: $(tail -n 3 "$OUT/logs/$CURRENT.txt")"
+    for p in "$ROOT"/profiles/*.toml; do
+        if grep -Eq '^kind *= *"navx"' "$p" && ! grep -Eqi '^[^#]*kind *= *"cancoder"' "$p"; then
+            sh "$bench" -i "$IFACE" --swerve "$SWERVE" --profile "$p" >>"$OUT/logs/$CURRENT.txt" 2>&1
+            sh "$bench" -i "$IFACE" --swerve "$SWERVE" --profile "$p" --navx >>"$OUT/logs/$CURRENT.txt" 2>&1
+            break
+        fi
+    done
+    cat "$OUT/logs/$CURRENT.txt"
+    n=$(grep -c '^figure: ' "$OUT/logs/$CURRENT.txt")
+    [ "$n" -ge 3 ] || fail "figures.sh printed $n figures"
+    note "$n figures (logs/$CURRENT.log)"
 }
 
 # json_check FILE NAME: the status of doctor's check NAME in its --json report FILE.

@@ -17,13 +17,16 @@
 # Environment: VCAN_TIMEOUT (seconds for the whole VM run, default 900), SWERVE_BIN (use this
 # binary instead of building target/release/swerve), SWERVE_SOCKETCAN_TESTS (use this
 # can_socketcan test executable instead of building one), VCAN_ONLY (comma-separated test names),
-# VCAN_TEST_TIMEOUT (seconds per test, default 240), SWERVE_VCAN_PROFILE (the profile to simulate).
+# VCAN_TEST_TIMEOUT (seconds per test, default 240), SWERVE_VCAN_PROFILE (the profile to simulate),
+# VCAN_ICOUNT (qemu's -icount setting, default shift=0,sleep=off,align=off; off for none) and
+# VCAN_SMP (vCPUs: 1 with -icount, else 2), VCAN_BUILD (the cache and output directory, default
+# tests/vcan/build: give each of two runs at once its own).
 # Needs: qemu-system-x86 busybox-static cpio can-utils iproute2, and apt (to fetch the kernel).
 set -euo pipefail
 
 HERE=$(cd "$(dirname "$0")" && pwd)
 ROOT=$(cd "$HERE/../.." && pwd)
-BUILD=$HERE/build
+BUILD=${VCAN_BUILD:-$HERE/build}
 TIMEOUT=${VCAN_TIMEOUT:-900}
 t0=$SECONDS
 
@@ -136,6 +139,8 @@ cp "$HERE/guest-tests.sh" "$rootfs/swerve/tests/vcan/"
 cp "$ROOT/Cargo.toml" "$rootfs/swerve/"
 [ -d "$ROOT/profiles" ] && cp -r "$ROOT/profiles" "$rootfs/swerve/"
 [ -d "$ROOT/tests/scenarios" ] && cp -r "$ROOT/tests/scenarios" "$rootfs/swerve/tests/"
+mkdir -p "$rootfs/swerve/benches"
+cp -r "$ROOT/benches/realtime" "$rootfs/swerve/benches/"
 # settings for the guest, sourced by /init
 only=${VCAN_ONLY:-}
 case $only in *[!a-z0-9_,]*) die "VCAN_ONLY='$only': test names are a-z, 0-9, _ and commas" ;; esac
@@ -161,11 +166,34 @@ rm -rf "$out"
 mkdir -p "$out"
 serial=$BUILD/results.serial
 rm -f "$serial"
-append="console=ttyS0 quiet loglevel=3 panic=-1"
-echo "== vcan: booting qemu (TCG, limit ${TIMEOUT} s)"
+# Guest time from executed instructions (qemu's -icount), so the guest keeps its own time
+# whatever the host does: plain TCG runs the guest's clocks on the host's, and a host busy with
+# other work deschedules qemu for tens of milliseconds, which the guest sees as its processes
+# stalling (a control loop missing its 60 ms limit, a SPARK's heartbeat going stale). With
+# `shift=0` every guest instruction takes 1 ns of guest time (a 1 GIPS processor, whatever the
+# host's speed or load); `sleep=off` jumps an idle guest's clock to its next timer at once instead
+# of sleeping in host time, so a descheduled qemu is invisible to the guest even while it idles,
+# and idle time costs no wall time. -icount runs the vCPUs in one thread in turns (100 ms turns
+# while both are busy), so it gets one vCPU. `VCAN_ICOUNT=off` boots plain TCG on 2 vCPUs (guest
+# time = host time), `VCAN_ICOUNT=shift=N,...` another setting; `VCAN_SMP` the vCPU count.
+icount=${VCAN_ICOUNT:-shift=0,sleep=off,align=off}
+case $icount in *[!a-z0-9=,]*) die "VCAN_ICOUNT='$icount': qemu -icount suboptions (a-z, 0-9, =, commas) or off" ;; esac
+if [ "$icount" = off ]; then
+    smp=${VCAN_SMP:-2}
+    clock_args=()
+else
+    smp=${VCAN_SMP:-1}
+    clock_args=(-icount "$icount")
+fi
+case $smp in ''|*[!0-9]*) die "VCAN_SMP='$smp' is not a whole number" ;; esac
+# tsc=reliable: keep the TSC as the clocksource (read in user space through the vDSO). Without it
+# the kernel finds the emulated TSCs unsynchronized and falls back to the HPET, whose every read
+# is an emulated device access: each clock_gettime becomes a system call and an MMIO exit.
+append="console=ttyS0 quiet loglevel=3 panic=-1 tsc=reliable"
+echo "== vcan: booting qemu (TCG, -icount ${icount}, ${smp} vCPU, limit ${TIMEOUT} s)"
 tv=$SECONDS
 set +e
-timeout "$TIMEOUT" qemu-system-x86_64 -accel tcg -cpu max -smp 2 -m 1024 \
+timeout "$TIMEOUT" qemu-system-x86_64 -accel tcg -cpu max -smp "$smp" "${clock_args[@]}" -m 1024 \
     -nodefaults -no-user-config -display none -monitor none -no-reboot \
     -serial stdio -serial "file:$serial" \
     -kernel "$vmlinuz" -initrd "$initrd" -append "$append" </dev/null |
@@ -209,7 +237,9 @@ done <"$out/results.txt"
 frames=$(grep -c ' vcan0 ' "$out/capture.log" || true)
 drops=$(cat "$out/capture.drops" 2>/dev/null || echo 0)
 echo "   capture: $frames frames on vcan0, $drops dropped by the capture ($out/capture.log, candump log format)"
-echo "   wall time: $((SECONDS - t0)) s in all, VM $vm_secs s"
+guest_secs=$(sed -n 's/^vm: suite exited .*, up \([0-9.]*\) s,.*/\1/p' "$out/console.log" | tail -n 1)
+guest_busy=$(sed -n 's/^vm: suite exited .*, CPU \([0-9]*\) % busy$/\1/p' "$out/console.log" | tail -n 1)
+echo "   wall time: $((SECONDS - t0)) s in all, VM $vm_secs s (the guest's own clock: ${guest_secs:-?} s, ${guest_busy:-?} % busy)"
 if [ $((passed + failed)) -eq 0 ]; then
     echo "vcan: no test ran"
     failed=1
