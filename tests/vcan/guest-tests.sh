@@ -782,20 +782,36 @@ t_navx_pty_motion() {
 
 # The real-time figures (benches/realtime/figures.sh): the simulator's CPU idle and under a 50 Hz
 # and a 250 Hz drive loop, the loop's CPU, jitter and worst period, the frames per second; then
-# the same on the navX profile with the navX on a pty. Run with VCAN_ONLY=realtime_figures.
+# the same on the navX profile, without and with the navX on a pty. With SWERVE_VCAN_PROFILE, that
+# profile only (and with its navX on a pty too, if it has one). VCAN_FIGURES_SECS: seconds per
+# figure (default 8). Run with VCAN_ONLY=realtime_figures.
 t_realtime_figures() {
     need_cmd sim drive
     need_profile
     bench=$ROOT/benches/realtime/figures.sh
     [ -f "$bench" ] || skip "no $bench"
-    sh "$bench" -i "$IFACE" --swerve "$SWERVE" --profile "$PROFILE" >"$OUT/logs/$CURRENT.txt" 2>&1 ||
-        fail "figures.sh exited $?: $(tail -n 3 "$OUT/logs/$CURRENT.txt")"
+    navx_profile=
     for p in "$ROOT"/profiles/*.toml; do
         if grep -Eq '^kind *= *"navx"' "$p" && ! grep -Eqi '^[^#]*kind *= *"cancoder"' "$p"; then
-            sh "$bench" -i "$IFACE" --swerve "$SWERVE" --profile "$p" >>"$OUT/logs/$CURRENT.txt" 2>&1
-            sh "$bench" -i "$IFACE" --swerve "$SWERVE" --profile "$p" --navx >>"$OUT/logs/$CURRENT.txt" 2>&1
+            navx_profile=$p
             break
         fi
+    done
+    if [ -n "${SWERVE_VCAN_PROFILE:-}" ]; then
+        navx_profile=
+        grep -Eq '^kind *= *"navx"' "$PROFILE" && navx_profile=$PROFILE
+    fi
+    : >"$OUT/logs/$CURRENT.txt"
+    for run in plain navx_plain navx; do
+        case $run in
+            plain) [ "$PROFILE" = "$navx_profile" ] && continue; args="--profile $PROFILE" ;;
+            navx_plain) [ -n "$navx_profile" ] || continue; args="--profile $navx_profile" ;;
+            navx) [ -n "$navx_profile" ] || continue; args="--profile $navx_profile --navx" ;;
+        esac
+        # shellcheck disable=SC2086
+        sh "$bench" -i "$IFACE" --swerve "$SWERVE" --secs "${VCAN_FIGURES_SECS:-8}" $args \
+            >>"$OUT/logs/$CURRENT.txt" 2>&1 ||
+            fail "figures.sh $args exited $?: $(tail -n 3 "$OUT/logs/$CURRENT.txt")"
     done
     cat "$OUT/logs/$CURRENT.txt"
     n=$(grep -c '^figure: ' "$OUT/logs/$CURRENT.txt")

@@ -19,10 +19,14 @@
 # can_socketcan test executable instead of building one), VCAN_ONLY (comma-separated test names),
 # VCAN_TEST_TIMEOUT (seconds per test, default 240), SWERVE_VCAN_PROFILE (the profile to simulate),
 # VCAN_ICOUNT (qemu's -icount setting, default shift=0,sleep=off,align=off; off for none) and
-# VCAN_SMP (vCPUs: 1 with -icount, else 2), VCAN_BUILD (the cache and output directory, default
+# VCAN_SMP (vCPUs: 1 with -icount, else 2), VCAN_FIGURES_SECS (seconds per figure of
+# realtime_figures, default 8), VCAN_BUILD (the cache and output directory, default
 # tests/vcan/build: give each of two runs at once its own).
 # Needs: qemu-system-x86 busybox-static cpio can-utils iproute2, and apt (to fetch the kernel).
 set -euo pipefail
+# The whole script is one compound command, so bash reads all of it before running any: editing
+# this file while a run is under way (it takes minutes) cannot change what that run executes.
+{
 
 HERE=$(cd "$(dirname "$0")" && pwd)
 ROOT=$(cd "$HERE/../.." && pwd)
@@ -149,6 +153,10 @@ case $test_timeout in ''|*[!0-9]*) die "VCAN_TEST_TIMEOUT='$test_timeout' is not
 {
     echo "VCAN_ONLY=$only"
     echo "export VCAN_TEST_TIMEOUT=$test_timeout"
+    if [ -n "${VCAN_FIGURES_SECS:-}" ]; then
+        case $VCAN_FIGURES_SECS in *[!0-9]*) die "VCAN_FIGURES_SECS='$VCAN_FIGURES_SECS' is not a whole number of seconds" ;; esac
+        echo "export VCAN_FIGURES_SECS=$VCAN_FIGURES_SECS"
+    fi
     if [ -n "${SWERVE_VCAN_PROFILE:-}" ]; then
         [ -f "$SWERVE_VCAN_PROFILE" ] || die "SWERVE_VCAN_PROFILE=$SWERVE_VCAN_PROFILE does not exist"
         cp "$SWERVE_VCAN_PROFILE" "$rootfs/swerve/vcan-profile.toml"
@@ -252,3 +260,5 @@ if [ -n "${CI:-}" ] && [ "$skipped" -gt 0 ]; then
 fi
 echo "vcan: $passed passed, $failed failed, $skipped skipped"
 [ "$failed" -eq 0 ]
+exit
+}
