@@ -1,6 +1,10 @@
 //! swerve-bringup: bring up an FRC swerve-drive robot over Linux `SocketCAN`.
 //!
 //! Layers, each depending only on those below it:
+//! 0. [`input`] — how user input enters: numbers with documented ranges and named sources
+//!    ([`input::limits`], one table for flags and files), bounded file reading that refuses
+//!    special files, write-target checks, short excerpts for messages. Beside [`swerve`]; neither
+//!    uses the other.
 //! 1. [`swerve`] — pure math, no I/O, no clock: geometry, module control (the seed's Steps 1–3),
 //!    kinematics, desaturation, driver input shaping, field-relative, odometry.
 //! 2. [`can`] — FRC 29-bit ID codec, the [`can::Bus`] trait, `SocketCAN` and in-memory buses,
@@ -22,6 +26,7 @@ pub mod bringup;
 pub mod can;
 pub mod cli;
 pub mod devices;
+pub mod input;
 pub mod profile;
 pub mod serial;
 pub mod sim;

@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 /// Top-level modules of the library, lowest first, with their rank. Modules of equal rank sit
 /// beside each other and may not use each other either, unless listed in [`BESIDE_OK`].
 const LAYERS: &[(&str, u8)] = &[
+    // How input enters (ranges, bounded reads): the bottom, beside the math.
+    ("input", 0),
     ("swerve", 0),
     ("can", 1),
     // Serial ports beside CAN: a transport (the navX's), neither uses the other.
@@ -32,7 +34,7 @@ const BESIDE_OK: &[(&str, &str)] = &[];
 
 /// Layers that must not print to stdout/stderr (they return reports; the faces print).
 const QUIET: &[&str] = &[
-    "swerve", "can", "serial", "devices", "profile", "sim", "bringup",
+    "input", "swerve", "can", "serial", "devices", "profile", "sim", "bringup",
 ];
 
 fn src() -> PathBuf {

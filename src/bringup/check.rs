@@ -29,6 +29,7 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
+use crate::input::{Limit, LineIndex, excerpt_n, limits};
 use crate::swerve::SpinMode;
 
 use super::configure;
@@ -221,6 +222,13 @@ duty = 0.1
 time_s = 0.6
 ";
 
+/// A plan's seconds as a [`Duration`]: [`Plan::parse`] has checked the range, so the conversion
+/// cannot fail for a parsed plan; a plan built in code with a bad value waits no time at all
+/// rather than panicking.
+fn secs_or_zero(v: f64) -> Duration {
+    crate::input::secs(v).unwrap_or(Duration::ZERO)
+}
+
 /// Every check, in order.
 pub const ALL_CHECKS: [&str; 6] = [
     "probe",
@@ -281,22 +289,36 @@ impl Default for DrivePlan {
 impl Plan {
     /// Reads and validates a plan file; errors name the file, line and column.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read plan {}: {e}", path.display()))?;
+        let text = crate::input::file::read_text(path, &crate::input::file::PLAN)
+            .map_err(|e| e.to_string())?;
         Self::parse(&text, &path.display().to_string())
     }
 
     /// Parses plan text (`name` is used in messages).
     pub fn parse(text: &str, name: &str) -> Result<Self, String> {
+        let lines = LineIndex::new(text);
         let plan: Self = toml::from_str(text).map_err(|e| {
-            let at = e.span().map_or_else(String::new, |s| {
-                let before = &text[..s.start.min(text.len())];
-                let line = before.matches('\n').count() + 1;
-                let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-                format!(":{line}:{col}")
-            });
-            format!("{name}{at}: {}", e.message().trim())
+            let at = e.span().map_or_else(
+                || name.to_string(),
+                |s| lines.source(name, s.start).to_string(),
+            );
+            format!("{at}: {}", excerpt_n(e.message().trim(), 200))
         })?;
+        // Where a key was written, for range errors: `file:line:col` of its value.
+        let doc = toml_edit::Document::parse(text).ok();
+        let at = |table: &str, key: &str| -> String {
+            doc.as_ref()
+                .and_then(|d| d.get(table))
+                .and_then(|t| t.get(key))
+                .and_then(toml_edit::Item::span)
+                .map_or_else(
+                    || format!("{name}: [{table}] {key}"),
+                    |s| format!("{}: [{table}] {key}", lines.source(name, s.start)),
+                )
+        };
+        let ranged = |table: &str, key: &str, l: &Limit, v: f64| {
+            l.check(v).map(|_| ()).map_err(|m| format!("{}: {m}", at(table, key)))
+        };
         for c in &plan.checks {
             if !ALL_CHECKS.contains(&c.as_str()) {
                 return Err(format!(
@@ -305,17 +327,27 @@ impl Plan {
                 ));
             }
         }
-        if !(plan.probe.listen_s.is_finite() && plan.probe.listen_s > 0.0) {
-            return Err(format!("{name}: probe.listen_s must be a positive number"));
+        // The same ranges as the command line's flags (input::limits): a plan cannot ask for
+        // what `swerve probe --listen`, `offsets --samples` or `step --sequence` refuse.
+        ranged("probe", "listen_s", &limits::PROBE_LISTEN_S, plan.probe.listen_s)?;
+        ranged(
+            "offsets",
+            "samples",
+            &limits::OFFSETS_SAMPLES,
+            plan.offsets.samples as f64,
+        )?;
+        ranged(
+            "offsets",
+            "tolerance_deg",
+            &limits::ALIGN_TOLERANCE_DEG,
+            plan.offsets.tolerance_deg,
+        )?;
+        for &d in &plan.step.sequence_deg {
+            ranged("step", "sequence_deg", &limits::STEP_ANGLE_DEG, d)?;
         }
-        if !(plan.drive.duty.is_finite() && plan.drive.duty > 0.0 && plan.drive.duty <= 0.3) {
-            return Err(format!(
-                "{name}: drive.duty must be in (0, 0.3]: this is a bench test"
-            ));
-        }
-        if !(plan.drive.time_s.is_finite() && plan.drive.time_s > 0.0 && plan.drive.time_s <= 5.0) {
-            return Err(format!("{name}: drive.time_s must be in (0, 5]"));
-        }
+        ranged("drive", "duty", &limits::PLAN_DRIVE_DUTY, plan.drive.duty)
+            .map_err(|m| format!("{m} (this is a bench test)"))?;
+        ranged("drive", "time_s", &limits::PLAN_DRIVE_TIME_S, plan.drive.time_s)?;
         Ok(plan)
     }
 
@@ -452,7 +484,7 @@ pub fn check(
         let p = probe::probe(
             rig,
             &ProbeOptions {
-                listen: Duration::from_secs_f64(plan.probe.listen_s),
+                listen: secs_or_zero(plan.probe.listen_s),
             },
             r.obs,
         )?;
@@ -706,7 +738,7 @@ fn motion_tests(
             let before_drive = modules[i].drive;
             let before_heading = rig.heading();
             modules[i].drive_duty = plan.drive.duty;
-            hold(rig, modules, Duration::from_secs_f64(plan.drive.time_s))?;
+            hold(rig, modules, secs_or_zero(plan.drive.time_s))?;
             modules[i].drive_duty = 0.0;
             let after_drive = modules[i].drive;
             let after_heading = rig.heading();
@@ -865,7 +897,7 @@ fn motion_tests(
         for m in modules.iter_mut() {
             m.drive_duty = plan.drive.duty;
         }
-        hold(rig, modules, Duration::from_secs_f64(plan.drive.time_s))?;
+        hold(rig, modules, secs_or_zero(plan.drive.time_s))?;
         for m in modules.iter_mut() {
             m.drive_duty = 0.0;
         }

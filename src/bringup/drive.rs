@@ -48,6 +48,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::can::{BusError, Frame, load};
+use crate::input::{excerpt, limits};
 use crate::devices::rev::{SetpointKind, SparkMessage};
 use crate::profile::{Corner, Profile};
 use crate::swerve::{
@@ -135,10 +136,16 @@ impl DriveConfig {
         Ok(())
     }
 
-    /// The loop period.
+    /// The loop period (the rate clamped to its range, so a config that skipped
+    /// [`DriveConfig::validate`] cannot make an impossible period).
     #[must_use]
     pub fn period(&self) -> Duration {
-        Duration::from_secs_f64(1.0 / self.rate_hz)
+        let hz = if self.rate_hz.is_finite() {
+            self.rate_hz.clamp(MIN_RATE_HZ, MAX_RATE_HZ)
+        } else {
+            MIN_RATE_HZ
+        };
+        Duration::from_secs_f64(1.0 / hz)
     }
 }
 
@@ -176,6 +183,19 @@ impl<F: FnMut(Duration) -> Vec<Operator>> OperatorSource for F {
         self(now)
     }
 }
+
+/// The drive script's commands (`drive` takes three stick values, the others none).
+pub const SCRIPT_COMMANDS: [&str; 9] = [
+    "arm",
+    "disarm",
+    "estop",
+    "stop",
+    "drive",
+    "field-relative",
+    "robot-relative",
+    "reset-pose",
+    "quit",
+];
 
 /// A timed list of commands (a parsed `--script`, a test): each is delivered at the first poll
 /// at or after its time, measured from the first poll.
@@ -217,25 +237,28 @@ impl Script {
             if words.is_empty() {
                 continue;
             }
-            let at = |i: usize| format!("{name}:{}:{}", ln + 1, words[i].0 + 1);
-            let t: f64 = words[0]
-                .1
-                .parse()
-                .ok()
-                .filter(|t: &f64| t.is_finite() && *t >= 0.0)
-                .ok_or_else(|| {
-                    format!(
-                        "{}: `{}` is not a time (seconds from the start, ≥ 0)",
-                        at(0),
-                        words[0].1
-                    )
-                })?;
+            let at = |i: usize| {
+                let col = line.get(..words[i].0).map_or(1, |s| s.chars().count() + 1);
+                format!("{name}:{}:{col}", ln + 1)
+            };
+            let t = limits::SCRIPT_TIME_S
+                .parse(words[0].1)
+                .and_then(|t| limits::SCRIPT_TIME_S.duration(t))
+                .map_err(|m| format!("{}: {m} (seconds from the start)", at(0)))?;
             let Some(&(_, cmd)) = words.get(1) else {
                 return Err(format!("{}: a command must follow the time", at(0)));
             };
             let nargs = match cmd {
                 "drive" => 3,
-                _ => 0,
+                c if SCRIPT_COMMANDS.contains(&c) => 0,
+                other => {
+                    return Err(format!(
+                        "{}: unknown command `{}` ({})",
+                        at(1),
+                        excerpt(other),
+                        SCRIPT_COMMANDS.join(", ").replace("drive", "drive F L R")
+                    ));
+                }
             };
             if words.len() != 2 + nargs {
                 return Err(format!(
@@ -257,13 +280,9 @@ impl Script {
                     let mut v = [0.0; 3];
                     for (k, slot) in v.iter_mut().enumerate() {
                         let (_, w) = words[2 + k];
-                        *slot = w
-                            .parse::<f64>()
-                            .ok()
-                            .filter(|x| (-1.0..=1.0).contains(x))
-                            .ok_or_else(|| {
-                                format!("{}: `{w}`: a stick value is a number in −1..=1", at(2 + k))
-                            })?;
+                        *slot = limits::STICK
+                            .parse(w)
+                            .map_err(|m| format!("{}: {m}", at(2 + k)))?;
                     }
                     Operator::Sticks(DriverInput {
                         forward: v[0],
@@ -279,7 +298,7 @@ impl Script {
                     ));
                 }
             };
-            steps.push((Duration::from_secs_f64(t), op));
+            steps.push((t, op));
         }
         Ok(Self::new(steps))
     }

@@ -3,6 +3,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
+use crate::input::{self, limits};
 use anyhow::{Result, bail};
 use clap::Args;
 
@@ -27,11 +28,11 @@ pub struct AlignArgs {
     pub bus: BusArgs,
 
     /// Aligned when within this many degrees of 0.
-    #[arg(long, value_name = "DEG", default_value_t = 2.0)]
+    #[arg(long, value_name = "DEG", default_value_t = 2.0, value_parser = input::flag(&limits::ALIGN_TOLERANCE_DEG))]
     pub tolerance: f64,
 
     /// Seconds to hold the wheels at 0 before letting go.
-    #[arg(long, value_name = "SECS", default_value_t = 0.5)]
+    #[arg(long, value_name = "SECS", default_value_t = 0.5, value_parser = input::flag(&limits::ALIGN_HOLD_S))]
     pub hold: f64,
 
     /// Allow the wheels to move.
@@ -48,15 +49,11 @@ pub fn run(args: &AlignArgs) -> Result<u8> {
     if !args.arm {
         bail!("align turns the wheels: stand clear and pass --arm");
     }
-    if !(args.tolerance > 0.0 && args.tolerance <= 45.0) {
-        bail!("--tolerance {}: give (0, 45] degrees", args.tolerance);
-    }
-    if !(args.hold >= 0.0 && args.hold <= 60.0) {
-        bail!("--hold {}: give [0, 60] seconds", args.hold);
-    }
     let mut s = Session::open(&args.bus)?;
     let mut progress = s.progress();
-    let hold = std::time::Duration::from_secs_f64(args.hold);
+    let hold = limits::ALIGN_HOLD_S
+        .duration(args.hold)
+        .map_err(|e| anyhow::anyhow!("--hold: {e}"))?;
     let opts = AlignOptions {
         corners: args.corners.corners(),
         tolerance_deg: args.tolerance,

@@ -7,6 +7,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
+use crate::input::{self, limits};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -76,7 +77,7 @@ pub struct DoctorArgs {
     pub fix: bool,
 
     /// Seconds to listen passively on the bus.
-    #[arg(long, value_name = "SECS", default_value_t = 1.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 1.0, value_parser = input::flag(&limits::DOCTOR_LISTEN_S))]
     pub listen: f64,
 
     /// The navX's serial port, e.g. /dev/ttyACM0 or its /dev/serial/by-id/ name (checked when
@@ -116,12 +117,6 @@ struct Output<'a> {
 }
 
 pub fn run(args: &DoctorArgs) -> Result<u8> {
-    if !(args.listen.is_finite() && args.listen > 0.0 && args.listen <= 60.0) {
-        bail!(
-            "--listen {}: give a number of seconds in (0, 60]",
-            args.listen
-        );
-    }
     if let Some(path) = &args.replay {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read {}", path.display()))?;
@@ -140,7 +135,9 @@ pub fn run(args: &DoctorArgs) -> Result<u8> {
     } else {
         ProgressLines::new()
     };
-    let listen = Duration::from_secs_f64(args.listen);
+    let listen = limits::DOCTOR_LISTEN_S
+        .duration(args.listen)
+        .map_err(|e| anyhow!("--listen: {e}"))?;
     let path = profile_path(args);
     eprintln!(
         "profile: {}{}",

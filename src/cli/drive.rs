@@ -1,5 +1,6 @@
 //! `swerve drive`: the teleoperation loop, live on a terminal or headless from a script.
 
+use crate::input::{self, limits};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -76,7 +77,7 @@ pub struct DriveArgs {
     pub bus: BusArgs,
 
     /// Control-loop rate, Hz (20–250).
-    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_RATE_HZ)]
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_RATE_HZ, value_parser = input::flag(&limits::DRIVE_RATE_HZ))]
     pub rate: f64,
 
     /// Operator input on the live screen.
@@ -88,7 +89,7 @@ pub struct DriveArgs {
     pub robot_relative: bool,
 
     /// Fraction of the profile's `max_speed_mps` (and turn rate) full stick asks for, 0–1.
-    #[arg(long, value_name = "FRACTION", default_value_t = 0.5)]
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.5, value_parser = input::flag(&limits::DRIVE_MAX_SPEED))]
     pub max_speed: f64,
 
     /// Headless: arm at the start (nothing moves without it).
@@ -100,7 +101,7 @@ pub struct DriveArgs {
     pub script: Option<PathBuf>,
 
     /// Headless: stop after this many seconds (default: the script's length + 0.5 s).
-    #[arg(long, value_name = "SECS")]
+    #[arg(long, value_name = "SECS", value_parser = input::flag(&limits::RUN_DURATION_S))]
     pub duration: Option<f64>,
     /// Don't configure the motor controllers first: for a team whose robot code manages their
     /// configuration. The robot then moves on whatever the controllers hold (see swerve
@@ -119,11 +120,6 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
         ..DriveConfig::default()
     };
     cfg.validate().map_err(|e| anyhow!(e))?;
-    if let Some(d) = args.duration
-        && !(d.is_finite() && d > 0.0)
-    {
-        bail!("--duration {d}: a number of seconds greater than 0");
-    }
     let script = match &args.script {
         Some(p) => {
             let text = std::fs::read_to_string(p)
@@ -156,7 +152,9 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
     }
     let len = script.length();
     cfg.duration = Some(match args.duration {
-        Some(d) => Duration::from_secs_f64(d),
+        Some(d) => limits::RUN_DURATION_S
+            .duration(d)
+            .map_err(|e| anyhow!("--duration: {e}"))?,
         None if demo => Duration::from_secs(1),
         None if args.script.is_some() => len + Duration::from_millis(500),
         None => bail!("--arm without --script needs --duration SECS (how long to stay armed)"),

@@ -1,5 +1,6 @@
 //! `swerve dump`: decode CAN traffic live or from a candump log, one line per frame.
 
+use crate::input::{self, limits};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::{self, BufRead, Write};
@@ -73,7 +74,7 @@ pub struct DumpArgs {
     pub count: Option<u64>,
 
     /// Live only: stop after this many seconds (default: until Ctrl-C).
-    #[arg(long, value_name = "SECONDS", requires = "iface")]
+    #[arg(long, value_name = "SECONDS", requires = "iface", value_parser = input::flag(&limits::RUN_DURATION_S))]
     pub duration: Option<f64>,
 
     /// Print the log's own timestamps (seconds since the Unix epoch) instead of seconds since
@@ -150,13 +151,10 @@ fn dump_live<W: Write>(
     duration: Option<f64>,
     dumper: &mut Dumper<W>,
 ) -> Result<(), Failure> {
-    if let Some(d) = duration
-        && !(d.is_finite() && d > 0.0)
-    {
-        return Err(Failure::Usage(format!(
-            "--duration must be a positive number of seconds, not {d}"
-        )));
-    }
+    let limit = duration
+        .map(|d| limits::RUN_DURATION_S.duration(d))
+        .transpose()
+        .map_err(|e| Failure::Usage(format!("--duration: {e}")))?;
     let opts = SocketCanOptions {
         error_frames: true,
         recv_own_msgs: false,
@@ -169,7 +167,6 @@ fn dump_live<W: Write>(
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
     }
     let start = bus.now();
-    let limit = duration.map(Duration::from_secs_f64);
     while !stop.load(Ordering::SeqCst) && !dumper.done() {
         if limit.is_some_and(|l| bus.now().saturating_sub(start) >= l) {
             break;

@@ -4,6 +4,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
+use crate::input::{self, limits};
 use std::time::Duration;
 
 use anyhow::{Result, bail};
@@ -44,20 +45,20 @@ pub struct GyroArgs {
 
     /// Seconds to watch [default: until q/Esc on a terminal, else 5; with --expect-turn, the
     /// most to wait for the turn: 30].
-    #[arg(long, value_name = "SECS")]
+    #[arg(long, value_name = "SECS", value_parser = input::flag(&limits::RUN_DURATION_S))]
     pub duration: Option<f64>,
 
     /// Ask for a counter-clockwise turn of DEG degrees by hand (negative: clockwise) and check
     /// the gyro's sign and size.
-    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true, value_parser = input::flag(&limits::GYRO_TURN_DEG))]
     pub expect_turn: Option<f64>,
 
     /// How far the measured turn may be from --expect-turn, degrees.
-    #[arg(long, value_name = "DEG", default_value_t = gyro::DEFAULT_TURN_TOLERANCE_DEG)]
+    #[arg(long, value_name = "DEG", default_value_t = gyro::DEFAULT_TURN_TOLERANCE_DEG, value_parser = input::flag(&limits::GYRO_TOLERANCE_DEG))]
     pub tolerance: f64,
 
     /// The navX's update rate to ask for, Hz (4–200; 100 and 200 are exact).
-    #[arg(long, value_name = "HZ", default_value_t = 100)]
+    #[arg(long, value_name = "HZ", default_value_t = 100, value_parser = input::flag_u8(&limits::NAVX_RATE_HZ))]
     pub navx_rate: u8,
 }
 
@@ -101,11 +102,6 @@ fn print_text(r: &GyroReport) {
 
 /// Runs `swerve gyro`.
 pub fn run(args: &GyroArgs) -> Result<u8> {
-    if let Some(d) = args.duration
-        && !(d.is_finite() && d > 0.0 && d <= 86_400.0)
-    {
-        bail!("--duration {d}: a number of seconds in (0, 86400]");
-    }
     if let Some(t) = args.expect_turn
         && !(t.is_finite() && t.abs() >= 30.0 && t.abs() <= 360.0)
     {
@@ -136,12 +132,13 @@ pub fn run(args: &GyroArgs) -> Result<u8> {
     }
     let interactive = s.output.interactive();
     let live = interactive && std::io::IsTerminal::is_terminal(&std::io::stdin());
-    let duration =
-        Duration::from_secs_f64(args.duration.unwrap_or(match (args.expect_turn, live) {
+    let duration = limits::RUN_DURATION_S
+        .duration(args.duration.unwrap_or(match (args.expect_turn, live) {
             (Some(_), _) => 30.0,
             (None, true) => 86_400.0,
             (None, false) => 5.0,
-        }));
+        }))
+        .map_err(|e| anyhow::anyhow!("--duration: {e}"))?;
     let opts = GyroOptions {
         duration,
         expect_turn_deg: args.expect_turn,

@@ -3,6 +3,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
+use crate::input::{self, limits};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
@@ -31,7 +32,7 @@ pub struct OffsetsArgs {
     pub bus: BusArgs,
 
     /// Samples per corner.
-    #[arg(long, value_name = "N", default_value_t = offsets::DEFAULT_SAMPLES)]
+    #[arg(long, value_name = "N", default_value_t = offsets::DEFAULT_SAMPLES, value_parser = input::flag_usize(&limits::OFFSETS_SAMPLES))]
     pub samples: usize,
 
     /// Record the offsets in the profile file (./swerve.toml, or --profile PATH).
@@ -48,9 +49,6 @@ pub struct OffsetsArgs {
 }
 
 pub fn run(args: &OffsetsArgs) -> Result<u8> {
-    if args.samples == 0 || args.samples > 100_000 {
-        bail!("--samples {}: give 1 to 100000", args.samples);
-    }
     if args.write
         && super::common::choose_profile(args.bus.profile.as_deref(), args.bus.sim)?
             .path()

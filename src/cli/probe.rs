@@ -3,9 +3,9 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
-use std::time::Duration;
+use crate::input::{self, limits};
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Args;
 
 use super::common::{BusArgs, Session, print_json, status};
@@ -33,22 +33,18 @@ pub struct ProbeArgs {
 
     /// Seconds to listen before asking. Duplicate SPARKs show only in their unique-ID
     /// broadcast, sent every 2 s, so keep this above 2.
-    #[arg(long, value_name = "SECS", default_value_t = 2.5)]
+    #[arg(long, value_name = "SECS", default_value_t = 2.5, value_parser = input::flag(&limits::PROBE_LISTEN_S))]
     pub listen: f64,
 }
 
 #[allow(clippy::too_many_lines)] // the report table, then the CANcoder lines and the problems
 pub fn run(args: &ProbeArgs) -> Result<u8> {
-    if !(args.listen.is_finite() && args.listen > 0.0 && args.listen <= 600.0) {
-        bail!(
-            "--listen {}: give a number of seconds in (0, 600]",
-            args.listen
-        );
-    }
     let mut s = Session::open(&args.bus)?;
     let mut progress = s.progress();
     let opts = ProbeOptions {
-        listen: Duration::from_secs_f64(args.listen),
+        listen: limits::PROBE_LISTEN_S
+            .duration(args.listen)
+            .map_err(|e| anyhow::anyhow!("--listen: {e}"))?,
     };
     let interactive = s.output.interactive();
     let title = format!("swerve probe — {}", s.profile.robot.name);

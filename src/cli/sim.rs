@@ -102,15 +102,8 @@ fn link_pty(path: &std::path::Path, target: &std::path::Path) -> Result<()> {
 }
 
 fn parse_duration(s: &str) -> Result<Duration, String> {
-    let v: f64 = s
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
-    if !(v.is_finite() && v > 0.0) {
-        return Err(format!(
-            "`{s}`: the duration must be a positive number of seconds"
-        ));
-    }
-    Duration::try_from_secs_f64(v).map_err(|e| format!("`{s}`: {e}"))
+    let l = &crate::input::limits::RUN_DURATION_S;
+    l.parse(s).and_then(|v| l.duration(v))
 }
 
 /// Loads what to simulate: the profile's robot (or the seed robot) with the scenario.

@@ -3,7 +3,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
-use std::time::Duration;
+use crate::input::{self, limits};
 
 use anyhow::{Result, bail};
 use clap::Args;
@@ -41,20 +41,21 @@ pub struct StepArgs {
         value_name = "DEG,...",
         value_delimiter = ',',
         allow_hyphen_values = true,
-        default_value = "0,90,-90,179,-179,0"
+        default_value = "0,90,-90,179,-179,0",
+        value_parser = input::flag(&limits::STEP_ANGLE_DEG)
     )]
     pub sequence: Vec<f64>,
 
     /// Seconds to watch each step.
-    #[arg(long, value_name = "SECS", default_value_t = 1.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 1.0, value_parser = input::flag(&limits::STEP_TIME_S))]
     pub step_time: f64,
 
     /// Largest final error that passes, degrees.
-    #[arg(long, value_name = "DEG", default_value_t = Thresholds::default().final_error_deg)]
+    #[arg(long, value_name = "DEG", default_value_t = Thresholds::default().final_error_deg, value_parser = input::flag(&limits::STEP_MAX_ERROR_DEG))]
     pub max_error: f64,
 
     /// Longest settling time that passes, seconds.
-    #[arg(long, value_name = "SECS", default_value_t = Thresholds::default().settling_s)]
+    #[arg(long, value_name = "SECS", default_value_t = Thresholds::default().settling_s, value_parser = input::flag(&limits::STEP_MAX_SETTLING_S))]
     pub max_settling: f64,
 
     /// Allow the wheels to move.
@@ -81,16 +82,6 @@ ERROR      final error against the absolute encoder; FAIL past --max-error or --
 ";
 
 pub fn run(args: &StepArgs) -> Result<u8> {
-    if args
-        .sequence
-        .iter()
-        .any(|d| !d.is_finite() || d.abs() > 360.0)
-    {
-        bail!("--sequence: give angles in degrees between -360 and 360");
-    }
-    if !(args.step_time > 0.0 && args.step_time <= 10.0) {
-        bail!("--step-time {}: give (0, 10] seconds", args.step_time);
-    }
     if !args.arm {
         bail!("step turns the wheels: put the robot on blocks, stand clear, and pass --arm");
     }
@@ -99,7 +90,9 @@ pub fn run(args: &StepArgs) -> Result<u8> {
     let opts = StepOptions {
         corners: args.corners.corners(),
         sequence: args.sequence.clone(),
-        step_time: Duration::from_secs_f64(args.step_time),
+        step_time: limits::STEP_TIME_S
+            .duration(args.step_time)
+            .map_err(|e| anyhow::anyhow!("--step-time: {e}"))?,
         thresholds: Thresholds {
             final_error_deg: args.max_error,
             settling_s: args.max_settling,

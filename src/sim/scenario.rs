@@ -56,6 +56,7 @@ use toml::Spanned;
 
 use super::spec::Corner;
 use crate::devices::rev::{Access, ParamValue, Parameter, ParameterType};
+use crate::input::{Limit, LineIndex, excerpt_n, limits};
 
 /// A device a fault names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -258,24 +259,22 @@ struct RawFault {
     fraction: Option<Spanned<f64>>,
 }
 
-/// Line and column (1-based, columns in characters) of a byte offset.
-fn line_col(src: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(src.len());
-    let before = &src[..offset];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, col)
-}
-
 struct Ctx<'a> {
     name: &'a str,
-    src: &'a str,
+    /// Line starts, built once: every fault asks for positions, and counting lines from the
+    /// start of the file for each one made parsing quadratic in the number of faults.
+    lines: LineIndex<'a>,
 }
 
 impl Ctx<'_> {
     fn at(&self, span: &Range<usize>) -> String {
-        let (l, c) = line_col(self.src, span.start);
-        format!("{}:{l}:{c}", self.name)
+        self.lines.source(self.name, span.start).to_string()
+    }
+    /// `v` checked against `limit`, the error at `v`'s place.
+    fn ranged(&self, v: &Spanned<f64>, key: &str, limit: &Limit) -> Result<f64, ScenarioError> {
+        limit
+            .check(*v.get_ref())
+            .map_err(|m| self.err(&v.span(), format!("`{key}`: {m}")))
     }
     fn err(&self, span: &Range<usize>, message: impl Into<String>) -> ScenarioError {
         ScenarioError {
@@ -288,19 +287,24 @@ impl Ctx<'_> {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let src = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            location: path.display().to_string(),
-            message: format!("cannot read scenario: {e}"),
-        })?;
+        let src = crate::input::file::read_text(path, &crate::input::file::SCENARIO).map_err(
+            |e| ScenarioError {
+                location: path.display().to_string(),
+                message: e.to_string(),
+            },
+        )?;
         Self::parse(&path.display().to_string(), &src)
     }
 
     /// Parses and validates scenario text; `name` is used in error locations.
     pub fn parse(name: &str, src: &str) -> Result<Self, ScenarioError> {
-        let ctx = Ctx { name, src };
+        let ctx = Ctx {
+            name,
+            lines: LineIndex::new(src),
+        };
         let raw: RawScenario = toml::from_str(src).map_err(|e| ScenarioError {
             location: e.span().map_or_else(|| name.to_string(), |s| ctx.at(&s)),
-            message: e.message().trim().to_string(),
+            message: excerpt_n(e.message().trim(), 200),
         })?;
         let seed = match raw.seed {
             None => 0,
@@ -318,10 +322,7 @@ impl Scenario {
                     ),
                 )
             })?;
-            let r = *v.get_ref();
-            if !r.is_finite() || !(-1.0..=1.0).contains(&r) {
-                return Err(ctx.err(&v.span(), format!("offset {r} is not in -1..=1 rotations")));
-            }
+            let r = ctx.ranged(v, k.get_ref(), &limits::SCENARIO_OFFSET_ROT)?;
             offsets.insert(corner, r.rem_euclid(1.0));
         }
         let faults = raw
@@ -411,7 +412,15 @@ fn persisted_param(
         )
     };
     let v = match (p.param_type(), value.get_ref()) {
-        (ParameterType::Float, toml::Value::Float(f)) => ParamValue::Float(*f as f32),
+        // A SPARK's float parameter is an IEEE-754 single: finite and within its range.
+        (ParameterType::Float, toml::Value::Float(f))
+            if f.is_finite() && f.abs() <= f64::from(f32::MAX) =>
+        {
+            ParamValue::Float(*f as f32)
+        }
+        (ParameterType::Float, toml::Value::Float(_)) => {
+            return Err(wrong("a finite number a 32-bit float can hold"));
+        }
         (ParameterType::Float, toml::Value::Integer(i)) => ParamValue::Float(*i as f32),
         (ParameterType::Float, _) => return Err(wrong("a number")),
         (ParameterType::Bool, toml::Value::Boolean(b)) => ParamValue::Bool(*b),
@@ -572,8 +581,9 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         _ => Err(bad_target("`device = \"spark:N\"` or `corners`")),
     };
     let positive_ms = |v: &Spanned<i64>, key: &str| {
-        u64::try_from(*v.get_ref())
-            .map_err(|_| ctx.err(&v.span(), format!("`{key}` must be a non-negative integer")))
+        limits::SCENARIO_MS
+            .check_int(*v.get_ref())
+            .map_err(|m| ctx.err(&v.span(), format!("`{key}`: {m}")))
     };
 
     let kind = match kind {
@@ -613,18 +623,14 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
                     "kind \"noisy_encoder\" needs `sigma_deg` (noise, degrees)",
                 )
             })?;
-            let sigma_deg = *s.get_ref();
-            if !(sigma_deg.is_finite() && sigma_deg > 0.0) {
-                return Err(ctx.err(&s.span(), "`sigma_deg` must be a positive number"));
-            }
+            let sigma_deg = ctx.ranged(s, "sigma_deg", &limits::SCENARIO_SIGMA_DEG)?;
             FaultKind::NoisyEncoder { sigma_deg }
         }
         RawKind::SlippingMagnet => {
             encoder_target(&target)?;
             let drift_deg_per_s = match &f.drift_deg_per_s {
                 None => 1.0,
-                Some(d) if d.get_ref().is_finite() && *d.get_ref() != 0.0 => *d.get_ref(),
-                Some(d) => return Err(ctx.err(&d.span(), "`drift_deg_per_s` must be non-zero")),
+                Some(d) => ctx.ranged(d, "drift_deg_per_s", &limits::SCENARIO_DRIFT_DEG_S)?,
             };
             FaultKind::SlippingMagnet { drift_deg_per_s }
         }
@@ -723,19 +729,7 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
                 _ => {
                     let fraction = match &f.fraction {
                         None => 0.1,
-                        Some(v)
-                            if v.get_ref().is_finite()
-                                && (0.0..=1.0).contains(v.get_ref())
-                                && *v.get_ref() > 0.0 =>
-                        {
-                            *v.get_ref()
-                        }
-                        Some(v) => {
-                            return Err(ctx.err(
-                                &v.span(),
-                                "`fraction` must be a number greater than 0 and at most 1",
-                            ));
-                        }
+                        Some(v) => ctx.ranged(v, "fraction", &limits::SCENARIO_FRACTION)?,
                     };
                     FaultKind::NavxCorrupt { fraction }
                 }
