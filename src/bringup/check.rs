@@ -317,7 +317,9 @@ impl Plan {
                 )
         };
         let ranged = |table: &str, key: &str, l: &Limit, v: f64| {
-            l.check(v).map(|_| ()).map_err(|m| format!("{}: {m}", at(table, key)))
+            l.check(v)
+                .map(|_| ())
+                .map_err(|m| format!("{}: {m}", at(table, key)))
         };
         for c in &plan.checks {
             if !ALL_CHECKS.contains(&c.as_str()) {
@@ -329,7 +331,12 @@ impl Plan {
         }
         // The same ranges as the command line's flags (input::limits): a plan cannot ask for
         // what `swerve probe --listen`, `offsets --samples` or `step --sequence` refuse.
-        ranged("probe", "listen_s", &limits::PROBE_LISTEN_S, plan.probe.listen_s)?;
+        ranged(
+            "probe",
+            "listen_s",
+            &limits::PROBE_LISTEN_S,
+            plan.probe.listen_s,
+        )?;
         ranged(
             "offsets",
             "samples",
@@ -347,7 +354,12 @@ impl Plan {
         }
         ranged("drive", "duty", &limits::PLAN_DRIVE_DUTY, plan.drive.duty)
             .map_err(|m| format!("{m} (this is a bench test)"))?;
-        ranged("drive", "time_s", &limits::PLAN_DRIVE_TIME_S, plan.drive.time_s)?;
+        ranged(
+            "drive",
+            "time_s",
+            &limits::PLAN_DRIVE_TIME_S,
+            plan.drive.time_s,
+        )?;
         Ok(plan)
     }
 

@@ -48,8 +48,8 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::can::{BusError, Frame, load};
-use crate::input::{excerpt, limits};
 use crate::devices::rev::{SetpointKind, SparkMessage};
+use crate::input::{excerpt, limits};
 use crate::profile::{Corner, Profile};
 use crate::swerve::{
     ChassisSpeeds, DriverInput, Pose2d, Rotation2d, SpinControl, SpinMode, StickShaping,

@@ -29,7 +29,7 @@
 
 use std::fmt;
 use std::fs::File;
-use std::io::{self, BufRead, BufReader, BufWriter, Write};
+use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -166,7 +166,7 @@ pub fn parse_cansend(text: &str) -> Result<Frame, LineError> {
         return Err(LineError {
             column: 1,
             message: "expected one frame like `02051841#0011223344556677`".into(),
-            text: text.to_owned(),
+            text: crate::input::excerpt(text),
         });
     }
     match parse_frame(text, start, start + t.len())? {
@@ -191,7 +191,8 @@ impl std::str::FromStr for Frame {
 
 fn line_err(line: &str, at: usize, end: usize, message: impl Into<String>) -> LineError {
     let end = end.clamp(at, line.len());
-    let text = line.get(at..end).unwrap_or("").to_owned();
+    // Quote at most an excerpt: a token can be as long as the line.
+    let text = crate::input::excerpt(line.get(at..end).unwrap_or(""));
     let text = if text.is_empty() {
         line.get(at..).unwrap_or("").chars().take(20).collect()
     } else {
@@ -533,6 +534,7 @@ pub struct LogReader<R> {
     source: String,
     line_no: usize,
     buf: String,
+    bytes: Vec<u8>,
     last_iface: Option<Arc<str>>,
     failed: bool,
 }
@@ -541,10 +543,17 @@ impl LogReader<BufReader<File>> {
     /// Opens a log file; errors name the file.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, LogError> {
         let path = path.as_ref();
-        let file = File::open(path).map_err(|source| LogError::Io {
-            file: path.display().to_string(),
-            source,
-        })?;
+        // Regular files only: `/dev/zero` never ends and a FIFO blocks (`-` is stdin, read by
+        // the caller through `new`).
+        let file =
+            crate::input::file::open_regular(path, "candump log").map_err(|e| LogError::Io {
+                file: path.display().to_string(),
+                source: e.io.unwrap_or_else(|| {
+                    let prefix = format!("{}: ", path.display());
+                    let m = e.message.strip_prefix(&prefix).unwrap_or(&e.message);
+                    io::Error::other(m.to_string())
+                }),
+            })?;
         Ok(Self::new(
             BufReader::with_capacity(1 << 16, file),
             path.display().to_string(),
@@ -560,6 +569,7 @@ impl<R: BufRead> LogReader<R> {
             source: source.into(),
             line_no: 0,
             buf: String::new(),
+            bytes: Vec::new(),
             last_iface: None,
             failed: false,
         }
@@ -584,7 +594,14 @@ impl<R: BufRead> LogReader<R> {
                 return Ok(None);
             }
             self.buf.clear();
-            let n = match self.inner.read_line(&mut self.buf) {
+            self.bytes.clear();
+            // At most CANDUMP_LINE_MAX bytes of a line are kept; the rest of a longer one is
+            // skipped without being stored (a 10 MB line, or `/dev/zero` through stdin).
+            let limit = crate::input::file::CANDUMP_LINE_MAX;
+            let n = match (&mut self.inner)
+                .take(limit as u64 + 1)
+                .read_until(b'\n', &mut self.bytes)
+            {
                 Ok(n) => n,
                 Err(source) => {
                     self.failed = true;
@@ -596,6 +613,36 @@ impl<R: BufRead> LogReader<R> {
                 return Ok(None);
             }
             self.line_no += 1;
+            if self.bytes.len() > limit && self.bytes.last() != Some(&b'\n') {
+                if let Err(source) = skip_line(&mut self.inner) {
+                    self.failed = true;
+                    let file = format!("{}:{}", self.source, self.line_no);
+                    return Err(LogError::Io { file, source });
+                }
+                return Err(LogError::Parse {
+                    file: self.source.clone(),
+                    line: self.line_no,
+                    column: 1,
+                    message: format!("line longer than {limit} bytes (a candump record is short)"),
+                    text: crate::input::excerpt(&String::from_utf8_lossy(&self.bytes)),
+                });
+            }
+            match std::str::from_utf8(&self.bytes) {
+                Ok(s) => self.buf.push_str(s),
+                Err(e) => {
+                    let valid = std::str::from_utf8(&self.bytes[..e.valid_up_to()]).unwrap_or("");
+                    return Err(LogError::Parse {
+                        file: self.source.clone(),
+                        line: self.line_no,
+                        column: valid.chars().count() + 1,
+                        message: format!(
+                            "invalid UTF-8 (byte 0x{:02x}): a candump log is text",
+                            self.bytes[e.valid_up_to()]
+                        ),
+                        text: crate::input::excerpt(&String::from_utf8_lossy(&self.bytes)),
+                    });
+                }
+            }
             match parse_line(&self.buf) {
                 Ok(None) => {}
                 Ok(Some(ParsedLine {
@@ -638,6 +685,26 @@ impl<R: BufRead> Iterator for LogReader<R> {
 
     fn next(&mut self) -> Option<Self::Item> {
         self.next_record().transpose()
+    }
+}
+
+/// Consumes the rest of a line (through its newline, or to the end) without keeping it.
+fn skip_line(r: &mut impl BufRead) -> io::Result<()> {
+    loop {
+        let buf = match r.fill_buf() {
+            Ok(b) => b,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if buf.is_empty() {
+            return Ok(());
+        }
+        if let Some(i) = buf.iter().position(|&b| b == b'\n') {
+            r.consume(i + 1);
+            return Ok(());
+        }
+        let n = buf.len();
+        r.consume(n);
     }
 }
 

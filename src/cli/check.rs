@@ -91,10 +91,10 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
     let report = s.with_rig(|rig| check::check(rig, &opts, &mut progress))?;
     if let Some(path) = &args.junit {
         let xml = report.junit(&s.profile.robot.name);
-        let tmp = path.with_extension("xml.tmp");
-        std::fs::write(&tmp, xml)
-            .and_then(|()| std::fs::rename(&tmp, path))
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        // The profile's atomic writer: a regular file or a missing path only (a device node,
+        // FIFO or directory is refused and left alone), no half-written report.
+        crate::profile::edit::replace_file(path, xml.as_bytes(), None, false, None)
+            .with_context(|| format!("--junit {}", path.display()))?;
     }
     if s.output.is_json() {
         print_json(&report)?;

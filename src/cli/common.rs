@@ -37,11 +37,11 @@ pub const SEED_PROFILE_NAME: &str = "<built-in a05annex-mk4-2022>";
 pub struct BusArgs {
     /// The robot profile (TOML) [default: ./swerve.toml if it exists; else, with --sim only, the
     /// built-in seed robot]. The profile used is named on stderr.
-    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH")]
+    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH", value_parser = profile_path)]
     pub profile: Option<PathBuf>,
 
     /// SocketCAN interface (can0, vcan0). Default: the profile's bus.interface.
-    #[arg(short = 'i', long, env = "SWERVE_IFACE", value_name = "IFACE")]
+    #[arg(short = 'i', long, env = "SWERVE_IFACE", value_name = "IFACE", value_parser = iface_name)]
     pub iface: Option<String>,
 
     /// Run against the built-in simulated robot instead of a CAN interface (no hardware).
@@ -72,6 +72,29 @@ pub struct BusArgs {
     /// and a one-line count otherwise).
     #[arg(long)]
     pub verbose: bool,
+}
+
+/// `--profile` / `SWERVE_PROFILE`: a path, not an empty word (an exported but empty variable
+/// is named, since nothing on the command line shows it).
+pub fn profile_path(s: &str) -> Result<PathBuf, String> {
+    if s.trim().is_empty() {
+        return Err(
+            "an empty path: set SWERVE_PROFILE (or --profile) to a profile file, or unset it"
+                .into(),
+        );
+    }
+    Ok(PathBuf::from(s))
+}
+
+/// `-i/--iface` / `SWERVE_IFACE`: not empty (an exported but empty variable is named).
+pub fn iface_name(s: &str) -> Result<String, String> {
+    if s.trim().is_empty() {
+        return Err(
+            "an empty interface name: set SWERVE_IFACE (or -i/--iface) to an interface like can0, or unset it to use the profile's bus.interface"
+                .into(),
+        );
+    }
+    Ok(s.to_string())
 }
 
 /// Which corners a procedure works on: `--corner` repeated or comma-separated, the same in every

@@ -61,11 +61,11 @@ const STATE_FILE: &str = "doctor-counters.json";
 )]
 pub struct DoctorArgs {
     /// The robot profile (TOML) [default: ./swerve.toml]. The profile used is named on stderr.
-    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH")]
+    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH", value_parser = super::common::profile_path)]
     pub profile: Option<PathBuf>,
 
     /// The CAN interface to check [default: the profile's bus.interface, else can0].
-    #[arg(short = 'i', long, env = "SWERVE_IFACE", value_name = "IFACE")]
+    #[arg(short = 'i', long, env = "SWERVE_IFACE", value_name = "IFACE", value_parser = super::common::iface_name)]
     pub iface: Option<String>,
 
     /// Print one JSON document on stdout instead of text.
@@ -118,8 +118,7 @@ struct Output<'a> {
 
 pub fn run(args: &DoctorArgs) -> Result<u8> {
     if let Some(path) = &args.replay {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
+        let text = crate::input::file::read_text(path, &crate::input::file::DOCTOR_INPUTS)?;
         let inputs: Inputs = serde_json::from_str(&text)
             .map_err(|e| anyhow!("{}:{}:{}: {e}", path.display(), e.line(), e.column()))?;
         let report = doctor::diagnose(&inputs);

@@ -122,8 +122,7 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
     cfg.validate().map_err(|e| anyhow!(e))?;
     let script = match &args.script {
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read the script {}", p.display()))?;
+            let text = crate::input::file::read_text(p, &crate::input::file::SCRIPT)?;
             Some(Script::parse(&text, &p.display().to_string()).map_err(|e| anyhow!(e))?)
         }
         None => None,

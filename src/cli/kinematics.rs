@@ -63,6 +63,7 @@ pub struct RobotArgs {
         long,
         env = "SWERVE_PROFILE",
         value_name = "PATH",
+        value_parser = super::common::profile_path,
         conflicts_with = "modules"
     )]
     pub profile: Option<PathBuf>,

@@ -77,6 +77,17 @@ pub enum Command {
     Man(man::ManArgs),
 }
 
+/// `error: MESSAGE`, once: a message that already begins with `error:` (a rendered profile
+/// report) is not prefixed again.
+#[must_use]
+pub fn error_line(message: &str) -> String {
+    if message.starts_with("error:") {
+        message.to_string()
+    } else {
+        format!("error: {message}")
+    }
+}
+
 /// Parses the command line and runs the subcommand, mapping every outcome to an exit status.
 #[must_use]
 pub fn run() -> ExitCode {
@@ -111,7 +122,7 @@ pub fn run() -> ExitCode {
     match outcome {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("{}", error_line(&format!("{e:#}")));
             ExitCode::from(EXIT_ERROR)
         }
     }

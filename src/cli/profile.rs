@@ -48,7 +48,7 @@ pub const TEMPLATES: &[(&str, &str, &str)] = &[
 #[command(subcommand_required = true, arg_required_else_help = true)]
 pub struct ProfileArgs {
     /// Profile file to use [default: ./swerve.toml]
-    #[arg(long, global = true, env = "SWERVE_PROFILE", value_name = "PATH")]
+    #[arg(long, global = true, env = "SWERVE_PROFILE", value_name = "PATH", value_parser = super::common::profile_path)]
     pub profile: Option<PathBuf>,
     /// Print one JSON object on stdout instead of text (diagnostics included)
     #[arg(long, global = true)]
@@ -261,7 +261,7 @@ impl Failure {
         } else if let Some(r) = &self.report {
             eprint!("{}", r.render());
         } else {
-            eprintln!("error: {}", self.message);
+            eprintln!("{}", super::error_line(&self.message));
         }
     }
 }
@@ -272,6 +272,7 @@ impl From<LoadError> for Failure {
             LoadError::Io { ref path, .. } => {
                 Self::new("io", super::common::load_error(path, &e).to_string())
             }
+            LoadError::Read(e) => Self::new("io", e.to_string()),
             LoadError::Invalid(report) => invalid(report),
         }
     }
@@ -303,6 +304,7 @@ impl From<EditError> for Failure {
                 "bad_measurement"
             }
             EditError::ChangedOnDisk { .. } => "changed_on_disk",
+            EditError::Refused(_) => "refused",
         };
         match e {
             EditError::Invalid(report) => invalid(report),
@@ -473,8 +475,8 @@ fn new(
     let template = if let Some((_, _, text)) = builtin {
         (*text).to_string()
     } else if Path::new(from).is_file() {
-        std::fs::read_to_string(from)
-            .map_err(|e| Failure::new("io", format!("cannot read {from}: {e}")))?
+        crate::input::file::read_text(Path::new(from), &crate::input::file::PROFILE)
+            .map_err(|e| Failure::new("io", e.to_string()))?
     } else {
         let names: Vec<&str> = TEMPLATES.iter().map(|t| t.0).collect();
         let hint = profile::diag::did_you_mean(from, &names).map_or_else(
@@ -536,8 +538,13 @@ fn check(args: &ProfileArgs, path: Option<&Path>) -> Result<u8, Failure> {
         Some(p) => p.to_path_buf(),
         None => profile_path(args)?,
     };
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| Failure::new("io", format!("cannot read profile {}: {e}", path.display())))?;
+    // `-`: the profile on stdin (`cat robot.toml | swerve profile check -`).
+    let text = if path.as_os_str() == "-" {
+        crate::input::file::read_stdin(&crate::input::file::PROFILE)
+    } else {
+        crate::input::file::read_text(&path, &crate::input::file::PROFILE)
+    }
+    .map_err(|e| Failure::new("io", e.to_string()))?;
     let (prof, report) = profile::check_text(&text, &path.display().to_string());
     let errors = report.errors().count();
     let warnings = report.warnings().count();
@@ -799,8 +806,25 @@ fn export_cmd(
     let origin = loaded.path.display().to_string();
     let p = &loaded.profile;
     let exp = |e: export::ExportError| Failure::new("export", e.to_string());
-    let write = |path: &Path, text: &str| -> Result<(), Failure> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+    // A YAGSL export is a directory tree (`--out DIR` with `modules/` inside): its folders are
+    // made under DIR (whose own parent must exist). A single-file export's folder must exist.
+    let write = |path: &Path, text: &str, tree: Option<&Path>| -> Result<(), Failure> {
+        if let Some(root) = tree
+            && let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        {
+            let above = root.parent().filter(|d| !d.as_os_str().is_empty());
+            if let Some(above) = above
+                && !above.is_dir()
+            {
+                return Err(Failure::new(
+                    "io",
+                    format!(
+                        "cannot write into {}: {} does not exist; create it first",
+                        root.display(),
+                        above.display()
+                    ),
+                ));
+            }
             std::fs::create_dir_all(dir)
                 .map_err(|e| Failure::new("io", format!("cannot create {}: {e}", dir.display())))?;
         }
@@ -816,6 +840,7 @@ fn export_cmd(
                 write(
                     &path,
                     &(serde_json::to_string_pretty(&v).expect("JSON values serialise") + "\n"),
+                    Some(dir),
                 )?;
                 written.push(path);
             }
@@ -833,7 +858,7 @@ fn export_cmd(
             let java = export::wpilib_java(p, &origin, package, class).map_err(exp)?;
             match out {
                 Some(path) => {
-                    write(path, &java)?;
+                    write(path, &java, None)?;
                     written.push(path.to_path_buf());
                 }
                 None if args.json => {
@@ -856,7 +881,7 @@ fn export_cmd(
                 print_text(&text);
                 return Ok(EXIT_OK);
             };
-            write(path, &text)?;
+            write(path, &text, None)?;
             written.push(path.to_path_buf());
         }
     }

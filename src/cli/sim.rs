@@ -50,13 +50,14 @@ pub struct SimArgs {
         long = "iface",
         alias = "interface",
         env = "SWERVE_IFACE",
-        value_name = "IFACE"
+        value_name = "IFACE",
+        value_parser = super::common::iface_name
     )]
     pub interface: String,
 
     /// Robot profile (TOML) to simulate [default: ./swerve.toml if it exists, else the seed
     /// robot (team 6831's 2022 MK4)].
-    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH")]
+    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH", value_parser = super::common::profile_path)]
     pub profile: Option<PathBuf>,
 
     /// Scenario file: offsets, noise seed and faults (see above).

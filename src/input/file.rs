@@ -56,6 +56,12 @@ pub const SMALL_TEXT: FileKind = FileKind {
     max_bytes: MIB,
     max_line: 4096,
 };
+/// A `doctor --replay` inputs file (JSON: may be one long line).
+pub const DOCTOR_INPUTS: FileKind = FileKind {
+    what: "doctor inputs file",
+    max_bytes: 4 * MIB,
+    max_line: 4 * MIB as usize,
+};
 /// A candump log, read as a stream: no size limit (a long recording is fine), but a line is at
 /// most this long (a CAN FD record is under 160 characters).
 pub const CANDUMP_LINE_MAX: usize = 1024;
@@ -65,22 +71,24 @@ pub const CANDUMP_LINE_MAX: usize = 1024;
 #[error("{message}")]
 pub struct FileError {
     pub message: String,
-    /// The I/O error kind, when an I/O error caused it (`NotFound`, …).
-    pub kind: Option<io::ErrorKind>,
+    /// The I/O error, when one caused it (`NotFound`, permission denied, …).
+    pub io: Option<io::Error>,
 }
 
 impl FileError {
     fn new(message: String) -> Self {
-        Self {
-            message,
-            kind: None,
-        }
+        Self { message, io: None }
     }
-    fn io(what: &str, path: &Path, e: &io::Error) -> Self {
+    fn io(what: &str, path: &Path, e: io::Error) -> Self {
         Self {
             message: format!("cannot read {what} {}: {e}", path.display()),
-            kind: Some(e.kind()),
+            io: Some(e),
         }
+    }
+    /// The I/O error's kind, if an I/O error caused this.
+    #[must_use]
+    pub fn kind(&self) -> Option<io::ErrorKind> {
+        self.io.as_ref().map(io::Error::kind)
     }
 }
 
@@ -104,6 +112,12 @@ pub fn special_kind(t: fs::FileType) -> Option<&'static str> {
     }
 }
 
+/// Why a file of type `kind` is refused as a `what`.
+#[must_use]
+pub fn not_regular(kind: &str, what: &str) -> String {
+    format!("is {kind}, not a {what} file (give a regular file)")
+}
+
 /// Opens `path` for reading only if it is a regular file (following symlinks). Opened without
 /// blocking, so a FIFO swapped in after the check cannot hang the open; the type is checked on
 /// the open file.
@@ -112,15 +126,16 @@ pub fn open_regular(path: &Path, what: &str) -> Result<File, FileError> {
         .read(true)
         .custom_flags(nix::fcntl::OFlag::O_NONBLOCK.bits())
         .open(path)
-        .map_err(|e| FileError::io(what, path, &e))?;
+        .map_err(|e| FileError::io(what, path, e))?;
     let t = f
         .metadata()
-        .map_err(|e| FileError::io(what, path, &e))?
+        .map_err(|e| FileError::io(what, path, e))?
         .file_type();
     if let Some(kind) = special_kind(t) {
         return Err(FileError::new(format!(
-            "{}: is {kind}, not a {what} file (give a regular file)",
-            path.display()
+            "{}: {}",
+            path.display(),
+            not_regular(kind, what)
         )));
     }
     Ok(f)
@@ -133,7 +148,7 @@ pub fn read_text(path: &Path, kind: &FileKind) -> Result<String, FileError> {
     let mut bytes = Vec::new();
     f.take(kind.max_bytes + 1)
         .read_to_end(&mut bytes)
-        .map_err(|e| FileError::io(kind.what, path, &e))?;
+        .map_err(|e| FileError::io(kind.what, path, e))?;
     check_text(bytes, &path.display().to_string(), kind)
 }
 

@@ -36,7 +36,10 @@ pub fn excerpt_n(text: &str, n: usize) -> String {
     match chars.nth(n) {
         None => text.to_string(),
         Some(_) => {
-            let cut = text.char_indices().nth(n - 1).map_or(text.len(), |(i, _)| i);
+            let cut = text
+                .char_indices()
+                .nth(n - 1)
+                .map_or(text.len(), |(i, _)| i);
             format!("{}…", &text[..cut])
         }
     }
@@ -191,10 +194,10 @@ impl Limit {
     /// The range as written in messages and the README: `(0, 600] s`, `1–100000`.
     #[must_use]
     pub fn range_text(&self) -> String {
-        let unit = if self.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" {}", self.unit)
+        let unit = match self.unit {
+            "" => String::new(),
+            u @ ("°" | "°/s") => u.to_string(),
+            u => format!(" {u}"),
         };
         let nz = if self.nonzero { ", not 0" } else { "" };
         if self.integer {
@@ -229,10 +232,13 @@ impl Limit {
 
     /// `v` if allowed, else a message (without the source) saying what is.
     pub fn check(&self, v: f64) -> Result<f64, String> {
+        self.check_shown(v, &show(v))
+    }
+
+    fn check_shown(&self, v: f64, shown: &str) -> Result<f64, String> {
         if self.contains(v) {
             return Ok(v);
         }
-        let shown = excerpt(&format!("{v}"));
         if !v.is_finite() {
             return Err(format!(
                 "{shown} is not a finite number: {} is {}",
@@ -256,7 +262,7 @@ impl Limit {
             t.parse::<f64>().ok()
         };
         match v {
-            Some(v) => self.check(v),
+            Some(v) => self.check_shown(v, &format!("`{}`", excerpt(t))),
             None => Err(format!(
                 "`{}` is not {}: {} is {}",
                 excerpt(t),
@@ -300,14 +306,20 @@ impl Limit {
     }
 }
 
+/// A number as messages show it: short (`1e300`, not 301 digits).
+#[must_use]
+pub fn show(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Seconds as a [`Duration`], refusing what no duration can be (negative, NaN, too large).
 pub fn secs(v: f64) -> Result<Duration, String> {
-    Duration::try_from_secs_f64(v).map_err(|_| {
-        format!(
-            "{} is not a number of seconds a timer can hold",
-            excerpt(&format!("{v}"))
-        )
-    })
+    Duration::try_from_secs_f64(v)
+        .map_err(|_| format!("{} is not a number of seconds a timer can hold", show(v)))
 }
 
 /// A clap value parser for a flag with this limit: `value_parser = input::flag(&limits::X)`.
@@ -369,7 +381,11 @@ mod tests {
     #[test]
     fn limits_refuse_nan_inf_and_out_of_range() {
         let l = Limit::above("a time", 0.0, 10.0, "s");
-        assert!(l.check(f64::NAN).unwrap_err().contains("not a finite number"));
+        assert!(
+            l.check(f64::NAN)
+                .unwrap_err()
+                .contains("not a finite number")
+        );
         assert!(l.check(f64::INFINITY).is_err());
         assert!(l.check(0.0).is_err());
         assert_eq!(l.check(10.0), Ok(10.0));

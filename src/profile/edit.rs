@@ -84,6 +84,10 @@ pub enum EditError {
     /// The edit would have produced an invalid profile (a bug, or an unusual hand-written layout).
     #[error("refusing to write: the edited profile would not be valid:\n{0}")]
     ResultInvalid(Report),
+    /// The target is not something an atomic write may replace (a directory, FIFO, device), or
+    /// its directory is missing; or the file could not be read within its limits.
+    #[error("{0}")]
+    Refused(String),
 }
 
 fn suggest(suggestion: Option<&str>, known: &[String]) -> String {
@@ -145,6 +149,10 @@ pub struct ProfileEditor {
     /// What was on disk when opened (or last saved).
     original: String,
     doc: DocumentMut,
+    /// The file began with a UTF-8 byte-order mark: written back with one.
+    bom: bool,
+    /// The file's lines end in CRLF: written back that way.
+    crlf: bool,
     changes: Vec<Change>,
     before_rename: Option<BeforeRenameHook>,
 }
@@ -163,20 +171,30 @@ static TEMP_COUNTER: AtomicU32 = AtomicU32::new(0);
 impl ProfileEditor {
     /// Opens the profile at `path` for editing. The file must be a valid profile.
     pub fn open(path: &Path) -> Result<Self, EditError> {
-        let original = fs::read_to_string(path).map_err(|source| EditError::Io {
-            action: "cannot read",
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let (_, report) = check_text(&original, &path.display().to_string());
+        let original = crate::input::file::read_text(path, &crate::input::file::PROFILE).map_err(
+            |e| match e.io {
+                Some(source) => EditError::Io {
+                    action: "cannot read",
+                    path: path.to_path_buf(),
+                    source,
+                },
+                None => EditError::Refused(e.message),
+            },
+        )?;
+        let bom = original.starts_with('\u{feff}');
+        let body = original.strip_prefix('\u{feff}').unwrap_or(&original);
+        let crlf = body.contains("\r\n");
+        let (_, report) = check_text(body, &path.display().to_string());
         if report.has_errors() {
             return Err(EditError::Invalid(report));
         }
-        let doc: DocumentMut = original.parse().map_err(|_| EditError::Invalid(report))?;
+        let doc: DocumentMut = body.parse().map_err(|_| EditError::Invalid(report))?;
         Ok(Self {
             path: path.to_path_buf(),
             original,
             doc,
+            bom,
+            crlf,
             changes: Vec::new(),
             before_rename: None,
         })
@@ -194,15 +212,28 @@ impl ProfileEditor {
         &self.changes
     }
 
-    /// The edited text, as it would be written.
+    /// The edited text, as it would be written: with the file's line endings (CRLF stays CRLF,
+    /// new lines included) and its byte-order mark, if it had one.
     #[must_use]
     pub fn text(&self) -> String {
+        let mut text = self.doc.to_string();
+        if self.crlf {
+            text = text.replace("\r\n", "\n").replace('\n', "\r\n");
+        }
+        if self.bom {
+            text.insert(0, '\u{feff}');
+        }
+        text
+    }
+
+    /// The edited document without a byte-order mark (what is validated).
+    fn body(&self) -> String {
         self.doc.to_string()
     }
 
     /// The profile as it stands with the pending edits (validated).
     pub fn profile(&self) -> Result<Profile, EditError> {
-        let text = self.text();
+        let text = self.body();
         match check_text(&text, &self.path.display().to_string()) {
             (Some(p), _) => Ok(p),
             (None, report) => Err(EditError::ResultInvalid(report)),
@@ -451,7 +482,7 @@ impl ProfileEditor {
             self.changes.clear();
             return Ok(false);
         }
-        let (_, report) = check_text(&text, &self.path.display().to_string());
+        let (_, report) = check_text(&self.body(), &self.path.display().to_string());
         if report.has_errors() {
             return Err(EditError::ResultInvalid(report));
         }
@@ -553,12 +584,11 @@ pub fn replace_file(
             source,
         }
     }
-    let target = match fs::symlink_metadata(target) {
-        Ok(m) if m.file_type().is_symlink() => {
-            fs::canonicalize(target).map_err(io_err("cannot resolve symlink", target))?
-        }
-        _ => target.to_path_buf(),
-    };
+    // Only a regular file or a missing path (through symlinks) is replaced; a device node,
+    // FIFO or directory there is refused and left as it was, and a missing directory is not
+    // created.
+    let target =
+        crate::input::file::writable_target(target).map_err(|e| EditError::Refused(e.message))?;
     let dir = match target.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -567,6 +597,7 @@ pub fn replace_file(
         .file_name()
         .map_or_else(|| "profile".into(), |n| n.to_string_lossy().to_string());
     let permissions = fs::metadata(&target).ok().map(|m| m.permissions());
+    remove_stale_temps(&dir, &name);
 
     let tmp = write_temp(&dir, &name, contents, permissions.as_ref())?;
     let result = (|| {
@@ -633,6 +664,33 @@ pub fn replace_file(
         });
     }
     Ok(())
+}
+
+/// Removes temp files an interrupted write of `name` left in `dir` (`kill -9` between writing
+/// the temp file and the rename): those whose writing process is gone. A running writer's are
+/// left alone.
+fn remove_stale_temps(dir: &Path, name: &str) {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    let ours = [
+        format!(".{name}.swerve-tmp-"),
+        format!(".{name}.bak.swerve-tmp-"),
+    ];
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let Some(file) = file.to_str() else { continue };
+        let Some(rest) = ours.iter().find_map(|p| file.strip_prefix(p.as_str())) else {
+            continue;
+        };
+        let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        let alive = pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists();
+        if !alive && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Writes `contents` to a new, uniquely named hidden temp file in `dir` and syncs it.

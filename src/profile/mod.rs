@@ -11,6 +11,7 @@
 pub mod diag;
 pub mod edit;
 pub mod export;
+pub mod limits;
 pub mod model;
 mod parse;
 pub mod presets;
@@ -31,6 +32,9 @@ pub enum LoadError {
         #[source]
         source: std::io::Error,
     },
+    /// Not a regular file, too large, a line too long, or not UTF-8 (the message says which).
+    #[error("{0}")]
+    Read(crate::input::file::FileError),
     /// The file was read but is not a usable profile; the report holds every problem.
     #[error("{0}")]
     Invalid(Report),
@@ -47,9 +51,14 @@ pub struct Loaded {
 
 /// Reads and validates the profile at `path`. The path is shown in diagnostics as given.
 pub fn load(path: &Path) -> Result<Loaded, LoadError> {
-    let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
-        path: path.to_path_buf(),
-        source,
+    let text = crate::input::file::read_text(path, &crate::input::file::PROFILE).map_err(|e| {
+        match e.io {
+            Some(source) => LoadError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+            None => LoadError::Read(e),
+        }
     })?;
     let (profile, report) = check_text(&text, &path.display().to_string());
     match profile {

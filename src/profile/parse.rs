@@ -379,6 +379,23 @@ impl Walker {
             );
             return None;
         }
+        // The upper end of the key's range (the lower end has its own check and message).
+        if let Some(l) = super::limits::of(&full)
+            && v > l.max
+        {
+            self.error(
+                &full,
+                format!("`{full}` = {} is out of range", crate::input::show(v)),
+                span,
+                Some(format!(
+                    "expected {}: {} is at most {}",
+                    l.range_text(),
+                    l.what,
+                    l.max
+                )),
+            );
+            return None;
+        }
         Some((v, span))
     }
 
@@ -1276,6 +1293,18 @@ impl Walker {
                     ),
                     vs,
                     Some("TOML allows nan and inf, a profile does not".into()),
+                );
+                return None;
+            }
+            if !super::limits::POSITION_M.contains(n) {
+                self.error(
+                    &full,
+                    format!("`{full}[{i}]` = {} is out of range", crate::input::show(n)),
+                    vs,
+                    Some(format!(
+                        "expected metres from the robot's centre, {}",
+                        super::limits::POSITION_M.range_text()
+                    )),
                 );
                 return None;
             }

@@ -287,12 +287,13 @@ impl Ctx<'_> {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let src = crate::input::file::read_text(path, &crate::input::file::SCENARIO).map_err(
-            |e| ScenarioError {
-                location: path.display().to_string(),
-                message: e.to_string(),
-            },
-        )?;
+        let src =
+            crate::input::file::read_text(path, &crate::input::file::SCENARIO).map_err(|e| {
+                ScenarioError {
+                    location: path.display().to_string(),
+                    message: e.to_string(),
+                }
+            })?;
         Self::parse(&path.display().to_string(), &src)
     }
 

@@ -290,6 +290,12 @@ impl ProfileSummary {
                 problems: vec![format!("{}: cannot read it: {source}", path.display())],
                 ..Self::default()
             },
+            Err(profile::LoadError::Read(e)) => Self {
+                status: ProfileStatus::Invalid,
+                path: shown,
+                problems: vec![e.to_string()],
+                ..Self::default()
+            },
             Err(profile::LoadError::Invalid(report)) => Self {
                 status: ProfileStatus::Invalid,
                 path: shown,
