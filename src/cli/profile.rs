@@ -806,27 +806,18 @@ fn export_cmd(
     let origin = loaded.path.display().to_string();
     let p = &loaded.profile;
     let exp = |e: export::ExportError| Failure::new("export", e.to_string());
-    // A YAGSL export is a directory tree (`--out DIR` with `modules/` inside): its folders are
-    // made under DIR (whose own parent must exist). A single-file export's folder must exist.
-    let write = |path: &Path, text: &str, tree: Option<&Path>| -> Result<(), Failure> {
-        if let Some(root) = tree
-            && let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
-        {
-            let above = root.parent().filter(|d| !d.as_os_str().is_empty());
-            if let Some(above) = above
-                && !above.is_dir()
-            {
-                return Err(Failure::new(
-                    "io",
-                    format!(
-                        "cannot write into {}: {} does not exist; create it first",
-                        root.display(),
-                        above.display()
-                    ),
-                ));
-            }
+    // A YAGSL export is a directory tree (`--out src/main/deploy/swerve`, `modules/` inside),
+    // made as YAGSL lays it out; each folder made is said on stderr, never silently. A
+    // single-file export's folder must exist.
+    let write = |path: &Path, text: &str, tree: bool| -> Result<(), Failure> {
+        if tree && let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            let mut missing: Vec<&Path> = dir.ancestors().take_while(|d| !d.exists()).collect();
+            missing.retain(|d| !d.as_os_str().is_empty());
             std::fs::create_dir_all(dir)
                 .map_err(|e| Failure::new("io", format!("cannot create {}: {e}", dir.display())))?;
+            for d in missing.iter().rev() {
+                eprintln!("created directory {}", d.display());
+            }
         }
         profile::edit::replace_file(path, text.as_bytes(), None, true, None).map_err(Failure::from)
     };
@@ -840,7 +831,7 @@ fn export_cmd(
                 write(
                     &path,
                     &(serde_json::to_string_pretty(&v).expect("JSON values serialise") + "\n"),
-                    Some(dir),
+                    true,
                 )?;
                 written.push(path);
             }
@@ -858,7 +849,7 @@ fn export_cmd(
             let java = export::wpilib_java(p, &origin, package, class).map_err(exp)?;
             match out {
                 Some(path) => {
-                    write(path, &java, None)?;
+                    write(path, &java, false)?;
                     written.push(path.to_path_buf());
                 }
                 None if args.json => {
@@ -881,7 +872,7 @@ fn export_cmd(
                 print_text(&text);
                 return Ok(EXIT_OK);
             };
-            write(path, &text, None)?;
+            write(path, &text, false)?;
             written.push(path.to_path_buf());
         }
     }

@@ -59,8 +59,8 @@ pub const DRIVE_RATE_HZ: Limit =
 pub const DRIVE_MAX_SPEED: Limit =
     Limit::above("the speed fraction", 0.0, 1.0, "").given_as(&["drive --max-speed"]);
 
-/// How long a headless command runs.
-pub const RUN_DURATION_S: Limit = Limit::above("the duration", 0.0, 86_400.0, "s").given_as(&[
+/// How long a headless command runs (a week at most).
+pub const RUN_DURATION_S: Limit = Limit::above("the duration", 0.0, 604_800.0, "s").given_as(&[
     "drive --duration",
     "gyro --duration",
     "dump --duration",

@@ -200,7 +200,7 @@ impl Limit {
             u => format!(" {u}"),
         };
         let nz = if self.nonzero { ", not 0" } else { "" };
-        if self.integer {
+        if self.integer || (!self.min_open && !self.max_open && self.min >= 0.0) {
             return format!("{}–{}{unit}{nz}", self.min, self.max);
         }
         format!(

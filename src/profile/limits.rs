@@ -7,8 +7,9 @@
 
 use crate::input::Limit;
 
-/// A position or robot dimension, metres: an FRC robot is about 1 m across; 10 m allows any rig.
-const METRES: Limit = Limit::above("a robot dimension", 0.0, 10.0, "m");
+/// A robot dimension between module centres, metres: an FRC robot is about 0.5–1 m across; 5 cm
+/// to 10 m allows any rig (and keeps the corners apart for the kinematics).
+const METRES: Limit = Limit::closed("a robot dimension", 0.05, 10.0, "m");
 
 /// `(key, limit)`: the key as the schema names it (`robot.wheelbase_m`, `spin.kp`).
 pub const PROFILE_LIMITS: &[(&str, Limit)] = &[

@@ -379,20 +379,16 @@ impl Walker {
             );
             return None;
         }
-        // The upper end of the key's range (the lower end has its own check and message).
+        // The key's range. Zero and negative values get the key's own check and message
+        // (positive, not negative) after this.
         if let Some(l) = super::limits::of(&full)
-            && v > l.max
+            && (v > l.max || (v > 0.0 && !l.contains(v)))
         {
             self.error(
                 &full,
                 format!("`{full}` = {} is out of range", crate::input::show(v)),
                 span,
-                Some(format!(
-                    "expected {}: {} is at most {}",
-                    l.range_text(),
-                    l.what,
-                    l.max
-                )),
+                Some(format!("expected {} of {}", l.what, l.range_text())),
             );
             return None;
         }

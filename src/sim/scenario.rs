@@ -324,7 +324,9 @@ impl Scenario {
                 )
             })?;
             let r = ctx.ranged(v, k.get_ref(), &limits::SCENARIO_OFFSET_ROT)?;
-            offsets.insert(corner, r.rem_euclid(1.0));
+            // rem_euclid of a tiny negative number rounds to 1.0: that is 0 rotations.
+            let r = r.rem_euclid(1.0);
+            offsets.insert(corner, if r >= 1.0 { 0.0 } else { r });
         }
         let faults = raw
             .fault
