@@ -63,7 +63,9 @@ fn hostile_toml() -> impl Strategy<Value = String> {
         Just("true".to_string()),
         Just(format!("{}.0", "9".repeat(301))),
         Just("9".repeat(301)),
-        any::<f64>().prop_map(|v| format!("{v:?}").replace("NaN", "nan").replace("inf", "+inf")),
+        any::<f64>().prop_map(|v| format!("{v:?}")
+            .replace("NaN", "nan")
+            .replace("inf", "+inf")),
         any::<i64>().prop_map(|v| format!("{v}")),
         (-100.0f64..100.0).prop_map(|v| format!("{v:?}")),
     ]
@@ -282,7 +284,10 @@ fn set_key(text: &str, section: &str, key: &str, value: &str) -> String {
             .and_then(|p| p.as_array())
             .and_then(|a| a.get(1))
             .map_or_else(|| "0.29".to_string(), ToString::to_string);
-        t.insert(key, toml_edit::value(format!("@@[@@VALUE@@, {}]@@", y.trim())));
+        t.insert(
+            key,
+            toml_edit::value(format!("@@[@@VALUE@@, {}]@@", y.trim())),
+        );
         return doc
             .to_string()
             .replace("\"@@[", "[")
@@ -297,9 +302,15 @@ fn set_key(text: &str, section: &str, key: &str, value: &str) -> String {
 #[test]
 fn the_issues_examples_are_refused_at_their_place() {
     let m = Plan::parse("[probe]\nlisten_s = 1e300\n", "p.toml").unwrap_err();
-    assert!(m.starts_with("p.toml:2:12:") && m.contains("(0, 600]"), "{m}");
+    assert!(
+        m.starts_with("p.toml:2:12:") && m.contains("(0, 600]"),
+        "{m}"
+    );
     let m = Plan::parse("[offsets]\ntolerance_deg = nan\n", "p.toml").unwrap_err();
-    assert!(m.starts_with("p.toml:2:17:") && m.contains("not a finite number"), "{m}");
+    assert!(
+        m.starts_with("p.toml:2:17:") && m.contains("not a finite number"),
+        "{m}"
+    );
     let m = Plan::parse("[offsets]\nsamples = 1000000000\n", "p.toml").unwrap_err();
     assert!(m.contains("1–100000"), "{m}");
     let m = Script::parse("1e300 quit\n", "s.txt").unwrap_err();
@@ -320,7 +331,10 @@ fn the_issues_examples_are_refused_at_their_place() {
     let (p, report) = profile::check_text(&text, "p.toml");
     assert!(p.is_none());
     let r = report.render();
-    assert!(r.contains("`robot.wheelbase_m` = 1e200 is out of range"), "{r}");
+    assert!(
+        r.contains("`robot.wheelbase_m` = 1e200 is out of range"),
+        "{r}"
+    );
     assert!(!r.contains("same point"), "{r}");
     let text = set_key(SEED_PROFILE, "corners.front_left", "position_m", "1e200");
     assert!(profile::check_text(&text, "p.toml").0.is_none());

@@ -12,6 +12,7 @@ use clap::{Args, Subcommand};
 use serde::Serialize;
 
 use super::EXIT_OK;
+use crate::input::{self, limits};
 use crate::swerve::{
     ChassisSpeeds, Rotation2d, SwerveKinematics, SwerveModuleState, Translation2d, desaturate,
 };
@@ -76,15 +77,15 @@ pub struct RobotArgs {
 #[derive(Debug, Args)]
 pub struct IkArgs {
     /// Forward speed, m/s.
-    #[arg(long, value_name = "M_S", default_value_t = 0.0, value_parser = parse_finite, allow_negative_numbers = true)]
+    #[arg(long, value_name = "M_S", default_value_t = 0.0, value_parser = input::flag(&limits::KIN_SPEED_MPS), allow_negative_numbers = true)]
     pub vx: f64,
 
     /// Leftward speed, m/s.
-    #[arg(long, value_name = "M_S", default_value_t = 0.0, value_parser = parse_finite, allow_negative_numbers = true)]
+    #[arg(long, value_name = "M_S", default_value_t = 0.0, value_parser = input::flag(&limits::KIN_SPEED_MPS), allow_negative_numbers = true)]
     pub vy: f64,
 
     /// Rotation rate, rad/s, counter-clockwise positive.
-    #[arg(long, value_name = "RAD_S", default_value_t = 0.0, value_parser = parse_finite, allow_negative_numbers = true)]
+    #[arg(long, value_name = "RAD_S", default_value_t = 0.0, value_parser = input::flag(&limits::KIN_OMEGA_RADPS), allow_negative_numbers = true)]
     pub omega: f64,
 
     /// Treat --vx/--vy as field-relative (x away from the driver, y left); needs --heading-deg.
@@ -92,7 +93,7 @@ pub struct IkArgs {
     pub field: bool,
 
     /// The robot's heading on the field, degrees counter-clockwise (with --field).
-    #[arg(long, value_name = "D", requires = "field", value_parser = parse_finite, allow_negative_numbers = true)]
+    #[arg(long, value_name = "D", requires = "field", value_parser = input::flag(&limits::KIN_ANGLE_DEG), allow_negative_numbers = true)]
     pub heading_deg: Option<f64>,
 
     /// Centre of rotation X,Y in metres (robot frame; default: the robot centre).
@@ -101,7 +102,7 @@ pub struct IkArgs {
 
     /// Skew correction for a control loop of this period, seconds (WPILib `discretize`):
     /// applied to the robot-relative command before inverse kinematics, e.g. 0.02.
-    #[arg(long, value_name = "DT_S", value_parser = parse_positive)]
+    #[arg(long, value_name = "DT_S", value_parser = input::flag(&limits::KIN_DT_S))]
     pub discretize: Option<f64>,
 
     /// Desaturate so no module exceeds this speed, m/s (WPILib's simple desaturation: every
@@ -111,7 +112,7 @@ pub struct IkArgs {
         long = "max-speed-mps",
         alias = "max-speed",
         value_name = "M_S",
-        value_parser = parse_positive
+        value_parser = input::flag(&limits::KIN_MAX_SPEED_MPS)
     )]
     pub max_speed: Option<f64>,
 
@@ -392,33 +393,13 @@ fn fk(a: &FkArgs) -> Result<String> {
     Ok(s)
 }
 
-fn parse_finite(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number"))?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(format!("`{s}` is not a finite number"))
-    }
-}
-
-fn parse_positive(s: &str) -> Result<f64, String> {
-    let v = parse_finite(s)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!("`{s}` must be greater than 0"))
-    }
-}
-
 fn parse_xy(s: &str) -> Result<Translation2d, String> {
     let (x, y) = s
         .split_once(',')
         .ok_or_else(|| format!("`{s}` is not X,Y (two numbers in metres separated by a comma)"))?;
-    let x = parse_finite(x).map_err(|e| format!("X in `{s}`: {e}"))?;
-    let y = parse_finite(y).map_err(|e| format!("Y in `{s}`: {e}"))?;
+    let l = &limits::KIN_POSITION_M;
+    let x = l.parse(x).map_err(|e| format!("X in `{s}`: {e}"))?;
+    let y = l.parse(y).map_err(|e| format!("Y in `{s}`: {e}"))?;
     Ok(Translation2d::new(x, y))
 }
 
@@ -426,8 +407,12 @@ fn parse_state(s: &str) -> Result<SwerveModuleState, String> {
     let (v, d) = s
         .split_once('@')
         .ok_or_else(|| format!("`{s}` is not SPEED@DEG (for example 2.5@-45)"))?;
-    let v = parse_finite(v).map_err(|e| format!("SPEED in `{s}`: {e}"))?;
-    let d = parse_finite(d).map_err(|e| format!("DEG in `{s}`: {e}"))?;
+    let v = limits::KIN_SPEED_MPS
+        .parse(v)
+        .map_err(|e| format!("SPEED in `{s}`: {e}"))?;
+    let d = limits::KIN_ANGLE_DEG
+        .parse(d)
+        .map_err(|e| format!("DEG in `{s}`: {e}"))?;
     Ok(SwerveModuleState::from_degrees(v, d))
 }
 
@@ -441,7 +426,8 @@ mod tests {
         assert!(parse_xy("0.3").unwrap_err().contains("X,Y"));
         assert!(parse_xy("a,1").unwrap_err().contains("X in `a,1`"));
         assert!(parse_xy("1,nan").unwrap_err().contains("finite"));
+        assert!(parse_xy("1,1e300").unwrap_err().contains("[-10, 10] m"));
         assert!(parse_state("2@x").unwrap_err().contains("DEG"));
-        assert!(parse_positive("0").is_err());
+        assert!(limits::KIN_DT_S.parse("0").is_err());
     }
 }

@@ -123,6 +123,32 @@ pub const SCENARIO_MS: Limit =
 pub const SCENARIO_FRACTION: Limit =
     Limit::above("the fraction", 0.0, 1.0, "").given_as(&["scenario navx_corrupt fraction"]);
 
+// --- kinematics (the math inspector) -------------------------------------------------------
+
+/// A chassis or wheel speed.
+pub const KIN_SPEED_MPS: Limit = Limit::closed("a speed", -100.0, 100.0, "m/s")
+    .given_as(&["kinematics --vx, --vy", "kinematics fk --state SPEED"]);
+
+/// A top speed to desaturate to.
+pub const KIN_MAX_SPEED_MPS: Limit =
+    Limit::above("the top speed", 0.0, 100.0, "m/s").given_as(&["kinematics --max-speed-mps"]);
+
+/// A rotation rate.
+pub const KIN_OMEGA_RADPS: Limit =
+    Limit::closed("a rotation rate", -1000.0, 1000.0, "rad/s").given_as(&["kinematics --omega"]);
+
+/// A heading or wheel angle.
+pub const KIN_ANGLE_DEG: Limit = Limit::closed("an angle", -3600.0, 3600.0, "°")
+    .given_as(&["kinematics --heading-deg", "kinematics fk --state DEG"]);
+
+/// A loop period for skew correction.
+pub const KIN_DT_S: Limit =
+    Limit::above("the loop period", 0.0, 1.0, "s").given_as(&["kinematics --discretize"]);
+
+/// A position on the robot, metres from its centre.
+pub const KIN_POSITION_M: Limit = Limit::closed("a position", -10.0, 10.0, "m")
+    .given_as(&["kinematics --module X,Y", "kinematics --cor X,Y"]);
+
 /// Every limit, in the README's order.
 pub const ALL: &[&Limit] = &[
     &PROBE_LISTEN_S,
@@ -149,6 +175,12 @@ pub const ALL: &[&Limit] = &[
     &SCENARIO_DRIFT_DEG_S,
     &SCENARIO_MS,
     &SCENARIO_FRACTION,
+    &KIN_SPEED_MPS,
+    &KIN_MAX_SPEED_MPS,
+    &KIN_OMEGA_RADPS,
+    &KIN_ANGLE_DEG,
+    &KIN_DT_S,
+    &KIN_POSITION_M,
 ];
 
 /// The table as Markdown rows (`| where | range |`), as the README shows it.

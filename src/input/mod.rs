@@ -246,6 +246,14 @@ impl Limit {
                 self.range_text()
             ));
         }
+        if self.min_open && v <= self.min {
+            return Err(format!(
+                "{shown} must be greater than {}: {} is {}",
+                self.min,
+                self.what,
+                self.range_text()
+            ));
+        }
         Err(format!(
             "{shown} is out of range: {} is {}",
             self.what,
