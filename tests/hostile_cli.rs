@@ -235,9 +235,15 @@ fn a_huge_candump_line_is_excerpted() {
     let mut r = swerve_bringup::can::LogReader::open(&log).unwrap();
     let e = r.next_record().unwrap_err().to_string();
     assert!(e.len() < 300, "{} bytes", e.len());
-    let next = r.next_record().unwrap().expect("the line after the long one");
+    let next = r
+        .next_record()
+        .unwrap()
+        .expect("the line after the long one");
     assert_eq!(r.line_number(), 2);
-    assert!(matches!(next.event, swerve_bringup::can::log::LogEvent::Frame(_)));
+    assert!(matches!(
+        next.event,
+        swerve_bringup::can::log::LogEvent::Frame(_)
+    ));
 }
 
 /// Class "unclear error": invalid UTF-8 at line:col in every text input.

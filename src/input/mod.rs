@@ -102,6 +102,25 @@ impl<'a> LineIndex<'a> {
         (line, self.text[start..offset].chars().count() + 1)
     }
 
+    /// The text indexed.
+    #[must_use]
+    pub fn text(&self) -> &'a str {
+        self.text
+    }
+
+    /// Line `line` (1-based) without its newline; empty past the end.
+    #[must_use]
+    pub fn line_text(&self, line: usize) -> &'a str {
+        let Some(&start) = self.starts.get(line.wrapping_sub(1)) else {
+            return "";
+        };
+        let end = self
+            .starts
+            .get(line)
+            .map_or(self.text.len(), |&next| next - 1);
+        &self.text[start..end]
+    }
+
     /// The [`Source`] of byte `offset` in the file called `name`.
     #[must_use]
     pub fn source(&self, name: &str, offset: usize) -> Source {

@@ -10,6 +10,8 @@ use std::ops::Range;
 
 use serde::Serialize;
 
+use crate::input::LineIndex;
+
 /// How serious a diagnostic is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -88,6 +90,11 @@ impl Diagnostic {
     /// Renders this diagnostic rustc-style against the file's text.
     #[must_use]
     pub fn render(&self, origin: &str, text: &str) -> String {
+        self.render_in(origin, &LineIndex::new(text))
+    }
+
+    /// [`Diagnostic::render`] with the text's line table built once (a report renders many).
+    fn render_in(&self, origin: &str, text: &LineIndex<'_>) -> String {
         let mut out = String::new();
         let head = match self.severity {
             Severity::Error => "error",
@@ -118,7 +125,14 @@ impl Diagnostic {
     /// The machine-readable form used by `--json` output.
     #[must_use]
     pub fn to_json(&self, origin: &str, text: &str) -> DiagnosticJson {
-        let loc = self.span.as_ref().map(|s| Location::of(text, s.start));
+        self.to_json_in(origin, &LineIndex::new(text))
+    }
+
+    fn to_json_in(&self, origin: &str, text: &LineIndex<'_>) -> DiagnosticJson {
+        let loc = self.span.as_ref().map(|s| {
+            let (line, column) = text.line_col(s.start);
+            Location { line, column }
+        });
         DiagnosticJson {
             severity: self.severity,
             message: self.message.clone(),
@@ -128,7 +142,7 @@ impl Diagnostic {
             column: loc.map(|l| l.column),
             label: self.label.clone(),
             notes: self.notes.iter().map(|n| n.message.clone()).collect(),
-            rendered: self.render(origin, text),
+            rendered: self.render_in(origin, text),
         }
     }
 }
@@ -178,13 +192,18 @@ impl fmt::Display for Location {
     }
 }
 
+/// The widest source line a snippet shows, in characters: a longer line is cut to a window
+/// around the caret, marked `…` (a 4000-character line is never echoed whole).
+const SNIPPET_CHARS: usize = 100;
+
 fn render_snippet(
     out: &mut String,
     origin: &str,
-    text: &str,
+    index: &LineIndex<'_>,
     span: Option<&Range<usize>>,
     label: Option<&str>,
 ) {
+    let text = index.text();
     let Some(span) = span else {
         let _ = writeln!(out, " --> {origin}");
         if let Some(label) = label {
@@ -192,9 +211,29 @@ fn render_snippet(
         }
         return;
     };
-    let loc = Location::of(text, span.start);
-    let line_text = text.split('\n').nth(loc.line - 1).unwrap_or("");
-    let line_text = line_text.strip_suffix('\r').unwrap_or(line_text);
+    let (line, column) = index.line_col(span.start);
+    let loc = Location { line, column };
+    let full_line = index.line_text(line);
+    let full_line = full_line.strip_suffix('\r').unwrap_or(full_line);
+    // A window of the line around the caret when the line is long.
+    let chars = full_line.chars().count();
+    let (line_text, loc_col) = if chars > SNIPPET_CHARS {
+        let from = (loc.column - 1).saturating_sub(SNIPPET_CHARS / 3);
+        let shown: String = full_line.chars().skip(from).take(SNIPPET_CHARS).collect();
+        let lead = if from > 0 { "…" } else { "" };
+        let tail = if from + SNIPPET_CHARS < chars {
+            "…"
+        } else {
+            ""
+        };
+        (
+            format!("{lead}{shown}{tail}"),
+            loc.column - from + usize::from(from > 0),
+        )
+    } else {
+        (full_line.to_string(), loc.column)
+    };
+    let line_text = line_text.as_str();
     let gutter = loc.line.to_string().len();
     let pad = " ".repeat(gutter);
     let _ = writeln!(out, "{pad}--> {origin}:{loc}");
@@ -203,10 +242,10 @@ fn render_snippet(
     // Caret line: keep tabs so the caret lines up under tab-indented text.
     let prefix: String = line_text
         .chars()
-        .take(loc.column - 1)
+        .take(loc_col - 1)
         .map(|c| if c == '\t' { '\t' } else { ' ' })
         .collect();
-    let remaining = line_text.chars().count().saturating_sub(loc.column - 1);
+    let remaining = line_text.chars().count().saturating_sub(loc_col - 1);
     let mut start = span.start.min(text.len());
     while !text.is_char_boundary(start) {
         start -= 1;
@@ -261,8 +300,9 @@ impl Report {
     #[must_use]
     pub fn render(&self) -> String {
         let mut out = String::new();
+        let index = LineIndex::new(&self.text);
         for d in &self.diagnostics {
-            out.push_str(&d.render(&self.origin, &self.text));
+            out.push_str(&d.render_in(&self.origin, &index));
             out.push('\n');
         }
         let errors = self.errors().count();
@@ -279,9 +319,10 @@ impl Report {
 
     #[must_use]
     pub fn to_json(&self) -> Vec<DiagnosticJson> {
+        let index = LineIndex::new(&self.text);
         self.diagnostics
             .iter()
-            .map(|d| d.to_json(&self.origin, &self.text))
+            .map(|d| d.to_json_in(&self.origin, &index))
             .collect()
     }
 }
@@ -337,6 +378,23 @@ mod tests {
         assert_eq!(Location::of(text, at), Location { line: 1, column: 3 });
         let at = text.rfind('=').unwrap();
         assert_eq!(Location::of(text, at), Location { line: 2, column: 4 });
+    }
+
+    #[test]
+    fn a_long_line_is_shown_as_a_window_around_the_caret() {
+        let text = format!("a = 1\nx = \"{}BAD{}\"\n", "y".repeat(3000), "z".repeat(3000));
+        let at = text.find("BAD").unwrap();
+        let d = Diagnostic::error("bad", Some(at..at + 3));
+        let r = d.render("p.toml", &text);
+        assert!(r.len() < 600, "{} bytes: {r}", r.len());
+        assert!(r.contains("p.toml:2:3006"), "{r}");
+        let lines: Vec<&str> = r.lines().collect();
+        let src = lines.iter().find(|l| l.contains("BAD")).unwrap();
+        let caret = lines.iter().find(|l| l.contains("^^^")).unwrap();
+        // The carets sit under BAD.
+        let col = |l: &str, pat: &str| l[..l.find(pat).unwrap()].chars().count();
+        assert_eq!(col(src, "BAD"), col(caret, "^^^"), "{r}");
+        assert!(src.contains('…'));
     }
 
     #[test]
