@@ -29,7 +29,7 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use crate::input::{Limit, LineIndex, excerpt_n, limits};
+use crate::input::{Limit, LineIndex, excerpt_n, excerpt_quoted, limits};
 use crate::swerve::SpinMode;
 
 use super::configure;
@@ -294,8 +294,13 @@ impl Plan {
         Self::parse(&text, &path.display().to_string())
     }
 
-    /// Parses plan text (`name` is used in messages).
+    /// Parses plan text (`name` is used in messages; what the user wrote is quoted as an
+    /// excerpt).
     pub fn parse(text: &str, name: &str) -> Result<Self, String> {
+        Self::parse_inner(text, name).map_err(|m| excerpt_quoted(&m))
+    }
+
+    fn parse_inner(text: &str, name: &str) -> Result<Self, String> {
         let lines = LineIndex::new(text);
         let plan: Self = toml::from_str(text).map_err(|e| {
             let at = e.span().map_or_else(

@@ -230,6 +230,10 @@ impl Script {
     /// centre), `drive FORWARD LEFT ROTATE` (sticks, −1..=1, held until the next `drive`/`stop`),
     /// `field-relative`, `robot-relative`, `reset-pose`, `quit`. Errors name `name:line:column`.
     pub fn parse(text: &str, name: &str) -> Result<Self, String> {
+        Self::parse_inner(text, name).map_err(|m| crate::input::excerpt_quoted(&m))
+    }
+
+    fn parse_inner(text: &str, name: &str) -> Result<Self, String> {
         let mut steps = Vec::new();
         for (ln, line) in text.lines().enumerate() {
             let body = line.split('#').next().unwrap_or("");

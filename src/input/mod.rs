@@ -45,6 +45,33 @@ pub fn excerpt_n(text: &str, n: usize) -> String {
     }
 }
 
+/// `message` with every quoted fragment — between backticks or double quotes, where messages
+/// put what the user wrote — cut to an [`excerpt`]: a message may name a 4000-character key,
+/// but never shows it whole.
+#[must_use]
+pub fn excerpt_quoted(message: &str) -> String {
+    let mut out = String::with_capacity(message.len().min(1024));
+    let mut rest = message;
+    while let Some(open) = rest.find(['`', '"']) {
+        let q = rest[open..].chars().next().unwrap_or('`');
+        out.push_str(&rest[..=open]);
+        let after = &rest[open + 1..];
+        match after.find(q) {
+            Some(close) => {
+                out.push_str(&excerpt(&after[..close]));
+                out.push(q);
+                rest = &after[close + 1..];
+            }
+            None => {
+                out.push_str(&excerpt(after));
+                return out;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Where a value came from, for messages.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Source {
@@ -387,6 +414,18 @@ mod tests {
         assert!(e.ends_with('…'));
         assert_eq!(excerpt(&"é".repeat(60)), "é".repeat(60));
         assert_eq!(excerpt_n("αβγδ", 2), "α…");
+    }
+
+    #[test]
+    fn quoted_fragments_are_excerpted() {
+        let long = "k".repeat(1000);
+        let m = excerpt_quoted(&format!(
+            "unknown key `{long}` in \"{long}\" (did you mean `kp`?)"
+        ));
+        assert!(m.len() < 200, "{m}");
+        assert!(m.ends_with("(did you mean `kp`?)"), "{m}");
+        assert_eq!(excerpt_quoted("a `b` c"), "a `b` c");
+        assert!(excerpt_quoted(&format!("open `{long}")).len() < 100);
     }
 
     #[test]

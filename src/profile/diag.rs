@@ -50,7 +50,8 @@ impl Diagnostic {
     pub fn error(message: impl Into<String>, span: Option<Range<usize>>) -> Self {
         Self {
             severity: Severity::Error,
-            message: message.into(),
+            // What the user wrote is quoted in messages; a long key or value is cut.
+            message: crate::input::excerpt_quoted(&message.into()),
             path: None,
             span,
             label: None,
@@ -68,7 +69,7 @@ impl Diagnostic {
 
     #[must_use]
     pub fn with_label(mut self, label: impl Into<String>) -> Self {
-        self.label = Some(label.into());
+        self.label = Some(crate::input::excerpt_quoted(&label.into()));
         self
     }
 
@@ -81,7 +82,7 @@ impl Diagnostic {
     #[must_use]
     pub fn with_note(mut self, message: impl Into<String>, span: Option<Range<usize>>) -> Self {
         self.notes.push(Note {
-            message: message.into(),
+            message: crate::input::excerpt_quoted(&message.into()),
             span,
         });
         self
@@ -382,7 +383,11 @@ mod tests {
 
     #[test]
     fn a_long_line_is_shown_as_a_window_around_the_caret() {
-        let text = format!("a = 1\nx = \"{}BAD{}\"\n", "y".repeat(3000), "z".repeat(3000));
+        let text = format!(
+            "a = 1\nx = \"{}BAD{}\"\n",
+            "y".repeat(3000),
+            "z".repeat(3000)
+        );
         let at = text.find("BAD").unwrap();
         let d = Diagnostic::error("bad", Some(at..at + 3));
         let r = d.render("p.toml", &text);

@@ -279,7 +279,7 @@ impl Ctx<'_> {
     fn err(&self, span: &Range<usize>, message: impl Into<String>) -> ScenarioError {
         ScenarioError {
             location: self.at(span),
-            message: message.into(),
+            message: crate::input::excerpt_quoted(&message.into()),
         }
     }
 }
