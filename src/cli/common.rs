@@ -580,7 +580,7 @@ mod seen_warnings {
 
     fn read() -> BTreeMap<String, u64> {
         file()
-            .and_then(|f| std::fs::read_to_string(f).ok())
+            .and_then(|f| crate::input::file::read_text(&f, &crate::input::file::JSON).ok())
             .and_then(|t| serde_json::from_str(&t).ok())
             .unwrap_or_default()
     }

@@ -118,7 +118,7 @@ struct Output<'a> {
 
 pub fn run(args: &DoctorArgs) -> Result<u8> {
     if let Some(path) = &args.replay {
-        let text = crate::input::file::read_text(path, &crate::input::file::DOCTOR_INPUTS)?;
+        let text = crate::input::file::read_text(path, &crate::input::file::JSON)?;
         let inputs: Inputs = serde_json::from_str(&text)
             .map_err(|e| anyhow!("{}:{}:{}: {e}", path.display(), e.line(), e.column()))?;
         let report = doctor::diagnose(&inputs);
@@ -530,7 +530,9 @@ pub(crate) fn state_dir() -> Option<PathBuf> {
 
 fn read_state() -> BTreeMap<String, Counters> {
     state_dir()
-        .and_then(|d| std::fs::read_to_string(d.join(STATE_FILE)).ok())
+        .and_then(|d| {
+            crate::input::file::read_text(&d.join(STATE_FILE), &crate::input::file::JSON).ok()
+        })
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default()
 }

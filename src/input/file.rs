@@ -56,9 +56,9 @@ pub const SMALL_TEXT: FileKind = FileKind {
     max_bytes: MIB,
     max_line: 4096,
 };
-/// A `doctor --replay` inputs file (JSON: may be one long line).
-pub const DOCTOR_INPUTS: FileKind = FileKind {
-    what: "doctor inputs file",
+/// A JSON file: `doctor --replay` inputs, the tool's state files (may be one long line).
+pub const JSON: FileKind = FileKind {
+    what: "JSON",
     max_bytes: 4 * MIB,
     max_line: 4 * MIB as usize,
 };
