@@ -289,8 +289,8 @@ fn errors_name_their_source_once() {
     });
     refused(&o, "SWERVE_PROFILE");
     let d = tempfile::tempdir().unwrap();
-    let p = d.path().join("bad.toml");
-    std::fs::write(&p, "ofset = 1\n").unwrap();
+    let bad = d.path().join("bad.toml");
+    std::fs::write(&bad, "ofset = 1\n").unwrap();
     for args in [
         vec!["probe", "--sim", "--profile"],
         vec!["profile", "check"],
@@ -298,16 +298,16 @@ fn errors_name_their_source_once() {
     ] {
         let o = run({
             let mut c = swerve();
-            c.args(&args).arg(&p);
+            c.args(&args).arg(&bad);
             c
         });
         refused(&o, "bad.toml:1:1");
     }
-    let s = d.path().join("s.txt");
-    std::fs::write(&s, "0 arm\n0.5 drvie 0.2 0 0\n").unwrap();
+    let script = d.path().join("s.txt");
+    std::fs::write(&script, "0 arm\n0.5 drvie 0.2 0 0\n").unwrap();
     let o = run({
         let mut c = swerve();
-        c.args(["drive", "--sim", "--script"]).arg(&s);
+        c.args(["drive", "--sim", "--script"]).arg(&script);
         c
     });
     refused(&o, "s.txt:2:5: unknown command `drvie`");

@@ -5,6 +5,8 @@
 //!
 //! The command line gets a bounded number of the same values in `tests/hostile_cli.rs`.
 
+use std::fmt::Write as _;
+
 use proptest::prelude::*;
 use swerve_bringup::bringup::check::Plan;
 use swerve_bringup::bringup::drive::Script;
@@ -207,8 +209,7 @@ proptest! {
         let (section, key) = PROFILE_KEYS[which];
         let text = set_key(SEED_PROFILE, section, key, &v);
         let (p, report) = profile::check_text(&text, "p.toml");
-        match p {
-            Some(p) => {
+        if let Some(p) = p {
                 prop_assert!(!report.has_errors());
                 prop_assert!(p.robot.wheelbase_m.is_finite() && p.robot.wheelbase_m > 0.0);
                 prop_assert!(p.robot.max_speed_mps.is_finite());
@@ -218,8 +219,7 @@ proptest! {
                     .map(|t| Translation2d::new(t.x_m, t.y_m))
                     .collect();
                 prop_assert!(SwerveKinematics::new(&at).is_ok(), "kinematics of an accepted profile failed");
-            }
-            None => {
+        } else {
                 let errors: Vec<_> = report.errors().collect();
                 prop_assert!(!errors.is_empty());
                 let json = report.to_json();
@@ -227,7 +227,6 @@ proptest! {
                     prop_assert!(d.line.is_some(), "an error without a line: {}", d.message);
                     prop_assert!(d.message.len() <= MAX_MESSAGE, "{}", d.message);
                 }
-            }
         }
     }
 
@@ -268,6 +267,8 @@ const PROFILE_KEYS: &[(&str, &str)] = &[
 /// The profile text with `[section] key` set to `value` (the key added if the section lacks
 /// it; a position's x replaced).
 fn set_key(text: &str, section: &str, key: &str, value: &str) -> String {
+    // A placeholder, replaced by the raw text afterwards: the value need not be valid TOML.
+    const MARK: &str = "\"@@VALUE@@\"";
     let mut doc: toml_edit::DocumentMut = text.parse().unwrap();
     let mut t = doc.as_table_mut() as &mut dyn toml_edit::TableLike;
     for part in section.split('.') {
@@ -276,8 +277,6 @@ fn set_key(text: &str, section: &str, key: &str, value: &str) -> String {
         }
         t = t.get_mut(part).unwrap().as_table_like_mut().unwrap();
     }
-    // A placeholder, replaced by the raw text afterwards: the value need not be valid TOML.
-    const MARK: &str = "\"@@VALUE@@\"";
     if key == "position_m" {
         let y = t
             .get(key)
@@ -347,9 +346,10 @@ fn the_issues_examples_are_refused_at_their_place() {
 fn a_scenario_with_thirty_thousand_faults_parses() {
     let mut text = String::new();
     for i in 0..30_000 {
-        text.push_str(&format!(
-            "[[fault]]\nkind = \"roborio_present\"\nafter_ms = {i}\n"
-        ));
+        let _ = writeln!(
+            text,
+            "[[fault]]\nkind = \"roborio_present\"\nafter_ms = {i}"
+        );
     }
     let s = Scenario::parse("big.toml", &text).unwrap();
     assert_eq!(s.faults.len(), 30_000);

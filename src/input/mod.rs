@@ -32,17 +32,14 @@ pub fn excerpt(text: &str) -> String {
 #[must_use]
 pub fn excerpt_n(text: &str, n: usize) -> String {
     let n = n.max(1);
-    let mut chars = text.char_indices();
-    match chars.nth(n) {
-        None => text.to_string(),
-        Some(_) => {
-            let cut = text
-                .char_indices()
-                .nth(n - 1)
-                .map_or(text.len(), |(i, _)| i);
-            format!("{}…", &text[..cut])
-        }
+    if text.char_indices().nth(n).is_none() {
+        return text.to_string();
     }
+    let cut = text
+        .char_indices()
+        .nth(n - 1)
+        .map_or(text.len(), |(i, _)| i);
+    format!("{}…", &text[..cut])
 }
 
 /// `message` with every quoted fragment — between backticks or double quotes, where messages
@@ -56,17 +53,13 @@ pub fn excerpt_quoted(message: &str) -> String {
         let q = rest[open..].chars().next().unwrap_or('`');
         out.push_str(&rest[..=open]);
         let after = &rest[open + 1..];
-        match after.find(q) {
-            Some(close) => {
-                out.push_str(&excerpt(&after[..close]));
-                out.push(q);
-                rest = &after[close + 1..];
-            }
-            None => {
-                out.push_str(&excerpt(after));
-                return out;
-            }
-        }
+        let Some(close) = after.find(q) else {
+            out.push_str(&excerpt(after));
+            return out;
+        };
+        out.push_str(&excerpt(&after[..close]));
+        out.push(q);
+        rest = &after[close + 1..];
     }
     out.push_str(rest);
     out
@@ -162,6 +155,7 @@ impl<'a> LineIndex<'a> {
 
 /// A documented range for one kind of number, shared by every way it can be given.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::struct_excessive_bools)] // open/closed ends and two refusals: plain facts of a range
 pub struct Limit {
     /// What the number is, for messages and the README table.
     pub what: &'static str,
@@ -378,13 +372,11 @@ pub fn secs(v: f64) -> Result<Duration, String> {
 
 /// A clap value parser for a flag with this limit: `value_parser = input::flag(&limits::X)`.
 /// clap names the flag in its error; the message says the range.
-#[must_use]
 pub fn flag(limit: &'static Limit) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync {
     move |s: &str| limit.parse(s)
 }
 
 /// A clap value parser for a whole-number flag with this limit.
-#[must_use]
 pub fn flag_usize(
     limit: &'static Limit,
 ) -> impl Fn(&str) -> Result<usize, String> + Clone + Send + Sync {
@@ -392,7 +384,6 @@ pub fn flag_usize(
 }
 
 /// A clap value parser for a small whole-number flag with this limit (its range fits a `u8`).
-#[must_use]
 pub fn flag_u8(limit: &'static Limit) -> impl Fn(&str) -> Result<u8, String> + Clone + Send + Sync {
     move |s: &str| {
         limit
