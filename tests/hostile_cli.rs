@@ -215,6 +215,37 @@ fn special_files_fail_fast() {
     }
 }
 
+/// Class "hang / unbounded": `-` reads stdin, with the same limits (`/dev/zero` on stdin is a
+/// refusal, not an endless read).
+#[test]
+fn stdin_is_bounded_too() {
+    let seed = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/a05annex-mk4-2022.toml");
+    for (args, input, code, says) in [
+        (&["profile", "check", "-"][..], seed.as_path(), 0, ""),
+        (
+            &["profile", "check", "-"][..],
+            Path::new("/dev/zero"),
+            2,
+            "larger than",
+        ),
+        (
+            &["dump", "--log", "-"][..],
+            Path::new("/dev/zero"),
+            2,
+            "line longer than",
+        ),
+    ] {
+        let o = run({
+            let mut c = swerve();
+            c.args(args).stdin(std::fs::File::open(input).unwrap());
+            c
+        });
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).len() < 2000);
+    }
+}
+
 /// Class "unbounded / unclear": a 10 MB candump line is one short error (`dump` stops at the
 /// first bad line, exit 2); the reader itself skips it without storing it and reads on.
 #[test]

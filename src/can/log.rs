@@ -614,10 +614,15 @@ impl<R: BufRead> LogReader<R> {
             }
             self.line_no += 1;
             if self.bytes.len() > limit && self.bytes.last() != Some(&b'\n') {
-                if let Err(source) = skip_line(&mut self.inner) {
-                    self.failed = true;
-                    let file = format!("{}:{}", self.source, self.line_no);
-                    return Err(LogError::Io { file, source });
+                match skip_line(&mut self.inner, SKIP_MAX) {
+                    Ok(true) => {}
+                    // No newline in 64 MiB (`/dev/zero` on stdin): not a log; stop here.
+                    Ok(false) => self.failed = true,
+                    Err(source) => {
+                        self.failed = true;
+                        let file = format!("{}:{}", self.source, self.line_no);
+                        return Err(LogError::Io { file, source });
+                    }
                 }
                 return Err(LogError::Parse {
                     file: self.source.clone(),
@@ -688,23 +693,32 @@ impl<R: BufRead> Iterator for LogReader<R> {
     }
 }
 
-/// Consumes the rest of a line (through its newline, or to the end) without keeping it.
-fn skip_line(r: &mut impl BufRead) -> io::Result<()> {
+/// How far past a too-long line's limit the reader looks for its end before giving up.
+const SKIP_MAX: u64 = 64 << 20;
+
+/// Consumes the rest of a line (through its newline, or to the end) without keeping it, at
+/// most `max` bytes; false when the line had not ended by then.
+fn skip_line(r: &mut impl BufRead, max: u64) -> io::Result<bool> {
+    let mut skipped = 0u64;
     loop {
+        if skipped >= max {
+            return Ok(false);
+        }
         let buf = match r.fill_buf() {
             Ok(b) => b,
             Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(e),
         };
         if buf.is_empty() {
-            return Ok(());
+            return Ok(true);
         }
         if let Some(i) = buf.iter().position(|&b| b == b'\n') {
             r.consume(i + 1);
-            return Ok(());
+            return Ok(true);
         }
         let n = buf.len();
         r.consume(n);
+        skipped += n as u64;
     }
 }
 
