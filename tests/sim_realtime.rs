@@ -196,14 +196,20 @@ fn no_tick_before_next_wake_sends_anything_and_sleeping_changes_nothing() {
                 !due || t >= wake,
                 "a frame at {t:?} before the wake-up at {wake:?}"
             );
-            let ours = (ticked.take_outgoing(), ticked.with_navx(|d, _, _| d.take_out()));
+            let ours = (
+                ticked.take_outgoing(),
+                ticked.with_navx(|d, _, _| d.take_out()),
+            );
             // Every 20 ms from 1.5 s: a heartbeat and a setpoint arrive (both robots get them
             // at the same time, so the sleeper wakes for them as the runner does for a frame).
             let frame_now = t >= end / 2 && t.as_millis() % 20 == 0;
             if t >= wake || frame_now {
                 wakes += 1;
                 slept.advance_to(t);
-                let theirs = (slept.take_outgoing(), slept.with_navx(|d, _, _| d.take_out()));
+                let theirs = (
+                    slept.take_outgoing(),
+                    slept.with_navx(|d, _, _| d.take_out()),
+                );
                 assert_eq!(theirs, ours, "at {t:?}");
                 wake = slept.next_wake();
             }
