@@ -156,7 +156,7 @@ fn a_stalled_runner_says_so() {
 /// What lets the real-time runner sleep between frames (issue 15): no tick before the robot's
 /// `next_wake` sends anything, so sleeping until then and catching up in the same 1 ms ticks
 /// loses nothing and changes nothing. Checked tick by tick over 3 s of the seed robot and of the
-/// MAXSwerve profile's robot (navX, duty-cycle encoders on the SPARKs), with a SPARK enabled by a
+/// `MAXSwerve` profile's robot (navX, duty-cycle encoders on the SPARKs), with a SPARK enabled by a
 /// heartbeat halfway, against a twin that is stepped every tick and must end bit-identical.
 #[test]
 fn no_tick_before_next_wake_sends_anything_and_sleeping_changes_nothing() {
@@ -202,7 +202,7 @@ fn no_tick_before_next_wake_sends_anything_and_sleeping_changes_nothing() {
             );
             // Every 20 ms from 1.5 s: a heartbeat and a setpoint arrive (both robots get them
             // at the same time, so the sleeper wakes for them as the runner does for a frame).
-            let frame_now = t >= end / 2 && t.as_millis() % 20 == 0;
+            let frame_now = t >= end / 2 && t.as_millis().is_multiple_of(20);
             if t >= wake || frame_now {
                 wakes += 1;
                 slept.advance_to(t);

@@ -174,7 +174,7 @@ fn dump_live<W: Write>(
         }
         // Blocks until the next frame; wakes at least every 100 ms for Ctrl-C, and at the end
         // of --duration exactly.
-        let wait = limit.map_or(STOP_CHECK, |l| (l - elapsed).min(STOP_CHECK));
+        let wait = limit.map_or(STOP_CHECK, |l| l.saturating_sub(elapsed).min(STOP_CHECK));
         match bus.recv(wait) {
             Ok(Some(f)) => dumper.frame(bus.now(), iface, &f)?,
             Ok(None) => {}
