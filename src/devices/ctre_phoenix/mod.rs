@@ -1,5 +1,5 @@
-//! CTRE CANcoders (absolute encoders) and the Pigeon 2 (IMU, [`pigeon2`]) through abstract
-//! backends.
+//! CTRE CANcoders (absolute encoders), the Pigeon 2 (IMU, [`pigeon2`]) and the Talon FX (motor
+//! controller, [`talonfx`]) through abstract backends.
 //!
 //! CTRE publishes no frame spec for Phoenix 6 devices (PROTOCOLS.md §3.1), so a CANcoder is read
 //! through a *backend* rather than decoded from raw CAN:
@@ -20,6 +20,7 @@
 pub mod model;
 pub mod phoenix;
 pub mod pigeon2;
+pub mod talonfx;
 
 use std::fmt;
 use std::time::Duration;
@@ -27,6 +28,7 @@ use std::time::Duration;
 /// The device names in messages.
 pub const CANCODER: &str = "CANcoder";
 pub const PIGEON2: &str = "Pigeon 2";
+pub const TALONFX: &str = "Talon FX";
 
 /// The largest CANcoder (and any CTRE device) ID: CAN device numbers are 0..=62 (63 is broadcast).
 pub const MAX_DEVICE_ID: u8 = 62;
@@ -287,6 +289,14 @@ pub enum CtreError {
     /// The backend does not offer this operation (e.g. setting sim inputs on real hardware).
     #[error("{0}")]
     Unsupported(String),
+    /// A device's configuration, read back after a write, is not what was written.
+    #[error("{device} {id} on {bus}: configuration not taken: {differences}")]
+    NotTaken {
+        device: &'static str,
+        id: u8,
+        bus: String,
+        differences: String,
+    },
 }
 
 /// An absolute-encoder backend for CTRE CANcoders, addressed by CAN device ID (0..=62) on the

@@ -49,6 +49,10 @@ use std::time::Duration;
 use super::pigeon2::{
     FAULTS, MountPose, Pigeon2Backend, Pigeon2Faults, Pigeon2Reading, Pigeon2SimInputs,
 };
+use super::talonfx::{
+    Control, FAULTS as TALONFX_FAULTS, FeedbackSource, FrcLock, Slot0, TalonFxBackend,
+    TalonFxConfig, TalonFxFaults, TalonFxSimInputs, TalonFxStatus,
+};
 use super::{
     CancoderBackend, CancoderReading, CancoderSimInputs, CtreError, FirmwareVersion, MagnetConfig,
     MagnetHealth, SensorDirection, check_id, model,
@@ -332,6 +336,36 @@ type FreeMemoryFn = unsafe extern "C" fn(*mut *mut c_char) -> c_int;
 type SimCreateFn = unsafe extern "C" fn(c_int, c_int) -> i32;
 type SimSetInputFn = unsafe extern "C" fn(c_int, c_int, *const c_char, f64) -> i32;
 type TimeFn = unsafe extern "C" fn() -> f64;
+type SerializeDoubleFn = unsafe extern "C" fn(c_int, f64, *mut *mut c_char) -> c_int;
+type SerializeBoolFn = unsafe extern "C" fn(c_int, bool, *mut *mut c_char) -> c_int;
+type DeserializeBoolFn = unsafe extern "C" fn(c_int, *const c_char, u32, *mut bool) -> c_int;
+/// `DutyCycleOut` / `VoltageOut`: network, hash, update Hz, output, `EnableFOC`,
+/// `OverrideBrakeDurNeutral`, `LimitForwardMotion`, `LimitReverseMotion`,
+/// `IgnoreHardwareLimits`, `IgnoreSoftwareLimits`, `UseTimesync` (phoenix6 26.x ctypes).
+type OpenLoopFn =
+    unsafe extern "C" fn(*const c_char, u32, f64, f64, bool, bool, bool, bool, bool, bool, bool) -> c_int;
+/// `PositionVoltage` / `VelocityVoltage`: network, hash, update Hz, position (velocity), velocity
+/// (acceleration), `EnableFOC`, `FeedForward`, `Slot`, then the six flags as above.
+type ClosedLoopFn = unsafe extern "C" fn(
+    *const c_char,
+    u32,
+    f64,
+    f64,
+    f64,
+    bool,
+    f64,
+    c_int,
+    bool,
+    bool,
+    bool,
+    bool,
+    bool,
+    bool,
+) -> c_int;
+type NeutralFn = unsafe extern "C" fn(*const c_char, u32, f64, bool) -> c_int;
+type FeedEnableFn = unsafe extern "C" fn(i32) -> c_int;
+type EnableStateFn = unsafe extern "C" fn() -> bool;
+type SimGetValueFn = unsafe extern "C" fn(c_int, c_int, *const c_char, *mut f64) -> i32;
 type DiagStartFn = unsafe extern "C" fn(f64);
 
 /// Signal numbers (SPNs) and config numbers, from CTRE's `phoenix6.spns.SpnValue`.
@@ -348,6 +382,38 @@ mod spn {
     pub const PIGEON2_MOUNT_POSE_YAW: i32 = 934;
     pub const PIGEON2_MOUNT_POSE_PITCH: i32 = 935;
     pub const PIGEON2_MOUNT_POSE_ROLL: i32 = 936;
+    // Talon FX (TALONFX.md §1, checked against phoenix6 26.3.0 `spns/spn_value.py`).
+    pub const FRC_LOCK: u32 = 830;
+    pub const TALONFX_SET_SENSOR_POSITION: i32 = 992;
+    pub const TALONFX_MOTOR_VOLTAGE: u32 = 1772;
+    pub const TALONFX_STATOR_CURRENT: u32 = 1779;
+    pub const TALONFX_SUPPLY_CURRENT: u32 = 1780;
+    pub const TALONFX_SUPPLY_VOLTAGE: u32 = 1781;
+    pub const TALONFX_DEVICE_TEMP: u32 = 1782;
+    pub const TALONFX_VELOCITY: u32 = 1789;
+    pub const TALONFX_POSITION: u32 = 1790;
+    pub const TALONFX_CONTROL_MODE: u32 = 1799;
+    pub const TALONFX_ROBOT_ENABLE: u32 = 1807;
+    pub const TALONFX_DEVICE_ENABLE: u32 = 1808;
+    pub const SLOT0_KP: i32 = 1877;
+    pub const SLOT0_KI: i32 = 1878;
+    pub const SLOT0_KD: i32 = 1879;
+    pub const SLOT0_KS: i32 = 1880;
+    pub const SLOT0_KV: i32 = 1881;
+    pub const SLOT0_KA: i32 = 1882;
+    pub const INVERTED: i32 = 1901;
+    pub const NEUTRAL_MODE: i32 = 1904;
+    pub const STATOR_LIMIT: i32 = 1906;
+    pub const STATOR_LIMIT_ENABLE: i32 = 1907;
+    pub const SUPPLY_LIMIT: i32 = 1908;
+    pub const SUPPLY_LIMIT_ENABLE: i32 = 1909;
+    pub const PEAK_FORWARD_V: i32 = 1912;
+    pub const PEAK_REVERSE_V: i32 = 1913;
+    pub const SENSOR_TO_MECHANISM: i32 = 1918;
+    pub const ROTOR_TO_SENSOR: i32 = 1919;
+    pub const FEEDBACK_SOURCE: i32 = 1920;
+    pub const FEEDBACK_REMOTE_ID: i32 = 1921;
+    pub const CONTINUOUS_WRAP: i32 = 1985;
 }
 
 /// How often a configuration read or write is tried before its error is reported. CTRE's own
@@ -360,6 +426,7 @@ const CONFIG_ATTEMPTS: usize = 3;
 enum Model {
     Cancoder,
     Pigeon2,
+    TalonFx,
 }
 
 impl Model {
@@ -369,13 +436,16 @@ impl Model {
         match self {
             Self::Cancoder => c"cancoder",
             Self::Pigeon2 => c"pigeon 2",
+            Self::TalonFx => c"talon fx",
         }
     }
 
     /// CTRE's simulation device type (`phoenix6.sim.DeviceType` in phoenix6 26.3.0:
-    /// `P6_CANcoderType = 5`, `P6_Pigeon2Type = 6`).
+    /// `P6_TalonFXType = 4`, `P6_CANcoderType = 5`, `P6_Pigeon2Type = 6`; TALONFX.md's 5 for
+    /// the Talon came from an older copy).
     fn sim_type(self) -> c_int {
         match self {
+            Self::TalonFx => 4,
             Self::Cancoder => 5,
             Self::Pigeon2 => 6,
         }
@@ -385,6 +455,7 @@ impl Model {
         match self {
             Self::Cancoder => super::CANCODER,
             Self::Pigeon2 => super::PIGEON2,
+            Self::TalonFx => super::TALONFX,
         }
     }
 }
@@ -405,6 +476,22 @@ struct Runtime {
     sim_create: SimCreateFn,
     sim_set_input: SimSetInputFn,
     current_time: TimeFn,
+    talon: TalonEntryPoints,
+}
+
+/// The entry points only the Talon FX uses.
+struct TalonEntryPoints {
+    serialize_double: SerializeDoubleFn,
+    serialize_bool: SerializeBoolFn,
+    deserialize_bool: DeserializeBoolFn,
+    duty_cycle_out: OpenLoopFn,
+    voltage_out: OpenLoopFn,
+    position_voltage: ClosedLoopFn,
+    velocity_voltage: ClosedLoopFn,
+    neutral_out: NeutralFn,
+    feed_enable: FeedEnableFn,
+    enable_state: EnableStateFn,
+    sim_get_value: SimGetValueFn,
 }
 
 static RUNTIME: Mutex<Option<&'static Runtime>> = Mutex::new(None);
@@ -465,6 +552,19 @@ impl Runtime {
             sim_create: sym!("c_ctre_phoenix6_platform_sim_create"),
             sim_set_input: sym!("c_ctre_phoenix6_platform_sim_set_physics_input"),
             current_time: sym!("c_ctre_phoenix6_get_current_time_seconds"),
+            talon: TalonEntryPoints {
+                serialize_double: sym!("c_ctre_phoenix6_serialize_double"),
+                serialize_bool: sym!("c_ctre_phoenix6_serialize_bool"),
+                deserialize_bool: sym!("c_ctre_phoenix6_deserialize_bool"),
+                duty_cycle_out: sym!("c_ctre_phoenix6_RequestControlDutyCycleOut"),
+                voltage_out: sym!("c_ctre_phoenix6_RequestControlVoltageOut"),
+                position_voltage: sym!("c_ctre_phoenix6_RequestControlPositionVoltage"),
+                velocity_voltage: sym!("c_ctre_phoenix6_RequestControlVelocityVoltage"),
+                neutral_out: sym!("c_ctre_phoenix6_RequestControlNeutralOut"),
+                feed_enable: sym!("c_ctre_phoenix6_unmanaged_feed_enable"),
+                enable_state: sym!("c_ctre_phoenix6_unmanaged_get_enable_state"),
+                sim_get_value: sym!("c_ctre_phoenix6_platform_sim_get_physics_value"),
+            },
         };
         let diag_start: DiagStartFn = sym!("c_Phoenix_Diagnostics_SetSecondsToStart");
         // SAFETY: takes a plain double; a negative value tells CTRE's runtime never to start its
@@ -605,6 +705,8 @@ pub struct PhoenixBackend {
     /// Pigeon 2s whose yaw has been read once (the first read waits for it: a signal never
     /// asked for before has no value to refresh).
     pigeons_read: Vec<u8>,
+    /// Talon FXs whose status has been read once (as for the Pigeon 2s).
+    talons_read: Vec<u8>,
     timeouts: Timeouts,
 }
 
@@ -646,6 +748,7 @@ impl PhoenixBackend {
             name,
             hashes: HashMap::new(),
             pigeons_read: Vec::new(),
+            talons_read: Vec::new(),
             timeouts: Timeouts::default(),
         })
     }
@@ -959,6 +1062,19 @@ impl PhoenixBackend {
         text: &str,
         action: &str,
     ) -> Result<(), CtreError> {
+        self.apply_configs_flags(model, id, text, action, false)
+    }
+
+    /// [`Self::apply_configs`], with CTRE's `override_if_duplicate` flag (true for commands
+    /// sent as configs, such as `set_position`: CTRE's Python does so).
+    fn apply_configs_flags(
+        &mut self,
+        model: Model,
+        id: u8,
+        text: &str,
+        action: &str,
+        override_if_duplicate: bool,
+    ) -> Result<(), CtreError> {
         let hash = self.device_of(model, id)?;
         let c_text = CString::new(text).map_err(|_| {
             CtreError::InvalidConfig("configuration text contains a NUL byte".to_owned())
@@ -976,7 +1092,7 @@ impl PhoenixBackend {
                     c_text.as_ptr(),
                     text.len() as u32,
                     false,
-                    false,
+                    override_if_duplicate,
                     false,
                 )
             };
@@ -1232,6 +1348,441 @@ impl Pigeon2SimInputs for PhoenixBackend {
 
     fn set_angular_velocity_z(&mut self, id: u8, dps: f64) -> Result<(), CtreError> {
         self.set_sim_input_of(Model::Pigeon2, id, c"AngularVelocityZ", dps)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Talon FX.
+
+/// How often the runtime re-sends a control request: CTRE's default `UpdateFreqHz`
+/// (TALONFX.md §1(b)).
+const CONTROL_UPDATE_HZ: f64 = 100.0;
+
+impl PhoenixBackend {
+    /// One config fragment from CTRE's serialiser (`serialize` fills the out pointer).
+    fn talon_fragment(
+        &self,
+        id: u8,
+        serialize: impl FnOnce(*mut *mut c_char) -> c_int,
+    ) -> Result<String, CtreError> {
+        let mut out: *mut c_char = std::ptr::null_mut();
+        let code = serialize(&raw mut out);
+        let text = self.rt.take_string(out);
+        if code != 0 {
+            return Err(self.phoenix_error_of(
+                Model::TalonFx,
+                id,
+                code,
+                "encoding the configuration",
+            ));
+        }
+        text.ok_or_else(|| {
+            self.phoenix_error_of(Model::TalonFx, id, -128, "encoding the configuration")
+        })
+    }
+
+    /// The configuration as CTRE's text, every fragment made by CTRE's own serialisers (the
+    /// string's grammar is private to the runtime: TALONFX.md §1(a)).
+    fn talon_config_text(&self, id: u8, c: &TalonFxConfig) -> Result<String, CtreError> {
+        let t = &self.rt.talon;
+        let (source, remote) = c.feedback.to_ctre();
+        let doubles = [
+            (spn::SLOT0_KP, c.slot0.kp),
+            (spn::SLOT0_KI, c.slot0.ki),
+            (spn::SLOT0_KD, c.slot0.kd),
+            (spn::SLOT0_KS, c.slot0.ks),
+            (spn::SLOT0_KV, c.slot0.kv),
+            (spn::SLOT0_KA, c.slot0.ka),
+            (spn::SENSOR_TO_MECHANISM, c.sensor_to_mechanism_ratio),
+            (spn::ROTOR_TO_SENSOR, c.rotor_to_sensor_ratio),
+            (spn::PEAK_FORWARD_V, c.peak_voltage_v),
+            (spn::PEAK_REVERSE_V, -c.peak_voltage_v),
+            // A disabled limit keeps the device's value (CTRE's factory one after a default).
+            (spn::STATOR_LIMIT, c.stator_current_limit_a.unwrap_or(120.0)),
+            (spn::SUPPLY_LIMIT, c.supply_current_limit_a.unwrap_or(70.0)),
+        ];
+        let ints = [
+            (spn::INVERTED, c_int::from(c.clockwise_positive)),
+            (spn::NEUTRAL_MODE, c_int::from(c.brake)),
+            (spn::FEEDBACK_SOURCE, source),
+            (spn::FEEDBACK_REMOTE_ID, c_int::from(remote)),
+        ];
+        let bools = [
+            (spn::STATOR_LIMIT_ENABLE, c.stator_current_limit_a.is_some()),
+            (spn::SUPPLY_LIMIT_ENABLE, c.supply_current_limit_a.is_some()),
+            (spn::CONTINUOUS_WRAP, c.continuous_wrap),
+        ];
+        let mut text = String::new();
+        for (n, v) in doubles {
+            // SAFETY: plain values in; the out pointer receives a runtime-allocated string,
+            // freed by `talon_fragment`.
+            text += &self.talon_fragment(id, |out| unsafe { (t.serialize_double)(n, v, out) })?;
+        }
+        for (n, v) in ints {
+            // SAFETY: as above.
+            text += &self.talon_fragment(id, |out| unsafe { (self.rt.serialize_int)(n, v, out) })?;
+        }
+        for (n, v) in bools {
+            // SAFETY: as above.
+            text += &self.talon_fragment(id, |out| unsafe { (t.serialize_bool)(n, v, out) })?;
+        }
+        Ok(text)
+    }
+
+    fn talon_double(&self, id: u8, text: &str, spn: i32) -> Result<f64, CtreError> {
+        self.deserialize_double(id, text, spn).map_err(|_| {
+            self.phoenix_error_of(Model::TalonFx, id, -128, "decoding the configuration")
+        })
+    }
+
+    fn talon_int(&self, id: u8, text: &str, spn: i32) -> Result<c_int, CtreError> {
+        self.deserialize_int(id, text, spn).map_err(|_| {
+            self.phoenix_error_of(Model::TalonFx, id, -128, "decoding the configuration")
+        })
+    }
+
+    fn talon_bool(&self, id: u8, text: &str, spn: i32) -> Result<bool, CtreError> {
+        let mut v = false;
+        // SAFETY: `text` is valid for `len` bytes for the call; `v` is a valid out pointer.
+        let code = unsafe {
+            (self.rt.talon.deserialize_bool)(
+                spn,
+                text.as_ptr().cast(),
+                text.len() as u32,
+                &raw mut v,
+            )
+        };
+        if code != 0 {
+            return Err(self.phoenix_error_of(
+                Model::TalonFx,
+                id,
+                code,
+                "decoding the configuration",
+            ));
+        }
+        Ok(v)
+    }
+
+    /// Waits for two fresh position samples of Talon `id` (one may have been in flight).
+    fn settle_talon(&mut self, id: u8) -> Result<(), CtreError> {
+        for _ in 0..2 {
+            self.signals_of(
+                Model::TalonFx,
+                id,
+                [spn::TALONFX_POSITION],
+                Some(self.timeouts.signal),
+                "reading the position",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl TalonFxBackend for PhoenixBackend {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn now(&self) -> Duration {
+        self.rt.now()
+    }
+
+    fn apply_config(&mut self, id: u8, config: &TalonFxConfig) -> Result<(), CtreError> {
+        config.validate()?;
+        self.device_of(Model::TalonFx, id)?;
+        let text = self.talon_config_text(id, config)?;
+        self.apply_configs(Model::TalonFx, id, &text, "writing the configuration")?;
+        let read = self.read_config(id)?;
+        let diff = config.differences(&read);
+        if diff.is_empty() {
+            Ok(())
+        } else {
+            Err(CtreError::NotTaken {
+                device: super::TALONFX,
+                id,
+                bus: self.bus_label(),
+                differences: diff.join("; "),
+            })
+        }
+    }
+
+    fn read_config(&mut self, id: u8) -> Result<TalonFxConfig, CtreError> {
+        let text = self.config_text_of(Model::TalonFx, id)?;
+        let d = |this: &Self, spn| this.talon_double(id, &text, spn);
+        let source = self.talon_int(id, &text, spn::FEEDBACK_SOURCE)?;
+        let remote = self.talon_int(id, &text, spn::FEEDBACK_REMOTE_ID)?;
+        let feedback = FeedbackSource::from_ctre(source, remote).ok_or_else(|| {
+            CtreError::Unsupported(format!(
+                "Talon FX {id} uses feedback sensor source {source} (remote ID {remote}), which \
+                 this swerve does not manage"
+            ))
+        })?;
+        let limit = |this: &Self, value, enable| -> Result<Option<f64>, CtreError> {
+            Ok(this
+                .talon_bool(id, &text, enable)?
+                .then_some(d(this, value)?))
+        };
+        Ok(TalonFxConfig {
+            clockwise_positive: self.talon_int(id, &text, spn::INVERTED)? != 0,
+            brake: self.talon_int(id, &text, spn::NEUTRAL_MODE)? != 0,
+            slot0: Slot0 {
+                kp: d(self, spn::SLOT0_KP)?,
+                ki: d(self, spn::SLOT0_KI)?,
+                kd: d(self, spn::SLOT0_KD)?,
+                ks: d(self, spn::SLOT0_KS)?,
+                kv: d(self, spn::SLOT0_KV)?,
+                ka: d(self, spn::SLOT0_KA)?,
+            },
+            stator_current_limit_a: limit(self, spn::STATOR_LIMIT, spn::STATOR_LIMIT_ENABLE)?,
+            supply_current_limit_a: limit(self, spn::SUPPLY_LIMIT, spn::SUPPLY_LIMIT_ENABLE)?,
+            peak_voltage_v: d(self, spn::PEAK_FORWARD_V)?,
+            feedback,
+            sensor_to_mechanism_ratio: d(self, spn::SENSOR_TO_MECHANISM)?,
+            rotor_to_sensor_ratio: d(self, spn::ROTOR_TO_SENSOR)?,
+            continuous_wrap: self.talon_bool(id, &text, spn::CONTINUOUS_WRAP)?,
+        })
+    }
+
+    fn set_control(&mut self, id: u8, control: Control) -> Result<(), CtreError> {
+        control.validate()?;
+        let hash = self.device_of(Model::TalonFx, id)?;
+        let t = &self.rt.talon;
+        let net = self.bus.as_ptr();
+        let hz = CONTROL_UPDATE_HZ;
+        // FOC off, no brake override, no limit overrides, no timesync (needs a CANivore).
+        let off = false;
+        // SAFETY (every call): the bus string outlives the call; every other argument is a plain
+        // value, in the order and types of CTRE's 26.x declaration (see the fn types).
+        let code = match control {
+            Control::DutyCycle { output } => unsafe {
+                (t.duty_cycle_out)(net, hash, hz, output, off, off, off, off, off, off, off)
+            },
+            Control::Voltage { volts } => unsafe {
+                (t.voltage_out)(net, hash, hz, volts, off, off, off, off, off, off, off)
+            },
+            Control::PositionVoltage {
+                position_rot,
+                velocity_rps,
+                feedforward_v,
+            } => unsafe {
+                (t.position_voltage)(
+                    net,
+                    hash,
+                    hz,
+                    position_rot,
+                    velocity_rps,
+                    off,
+                    feedforward_v,
+                    0,
+                    off,
+                    off,
+                    off,
+                    off,
+                    off,
+                    off,
+                )
+            },
+            Control::VelocityVoltage {
+                velocity_rps,
+                acceleration_rps2,
+                feedforward_v,
+            } => unsafe {
+                (t.velocity_voltage)(
+                    net,
+                    hash,
+                    hz,
+                    velocity_rps,
+                    acceleration_rps2,
+                    off,
+                    feedforward_v,
+                    0,
+                    off,
+                    off,
+                    off,
+                    off,
+                    off,
+                    off,
+                )
+            },
+            Control::Neutral => unsafe { (t.neutral_out)(net, hash, hz, off) },
+        };
+        if code < 0 {
+            return Err(self.phoenix_error_of(Model::TalonFx, id, code, "sending a control"));
+        }
+        Ok(())
+    }
+
+    fn set_position(&mut self, id: u8, position_rot: f64) -> Result<(), CtreError> {
+        if !position_rot.is_finite() {
+            return Err(CtreError::InvalidConfig(format!(
+                "Talon FX position {position_rot} is not a number"
+            )));
+        }
+        self.device_of(Model::TalonFx, id)?;
+        let t = &self.rt.talon;
+        // SAFETY: plain values in; the string is freed by `talon_fragment`.
+        let text = self.talon_fragment(id, |out| unsafe {
+            (t.serialize_double)(spn::TALONFX_SET_SENSOR_POSITION, position_rot, out)
+        })?;
+        self.apply_configs_flags(Model::TalonFx, id, &text, "setting the position", true)?;
+        self.settle_talon(id)
+    }
+
+    fn status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
+        let wait = (!self.talons_read.contains(&id)).then_some(self.timeouts.version);
+        let [pos, vel, volts, supply_a, stator_a, supply_v, temp, dev_en, robot_en, mode] = self
+            .signals_of(
+                Model::TalonFx,
+                id,
+                [
+                    spn::TALONFX_POSITION,
+                    spn::TALONFX_VELOCITY,
+                    spn::TALONFX_MOTOR_VOLTAGE,
+                    spn::TALONFX_SUPPLY_CURRENT,
+                    spn::TALONFX_STATOR_CURRENT,
+                    spn::TALONFX_SUPPLY_VOLTAGE,
+                    spn::TALONFX_DEVICE_TEMP,
+                    spn::TALONFX_DEVICE_ENABLE,
+                    spn::TALONFX_ROBOT_ENABLE,
+                    spn::TALONFX_CONTROL_MODE,
+                ],
+                wait,
+                "reading the status",
+            )?;
+        if wait.is_some() {
+            self.talons_read.push(id);
+        }
+        Ok(TalonFxStatus {
+            position_rot: pos.value,
+            velocity_rps: vel.value,
+            motor_voltage_v: volts.value,
+            supply_current_a: supply_a.value,
+            stator_current_a: stator_a.value,
+            supply_voltage_v: supply_v.value,
+            device_temp_c: temp.value,
+            device_enabled: dev_en.value != 0.0,
+            robot_enabled: robot_en.value != 0.0,
+            control_mode: mode.value as i32,
+            timestamp: Duration::from_secs_f64(pos.sw_timestamp_s.max(0.0)),
+        })
+    }
+
+    fn faults(&mut self, id: u8) -> Result<TalonFxFaults, CtreError> {
+        let active = TALONFX_FAULTS.map(|f| f.1);
+        let sticky = TALONFX_FAULTS.map(|f| f.2);
+        let timeout = Some(self.timeouts.version);
+        let a = self.signals_of(Model::TalonFx, id, active, timeout, "reading the faults")?;
+        let s = self.signals_of(Model::TalonFx, id, sticky, timeout, "reading the faults")?;
+        let named = |r: &[SignalReturn]| {
+            TALONFX_FAULTS
+                .iter()
+                .zip(r)
+                .filter(|(_, v)| v.value != 0.0)
+                .map(|(f, _)| f.0)
+                .collect()
+        };
+        Ok(TalonFxFaults {
+            active: named(&a),
+            sticky: named(&s),
+        })
+    }
+
+    fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
+        let [version] = self.signals_of(
+            Model::TalonFx,
+            id,
+            [spn::VERSION_FULL],
+            Some(self.timeouts.version),
+            "reading the firmware version",
+        )?;
+        Ok(FirmwareVersion::from_packed(version.value as u32))
+    }
+
+    fn frc_lock(&mut self, id: u8) -> FrcLock {
+        match self.signals_of(
+            Model::TalonFx,
+            id,
+            [spn::FRC_LOCK],
+            Some(self.timeouts.version),
+            "reading the FRC lock",
+        ) {
+            Ok([v]) if v.value == 1.0 => FrcLock::Locked,
+            Ok([v]) if v.value == 0.0 => FrcLock::Unlocked,
+            Ok([v]) => FrcLock::Unknown(format!("FrcLock reads {}", v.value)),
+            // CTRE's simulated Talon (26.3.0) never answers it (RxTimeout): CTRE's Python has no
+            // getter for the lock, so a device need not publish it.
+            Err(CtreError::NotResponding { detail, .. }) => FrcLock::Unknown(format!(
+                "the device does not publish FrcLock, SPN 830: {detail}"
+            )),
+            Err(e) => FrcLock::Unknown(e.to_string()),
+        }
+    }
+
+    fn feed_enable(&mut self, timeout: Duration) -> Result<(), CtreError> {
+        let ms = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX);
+        // SAFETY: one plain integer (CTRE's Python passes `int(timeout_seconds * 1000)`).
+        let code = unsafe { (self.rt.talon.feed_enable)(ms) };
+        if code < 0 {
+            return Err(CtreError::Phoenix {
+                device: super::TALONFX,
+                id: 0,
+                bus: self.bus_label(),
+                code,
+                name: status_name(code).to_owned(),
+                action: "feeding the enable".to_owned(),
+            });
+        }
+        Ok(())
+    }
+
+    fn enable_fed(&self) -> bool {
+        // SAFETY: no arguments; returns a bool.
+        unsafe { (self.rt.talon.enable_state)() }
+    }
+}
+
+impl TalonFxSimInputs for PhoenixBackend {
+    fn set_supply_voltage(&mut self, id: u8, volts: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::TalonFx, id, c"SupplyVoltage", volts)
+    }
+
+    fn set_raw_rotor_position(&mut self, id: u8, rotations: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::TalonFx, id, c"RawRotorPosition", rotations)?;
+        self.settle_talon(id)
+    }
+
+    fn set_rotor_velocity(&mut self, id: u8, rps: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::TalonFx, id, c"RotorVelocity", rps)
+    }
+
+    fn sim_motor_voltage(&mut self, id: u8) -> Result<f64, CtreError> {
+        if self.rt.target != Target::Simulation {
+            return Err(CtreError::Unsupported(format!(
+                "{}: simulation outputs exist only on CTRE's simulated devices",
+                self.name
+            )));
+        }
+        self.device_of(Model::TalonFx, id)?;
+        let mut v = 0.0f64;
+        // SAFETY: plain integers, a NUL-terminated name that outlives the call, and a valid out
+        // pointer for one double.
+        let code = unsafe {
+            (self.rt.talon.sim_get_value)(
+                Model::TalonFx.sim_type(),
+                c_int::from(id),
+                c"MotorVoltage".as_ptr(),
+                &raw mut v,
+            )
+        };
+        if code != 0 {
+            return Err(self.phoenix_error_of(
+                Model::TalonFx,
+                id,
+                code,
+                "reading a simulation output",
+            ));
+        }
+        Ok(v)
     }
 }
 
