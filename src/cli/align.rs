@@ -49,7 +49,7 @@ pub fn run(args: &AlignArgs) -> Result<u8> {
     if !args.arm {
         bail!("align turns the wheels: stand clear and pass --arm");
     }
-    let mut s = Session::open(&args.bus)?;
+    let mut s = Session::open_moving(&args.bus, "align")?;
     let mut progress = s.progress();
     let hold = limits::ALIGN_HOLD_S
         .duration(args.hold)

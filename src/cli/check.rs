@@ -77,7 +77,7 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
         None => Plan::default(),
     };
     plan.offsets.aligned |= args.aligned;
-    let mut s = Session::open(&args.bus)?;
+    let mut s = Session::open_moving(&args.bus, "check")?;
     if plan.offsets.aligned && s.sim.is_some() {
         eprintln!("simulated: every wheel is turned to face forward by hand first (--aligned)");
         s.sim_align_by_hand();

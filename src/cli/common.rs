@@ -277,8 +277,31 @@ impl Session {
     /// whose gyro is not on CAN gets no CAN interface unless `-i` names one (`swerve gyro` with
     /// a navX on USB needs no adapter).
     pub fn open_with(args: &BusArgs, navx: NavxConfig, needs_can: bool) -> Result<Self> {
+        Self::open_inner(args, navx, needs_can, None)
+    }
+
+    /// [`Self::open`] for `command`, a procedure that moves motors: refused (exit 2, before any
+    /// bus is opened) when the profile's motor controllers are ones it cannot drive yet.
+    pub fn open_moving(args: &BusArgs, command: &str) -> Result<Self> {
+        Self::open_inner(args, NavxConfig::default(), true, Some(command))
+    }
+
+    /// [`Self::open_with`] for `command`, a procedure that moves motors (see [`Self::open_moving`]).
+    pub fn open_moving_with(args: &BusArgs, navx: NavxConfig, command: &str) -> Result<Self> {
+        Self::open_inner(args, navx, true, Some(command))
+    }
+
+    fn open_inner(
+        args: &BusArgs,
+        navx: NavxConfig,
+        needs_can: bool,
+        moving: Option<&str>,
+    ) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
+        if let Some(command) = moving {
+            refuse_unsupported_motors(&profile, command)?;
+        }
         let stop = match StopFlag::install() {
             Ok(f) => f,
             Err(e) => {
@@ -616,6 +639,33 @@ fn load_profile(args: &BusArgs) -> Result<(Profile, Option<PathBuf>, String)> {
         None => SEED_PROFILE_NAME.to_string(),
     };
     Ok((profile, choice.path().map(Path::to_path_buf), name))
+}
+
+/// The one place the procedures that move motors refuse motor controllers they cannot drive yet:
+/// today every procedure speaks REV SPARK frames, and a Talon FX has no public CAN protocol (it is
+/// driven through CTRE's Phoenix 6 runtime, `devices::ctre_phoenix::talonfx`, which the
+/// procedures do not use yet). Refusing here keeps a Talon FX robot from being sent SPARK
+/// heartbeats and setpoints it would ignore, and says what works instead.
+pub fn refuse_unsupported_motors(p: &Profile, command: &str) -> Result<()> {
+    let dt = &p.drivetrain;
+    let talons: Vec<&str> = [("drive", dt.drive_controller), ("spin", dt.spin_controller)]
+        .into_iter()
+        .filter(|(_, c)| !c.is_spark())
+        .map(|(role, _)| role)
+        .collect();
+    if talons.is_empty() {
+        return Ok(());
+    }
+    Err(anyhow!(
+        "`swerve {command}` cannot drive Talon FX motors yet: this profile's {} controller{} \
+         {} talonfx, and the procedures that move motors drive REV SPARKs only so far (the Talon \
+         FX motor-controller seam is a later part of issue 12). With this profile today: \
+         `swerve profile check`, `swerve probe`, `swerve offsets` (CANcoders), `swerve gyro` \
+         (Pigeon 2) and `swerve profile export` (YAGSL, WPILib, --format tuner-constants) work",
+        talons.join(" and "),
+        if talons.len() > 1 { "s" } else { "" },
+        if talons.len() > 1 { "are" } else { "is" },
+    ))
 }
 
 fn has_cancoders(p: &Profile) -> bool {

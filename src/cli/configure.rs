@@ -49,7 +49,7 @@ pub fn run(args: &ConfigureArgs) -> Result<u8> {
     if args.dry_run && args.persist {
         bail!("--dry-run writes nothing, so it cannot --persist");
     }
-    let mut s = Session::open(&args.bus)?;
+    let mut s = Session::open_moving(&args.bus, "configure")?;
     let mut progress = s.progress();
     let opts = ConfigureOptions {
         dry_run: args.dry_run,

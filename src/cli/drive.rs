@@ -133,7 +133,7 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
         update_hz: if args.rate > 100.0 { 200 } else { 100 },
         ..Default::default()
     };
-    let session = Session::open_with(&args.bus, navx, true)?;
+    let session = Session::open_moving_with(&args.bus, navx, "drive")?;
     let terminal = session.output.interactive() && std::io::stdin().is_terminal();
     let headless = args.arm || script.is_some() || args.duration.is_some();
     if terminal && !headless {

@@ -27,7 +27,7 @@ pub struct IdentifyArgs {
 }
 
 pub fn run(args: &IdentifyArgs) -> Result<u8> {
-    let mut s = Session::open(&args.bus)?;
+    let mut s = Session::open_moving(&args.bus, "identify")?;
     let mut progress = s.progress();
     let r = s.with_rig(|rig| align::identify(rig, &args.target, &mut progress))?;
     if s.output.is_json() {

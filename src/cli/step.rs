@@ -85,7 +85,7 @@ pub fn run(args: &StepArgs) -> Result<u8> {
     if !args.arm {
         bail!("step turns the wheels: put the robot on blocks, stand clear, and pass --arm");
     }
-    let mut s = Session::open(&args.bus)?;
+    let mut s = Session::open_moving(&args.bus, "step")?;
     let mut progress = s.progress();
     let opts = StepOptions {
         corners: args.corners.corners(),

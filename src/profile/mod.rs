@@ -15,6 +15,7 @@ pub mod limits;
 pub mod model;
 mod parse;
 pub mod presets;
+pub mod talonfx;
 
 use std::path::{Path, PathBuf};
 

@@ -139,6 +139,54 @@ pub struct Drivetrain {
     pub spin_controller: MotorController,
     pub drive_motor: Motor,
     pub spin_motor: Motor,
+    /// What a `TalonFX` spin motor closes its position loop on (`drivetrain.spin_feedback`);
+    /// always [`SpinFeedback::Rotor`] for a SPARK.
+    pub spin_feedback: SpinFeedback,
+}
+
+/// The sensor a `TalonFX` spin motor's position loop uses (Phoenix 6 `FeedbackSensorSource`,
+/// TALONFX.md §1(a), SPN 1920).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpinFeedback {
+    /// The motor's own rotor sensor; positions in motor rotations (like a SPARK's encoder).
+    Rotor,
+    /// The corner's CANcoder, read by the Talon over CAN (no Pro license needed); positions
+    /// in module rotations, the rotor-to-sensor ratio being the steer ratio.
+    RemoteCancoder,
+    /// The CANcoder fused with the rotor sensor. Needs Phoenix Pro on each Talon: an unlicensed
+    /// Talon falls back to the remote CANcoder and raises
+    /// `Fault_UsingFusedCANcoderWhileUnlicensed` (TALONFX.md §2, CTRE's licensing docs).
+    FusedCancoder,
+}
+
+impl SpinFeedback {
+    pub const NAMES: &'static [&'static str] = &["rotor", "remote-cancoder", "fused-cancoder"];
+
+    #[must_use]
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "rotor" => Some(Self::Rotor),
+            "remote-cancoder" => Some(Self::RemoteCancoder),
+            "fused-cancoder" => Some(Self::FusedCancoder),
+            _ => None,
+        }
+    }
+
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rotor => "rotor",
+            Self::RemoteCancoder => "remote-cancoder",
+            Self::FusedCancoder => "fused-cancoder",
+        }
+    }
+
+    /// Whether the loop reads the corner's CANcoder.
+    #[must_use]
+    pub fn uses_cancoder(self) -> bool {
+        !matches!(self, Self::Rotor)
+    }
 }
 
 impl Drivetrain {
@@ -203,8 +251,12 @@ pub struct MotorSettings {
     pub idle_mode: IdleMode,
     /// Current limit at stall, A (SPARK "Smart Current Stall Limit"; a `TalonFX`'s stator limit).
     pub current_limit_a: u32,
-    /// Current limit at free speed, A (SPARK "Smart Current Free Limit").
+    /// Current limit at free speed, A (SPARK "Smart Current Free Limit"; a `TalonFX` has none).
     pub free_current_limit_a: u32,
+    /// Supply (battery-side) current limit, A (`TalonFX` `SupplyCurrentLimit`); `None` on a
+    /// SPARK, which has none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub supply_current_limit_a: Option<u32>,
     /// Time from neutral to full output in closed loop, s; 0 = no ramp.
     pub closed_loop_ramp_s: f64,
     /// Voltage compensation: full output means this many volts whatever the battery; 0 = off.
@@ -224,14 +276,15 @@ pub enum MotorController {
 }
 
 impl MotorController {
-    pub const NAMES: &'static [&'static str] = &["spark-max", "spark-flex", "talon-fx"];
+    /// Accepted names: `talonfx` (CTRE's and YAGSL's spelling) and `talon-fx` are the same.
+    pub const NAMES: &'static [&'static str] = &["spark-max", "spark-flex", "talonfx", "talon-fx"];
 
     #[must_use]
     pub fn from_name(s: &str) -> Option<Self> {
         match s {
             "spark-max" => Some(Self::SparkMax),
             "spark-flex" => Some(Self::SparkFlex),
-            "talon-fx" => Some(Self::TalonFx),
+            "talonfx" | "talon-fx" => Some(Self::TalonFx),
             _ => None,
         }
     }
@@ -275,7 +328,9 @@ pub enum Motor {
 
 impl Motor {
     /// Free speed at 12 V, rpm (datasheets: REV NEO 5676, NEO 550 11000, NEO Vortex 6784;
-    /// WCP Kraken X60 6000, CTRE Falcon 500 6380).
+    /// Kraken X60 6000 trapezoidal — CTRE, "Announcing Kraken X60", store.ctr-electronics.com,
+    /// the source WPILib's `DCMotor.getKrakenX60` cites; CTRE Falcon 500 6380, WPILib
+    /// `DCMotor.getFalcon500`).
     #[must_use]
     pub const fn free_speed_rpm(self) -> f64 {
         match self {
@@ -284,6 +339,21 @@ impl Motor {
             Self::NeoVortex => 6784.0,
             Self::KrakenX60 => 6000.0,
             Self::Falcon500 => 6380.0,
+        }
+    }
+
+    /// Stall torque at 12 V, N·m, and stall current, A (the same datasheets, as WPILib's
+    /// `DCMotor` carries them: NEO 2.6 / 105, NEO 550 0.97 / 100, NEO Vortex 3.6 / 211,
+    /// Kraken X60 7.09 / 366 trapezoidal (9.37 / 483 with FOC, which needs Pro), Falcon 500
+    /// 4.69 / 257).
+    #[must_use]
+    pub const fn stall(self) -> (f64, f64) {
+        match self {
+            Self::Neo => (2.6, 105.0),
+            Self::Neo550 => (0.97, 100.0),
+            Self::NeoVortex => (3.6, 211.0),
+            Self::KrakenX60 => (7.09, 366.0),
+            Self::Falcon500 => (4.69, 257.0),
         }
     }
 

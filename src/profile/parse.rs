@@ -14,7 +14,7 @@ use super::diag::{Diagnostic, Report, did_you_mean};
 use super::model::{
     BusConfig, Calibration, Corner, DeviceKind, Drivetrain, Encoder, Gyro, GyroKind, HistoryEntry,
     IdleMode, Module, Motor, MotorController, MotorSettings, OffsetConvention, Profile, Robot,
-    SCHEMA_VERSION, Translation, USUAL_CORNERS,
+    SCHEMA_VERSION, SpinFeedback, Translation, USUAL_CORNERS,
 };
 use super::presets;
 
@@ -76,11 +76,37 @@ impl Role {
 /// * `closed_loop_ramp_s` 0, `voltage_compensation_v` 0 (off) — REV's factory values
 ///   (`SparkParameters`: Closed Loop Ramp Rate 0, `NO_VOLTAGE_COMP`), which the template keeps;
 /// * `status_period_ms` 20 — REV's default `STATUS_2` period (spark-frames JSON).
+///
+/// On a `TalonFX` the gains are the same (in the same motor terms; the tool converts them to
+/// Phoenix 6 volts), but the current limits follow CTRE's 2026 Tuner X swerve generator
+/// (TALONFX.md §4): a stator limit of 60 A on the spin motors (`steerInitialConfigs`) and of
+/// `kSlipCurrent` = 120 A on the drive motors, and a supply limit of 70 A on both (the drive's
+/// `driveInitialConfigs`, and Phoenix 6's factory value, TALONFX.md §1(a)).
 #[derive(Debug, Clone, Copy)]
 struct MotorDefaults;
 
+/// The supply current limit of a `TalonFX` unless the profile says otherwise, A.
+const TALONFX_SUPPLY_LIMIT_A: u32 = 70;
+
 impl MotorDefaults {
     fn for_role(role: Role, dt: &Drivetrain) -> MotorSettings {
+        let mut m = Self::spark(role, dt);
+        let ctrl = match role {
+            Role::Spin => dt.spin_controller,
+            Role::Drive => dt.drive_controller,
+        };
+        if ctrl == MotorController::TalonFx {
+            m.current_limit_a = match role {
+                Role::Spin => 60,
+                Role::Drive => 120,
+            };
+            m.free_current_limit_a = m.current_limit_a;
+            m.supply_current_limit_a = Some(TALONFX_SUPPLY_LIMIT_A);
+        }
+        m
+    }
+
+    fn spark(role: Role, dt: &Drivetrain) -> MotorSettings {
         match role {
             Role::Spin => MotorSettings {
                 kp: 0.25,
@@ -90,6 +116,7 @@ impl MotorDefaults {
                 idle_mode: IdleMode::Brake,
                 current_limit_a: 20,
                 free_current_limit_a: 20,
+                supply_current_limit_a: None,
                 closed_loop_ramp_s: 0.0,
                 voltage_compensation_v: 0.0,
                 status_period_ms: 20,
@@ -102,6 +129,7 @@ impl MotorDefaults {
                 idle_mode: IdleMode::Brake,
                 current_limit_a: 50,
                 free_current_limit_a: 50,
+                supply_current_limit_a: None,
                 closed_loop_ramp_s: 0.0,
                 voltage_compensation_v: 0.0,
                 status_period_ms: 20,
@@ -693,6 +721,7 @@ impl Walker {
                 "spin_controller",
                 "drive_motor",
                 "spin_motor",
+                "spin_feedback",
             ],
         );
         let names = presets::names();
@@ -780,6 +809,38 @@ impl Walker {
                 );
             }
         }
+        let spin_feedback = match Self::get(t, "spin_feedback") {
+            None => Some(SpinFeedback::Rotor),
+            Some((_, span)) => {
+                let fb = self
+                    .choice(t, p, "spin_feedback", SpinFeedback::NAMES, true)
+                    .and_then(|(n, _)| SpinFeedback::from_name(n));
+                if let Some(c) = spin_controller
+                    && c != MotorController::TalonFx
+                {
+                    self.error(
+                        "drivetrain.spin_feedback",
+                        format!(
+                            "`drivetrain.spin_feedback` is a Talon FX setting, but the spin controller is a {}",
+                            c.name()
+                        ),
+                        span.clone(),
+                        Some("remove it (a SPARK closes its loop on its own encoder)".into()),
+                    );
+                }
+                if fb == Some(SpinFeedback::FusedCancoder) {
+                    self.push(
+                        Diagnostic::warning(
+                            "fused-cancoder needs a Phoenix Pro license on every spin Talon FX",
+                            span,
+                        )
+                        .with_path("drivetrain.spin_feedback")
+                        .with_label("an unlicensed Talon falls back to remote-cancoder and reports Fault_UsingFusedCANcoderWhileUnlicensed"),
+                    );
+                }
+                fb
+            }
+        };
         let dt = (|| {
             Some(Drivetrain {
                 module_type: preset.map(|x| x.name.to_string()),
@@ -790,6 +851,7 @@ impl Walker {
                 spin_controller: spin_controller?,
                 drive_motor: drive_motor?,
                 spin_motor: spin_motor?,
+                spin_feedback: spin_feedback?,
             })
         })();
         (dt, legacy_kp)
@@ -819,6 +881,7 @@ impl Walker {
             "closed_loop_ramp_s",
             "voltage_compensation_v",
             "status_period_ms",
+            "supply_current_limit_a",
         ];
         // kv is read for both, so a spin kv gets its own message below instead of "unknown".
         keys.push("kv");
@@ -908,6 +971,50 @@ impl Walker {
         };
         let current_limit_a = amps(self, "current_limit_a", d.current_limit_a);
         let free_current_limit_a = amps(self, "free_current_limit_a", current_limit_a);
+        let supply_current_limit_a = d
+            .supply_current_limit_a
+            .map(|s| amps(self, "supply_current_limit_a", s));
+        // Keys one vendor has and the other does not: refused, never silently dropped.
+        let ctrl = match role {
+            Role::Spin => dt.spin_controller,
+            Role::Drive => dt.drive_controller,
+        };
+        let talon = ctrl == MotorController::TalonFx;
+        let only = |w: &mut Self, key: &str, msg: String, label: &str| {
+            if let Some((_, span)) = t.and_then(|t| Self::get(t, key)) {
+                w.error(&join(p, key), msg, span, Some(label.into()));
+            }
+        };
+        if talon {
+            only(
+                self,
+                "free_current_limit_a",
+                format!("`{p}.free_current_limit_a`: a Talon FX has no free-speed current limit"),
+                "use current_limit_a (the stator limit) and supply_current_limit_a",
+            );
+            if let Some((v, span)) = t
+                .and_then(|t| Self::get(t, "closed_loop_ramp_s"))
+                .and_then(|(i, s)| i.as_float().or(i.as_integer().map(|x| x as f64)).map(|v| (v, s)))
+                && v != 0.0
+            {
+                self.error(
+                    &join(p, "closed_loop_ramp_s"),
+                    format!("`{p}.closed_loop_ramp_s`: this swerve does not set a Talon FX's closed-loop ramp yet"),
+                    span,
+                    Some("remove it or set 0 (no ramp, the Talon's factory value)".into()),
+                );
+            }
+        } else {
+            only(
+                self,
+                "supply_current_limit_a",
+                format!(
+                    "`{p}.supply_current_limit_a`: a {} has no supply current limit",
+                    ctrl.name()
+                ),
+                "remove it (it is a Talon FX setting)",
+            );
+        }
         let ranged =
             |w: &mut Self, key: &str, ok: &dyn Fn(f64) -> bool, hint: &str, default: f64| {
                 let Some(t) = t else { return default };
@@ -973,6 +1080,7 @@ impl Walker {
             idle_mode,
             current_limit_a,
             free_current_limit_a,
+            supply_current_limit_a,
             closed_loop_ramp_s,
             voltage_compensation_v,
             status_period_ms,
@@ -1624,6 +1732,17 @@ impl Walker {
                             .with_path(format!("corners.{}.encoder", key_text(&c.name)))
                             .with_label("use offset_convention = \"profile\" for this module"),
                     );
+            }
+        }
+        if let Some(dt) = drivetrain
+            && dt.spin_feedback.uses_cancoder()
+        {
+            for c in corners {
+                if let Some((enc, span)) = &c.encoder
+                    && !matches!(enc, Encoder::Cancoder { .. })
+                {
+                    self.error(&format!("corners.{}.encoder", key_text(&c.name)), format!("drivetrain.spin_feedback = \"{}\" needs a CANcoder at every corner, but corner `{}` reads a {} encoder", dt.spin_feedback.name(), c.name, enc.name()), span.clone(), Some("use spin_feedback = \"rotor\", or a CANcoder here".into()));
+                }
             }
         }
         if let Some(ctrl) = spin_ctrl {
