@@ -38,6 +38,7 @@ fn shipped_profiles_export_exactly_as_the_golden_files() {
         "a05annex-mk4-2022",
         "rev-maxswerve-example",
         "redux-mk4i-example",
+        "mk4i-kraken-pigeon2",
     ] {
         let origin = format!("profiles/{stem}.toml");
         let p = profile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(&origin))
@@ -59,6 +60,15 @@ fn shipped_profiles_export_exactly_as_the_golden_files() {
             &export::wpilib_java(&p, &origin, "frc.robot", "SwerveConstants").unwrap(),
             &mut failures,
         );
+        // CTRE's TunerConstants, for the robots CTRE's swerve API can run.
+        if p.drivetrain.drive_controller == profile::MotorController::TalonFx {
+            golden(
+                &format!("{stem}.TunerConstants.java"),
+                &profile::tuner::tuner_constants(&p, &origin, "frc.robot.generated", "TunerConstants")
+                    .unwrap(),
+                &mut failures,
+            );
+        }
         golden(
             &format!("{stem}.json"),
             &(serde_json::to_string_pretty(&export::json(&p)).unwrap() + "\n"),
@@ -289,4 +299,58 @@ fn exports_carry_the_profile_as_plain_toml_reads_it() {
             );
         }
     }
+}
+
+#[test]
+fn yagsl_names_the_talonfx_types_of_a_ctre_robot() {
+    let p = profile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/mk4i-kraken-pigeon2.toml"))
+        .unwrap()
+        .profile;
+    let files = export::yagsl(&p).unwrap();
+    let fl = &files["modules/frontleft.json"];
+    let text = fl.to_string();
+    // YAGSL 2026's module.json: `talonfx_krakenx60` for a Kraken X60 on its Talon FX.
+    assert!(text.contains("\"talonfx_krakenx60\""), "{text}");
+    assert!(text.contains("\"cancoder_can\""), "{text}");
+    let sd = files["swervedrive.json"].to_string();
+    assert!(sd.contains("pigeon2"), "{sd}");
+    // YAGSL 2025 names them its own way (`krakenx60`; a Falcon 500 is `falcon`).
+    let old = export::yagsl_2025(&p).unwrap();
+    let t = old["modules/frontleft.json"].to_string();
+    assert!(t.contains("\"krakenx60\""), "{t}");
+}
+
+#[test]
+fn tuner_constants_carry_the_profile_in_ctres_terms_and_refuse_what_ctre_cannot_run() {
+    let text = include_str!("../profiles/mk4i-kraken-pigeon2.toml");
+    let p = profile::check_text(text, "k.toml").0.unwrap();
+    let java = profile::tuner::tuner_constants(&p, "k.toml", "frc.robot.generated", "TunerConstants")
+        .unwrap();
+    // MagnetOffset = −(raw reading at forward); the steer gain per azimuth rotation.
+    assert!(java.contains("kFrontLeftEncoderOffset = Rotations.of(-0.1523)"), "{java}");
+    assert!(java.contains(".withKP(64.285714286)"), "{java}");
+    assert!(java.contains("kSlipCurrent = Amps.of(120.0)"), "{java}");
+    assert!(java.contains("SteerFeedbackType.RemoteCANcoder"), "{java}");
+    assert!(java.contains("kPigeonId = 1;"), "{java}");
+    assert!(java.contains("kBackRightEncoderId = 14;"), "{java}");
+    // A side whose modules disagree gets per-module drive inverts.
+    let mixed = text.replacen(
+        "offset_rotations = 0.8711\nspin_inverted = true\ndrive_inverted = false",
+        "offset_rotations = 0.8711\nspin_inverted = true\ndrive_inverted = true",
+        1,
+    );
+    let p = profile::check_text(&mixed, "m.toml").0.unwrap();
+    let java = profile::tuner::tuner_constants(&p, "m.toml", "x", "T").unwrap();
+    assert!(java.contains("kInvertLeftSide = false"), "{java}");
+    assert!(!java.contains("kInvertRightSide"), "{java}");
+    // A SPARK robot, a navX or an uncalibrated module: refused, saying why.
+    let spark = profile::check_text(include_str!("../profiles/a05annex-mk4-2022.toml"), "s.toml")
+        .0
+        .unwrap();
+    let e = profile::tuner::tuner_constants(&spark, "s", "x", "T").unwrap_err();
+    assert!(e.to_string().contains("drives Talon FX motors"), "{e}");
+    let uncal = text.replacen("offset_rotations = 0.1523\n", "", 1);
+    let p = profile::check_text(&uncal, "u.toml").0.unwrap();
+    let e = profile::tuner::tuner_constants(&p, "u", "x", "T").unwrap_err();
+    assert!(e.to_string().contains("never been calibrated"), "{e}");
 }

@@ -15,10 +15,11 @@ use swerve_bringup::profile::{self, export};
 
 mod support;
 
-const PROFILES: [&str; 3] = [
+const PROFILES: [&str; 4] = [
     "a05annex-mk4-2022",
     "rev-maxswerve-example",
     "redux-mk4i-example",
+    "mk4i-kraken-pigeon2",
 ];
 
 /// YAGSL's four schemas, compiled, or `None` (after saying why) outside CI without `../shared`.

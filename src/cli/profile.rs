@@ -127,6 +127,8 @@ pub enum ProfileCommand {
     /// on stderr.
     /// --yagsl-format 2025 writes last season's layout instead.
     /// wpilib-java: a constants class (offsets in radians, translations in metres).
+    /// tuner-constants: CTRE's Tuner X swerve generator's TunerConstants.java (Talon FX, CANcoders
+    /// and a Pigeon 2; package frc.robot.generated unless --package says otherwise).
     /// json: the resolved profile (SI units, radians).
     Export {
         #[arg(long, value_enum)]
@@ -138,12 +140,14 @@ pub enum ProfileCommand {
         /// classic one, for last season's YAGSL)
         #[arg(long, value_enum, value_name = "YEAR", default_value = "2026")]
         yagsl_format: YagslFormatArg,
-        /// Java package for wpilib-java
-        #[arg(long, default_value = "frc.robot")]
-        package: String,
-        /// Java class name for wpilib-java
-        #[arg(long, default_value = "SwerveConstants")]
-        class: String,
+        /// Java package for wpilib-java (default frc.robot) and tuner-constants (default
+        /// frc.robot.generated)
+        #[arg(long)]
+        package: Option<String>,
+        /// Java class name for wpilib-java (default SwerveConstants) and tuner-constants
+        /// (default TunerConstants)
+        #[arg(long)]
+        class: Option<String>,
     },
 }
 
@@ -171,6 +175,7 @@ impl From<YagslFormatArg> for export::YagslFormat {
 pub enum ExportFormat {
     Yagsl,
     WpilibJava,
+    TunerConstants,
     Json,
 }
 
@@ -216,8 +221,8 @@ pub fn run(args: &ProfileArgs) -> ExitCode {
             *format,
             (*yagsl_format).into(),
             out.as_deref(),
-            package,
-            class,
+            package.as_deref(),
+            class.as_deref(),
         ),
     };
     match result {
@@ -798,8 +803,8 @@ fn export_cmd(
     format: ExportFormat,
     yagsl_format: export::YagslFormat,
     out: Option<&Path>,
-    package: &str,
-    class: &str,
+    package: Option<&str>,
+    class: Option<&str>,
 ) -> Result<u8, Failure> {
     let loaded = profile::load(&profile_path(args)?)?;
     print_warnings(&loaded, args);
@@ -845,8 +850,16 @@ fn export_cmd(
             print_text(&export::bundle(&e.files));
             return Ok(EXIT_OK);
         }
-        (ExportFormat::WpilibJava, out) => {
-            let java = export::wpilib_java(p, &origin, package, class).map_err(exp)?;
+        (ExportFormat::WpilibJava | ExportFormat::TunerConstants, out) => {
+            let tuner = format == ExportFormat::TunerConstants;
+            let package = package.unwrap_or(if tuner { "frc.robot.generated" } else { "frc.robot" });
+            let class = class.unwrap_or(if tuner { "TunerConstants" } else { "SwerveConstants" });
+            let java = if tuner {
+                profile::tuner::tuner_constants(p, &origin, package, class)
+            } else {
+                export::wpilib_java(p, &origin, package, class)
+            }
+            .map_err(exp)?;
             match out {
                 Some(path) => {
                     write(path, &java, false)?;

@@ -11,6 +11,7 @@
 //! * [`wpilib_java`] — a Java constants class for WPILib robot code: offsets in radians, module
 //!   translations in metres, a `SwerveDriveKinematics` in WPILib's FL, FR, BL, BR order.
 //! * [`json`] — the resolved profile itself.
+//! * [`super::tuner::tuner_constants`] — CTRE's Tuner X `TunerConstants` Java class.
 //!
 //! An offset is exported so that it is applied exactly once: a module whose offset lives on the
 //! device (`offset_convention = "device"`) exports 0, because the encoder already reports
@@ -49,9 +50,12 @@ pub enum ExportError {
         controller: &'static str,
         motor: &'static str,
     },
+    /// The profile is not a robot CTRE's swerve API can run (`--format tuner-constants`).
+    #[error("cannot export TunerConstants: {0}")]
+    TunerConstants(String),
 }
 
-fn round(v: f64, places: i32) -> f64 {
+pub(crate) fn round(v: f64, places: i32) -> f64 {
     let k = 10f64.powi(places);
     let r = (v * k).round() / k;
     if r == 0.0 { 0.0 } else { r } // no "-0.0" in the output
@@ -429,7 +433,7 @@ fn java_ident(corner: &str) -> String {
     out
 }
 
-fn java_double(v: f64) -> String {
+pub(crate) fn java_double(v: f64) -> String {
     let s = format!("{v:?}");
     if s.contains(['.', 'e', 'E']) {
         s
@@ -438,7 +442,7 @@ fn java_double(v: f64) -> String {
     }
 }
 
-fn java_string(s: &str) -> String {
+pub(crate) fn java_string(s: &str) -> String {
     let mut out = String::from("\"");
     for ch in s.chars() {
         match ch {

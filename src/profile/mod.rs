@@ -16,6 +16,7 @@ pub mod model;
 mod parse;
 pub mod presets;
 pub mod talonfx;
+pub mod tuner;
 
 use std::path::{Path, PathBuf};
 
