@@ -31,6 +31,11 @@ pub const TEMPLATES: &[(&str, &str, &str)] = &[
         "SDS MK4i L2, Vortex + SPARK Flex, Redux Canandmags and Canandgyro",
         include_str!("../../profiles/redux-mk4i-example.toml"),
     ),
+    (
+        "mk4i-kraken",
+        "SDS MK4i L2, Kraken X60 (Talon FX), CANcoders, Pigeon 2 (CTRE; procedures not yet)",
+        include_str!("../../profiles/mk4i-kraken-pigeon2.toml"),
+    ),
 ];
 
 /// Create, check, show, swap modules in, and export robot profiles
