@@ -185,7 +185,7 @@ fn armed_drive_forward_moves_the_robot_and_odometry_follows_the_truth() {
     assert!(r.report.fault.is_none(), "{:?}", r.report.events);
     // Driving forward at 0.8 stick for 1.7 s: more than half a metre forward.
     assert!(r.truth.pose.x > 0.5, "truth {:?}", r.truth.pose);
-    let odo = r.report.pose;
+    let odo = r.report.pose.expect("a valid pose");
     let truth = &r.truth.pose;
     let err = (odo[0] - truth.x).hypot(odo[1] - truth.y);
     assert!(err < 0.05, "odometry {odo:?} vs truth {truth:?}");
@@ -663,7 +663,7 @@ fn without_a_gyro_it_drives_robot_relative_and_odometry_integrates_the_modules()
     );
     let t = s.sim.truth().pose;
     assert!(t.heading.abs() > 0.5, "it turned: {t:?}");
-    let odo = report.pose;
+    let odo = report.pose.expect("a valid pose");
     assert!(
         (odo[0] - t.x).hypot(odo[1] - t.y) < 0.08,
         "{odo:?} vs {t:?}"

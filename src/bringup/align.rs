@@ -87,7 +87,7 @@ pub fn align(
     let configuration = configure::before_motion(rig, !opts.no_configure, obs)?;
     let mut modules = motion::seed(rig, &opts.corners, obs)?;
     let start: Vec<f64> = modules.iter().map(|m| m.seed_angle).collect();
-    motion::arm(rig, obs)?;
+    motion::arm(rig, &modules, false, obs)?;
     obs.event(&Event::Phase {
         name: "aligning",
         detail: "every wheel to 0° (forward)".into(),

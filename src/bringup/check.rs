@@ -661,10 +661,29 @@ pub fn check(
             });
         }
     };
-    motion::arm(rig, r.obs)?;
-    let result = motion_tests(rig, &mut modules, plan, &mut r, gyro.as_ref());
+    // The gyro is watched too when it can be read: gyro_sign and drive_direction measure by it.
+    let heading = gyro.as_ref().is_some_and(|g| g.0.usable().is_some());
+    let result = motion::arm(rig, &modules, heading, r.obs)
+        .and_then(|()| motion_tests(rig, &mut modules, plan, &mut r, gyro.as_ref()));
     motion::disarm(rig, r.obs);
-    result?;
+    match result {
+        // A device that went silent says something about the robot: the checks it stopped
+        // fail with its name (exit 1), like any other finding.
+        Err(RigError::Silent(devices)) => {
+            let why = format!("not run: {}", RigError::Silent(devices));
+            for c in &later {
+                let dot = format!("{c}.");
+                if !r
+                    .checks
+                    .iter()
+                    .any(|x| x.name == *c || x.name.starts_with(&dot))
+                {
+                    r.push(c, CheckStatus::Fail, why.clone(), Duration::ZERO);
+                }
+            }
+        }
+        r => r?,
+    }
     Ok(CheckReport {
         schema: 1,
         checks: r.checks,

@@ -35,6 +35,15 @@
 //! * A period that starts more than [`STALL_LIMIT`] after the previous heartbeat disarms instead
 //!   of commanding (the SPARKs would time out at 100 ms anyway).
 //! * A roboRIO heartbeat appearing while armed disarms at once (the guard watches every frame).
+//! * Every corner's drive and spin motor controller and absolute encoder is watched from arming
+//!   ([`Rig::watch`]): one already silent refuses arming, one silent longer than its stale limit
+//!   while armed disarms (`fault: device_silent`, the report's `silent` names each device and
+//!   how long). The gyro is not: losing it drops to robot-relative (below), and every corner
+//!   stays controlled and observed.
+//! * Odometry integrates only fresh module positions: a module whose drive or spin status is
+//!   older than its stale limit makes the odometry invalid (`pose: null`, `odometry_invalid`
+//!   says why) until the pose is reset with every module heard again — never a pose made of
+//!   stale positions.
 //! * Ctrl-C / SIGTERM set the guard's [`StopFlag`](super::safety::StopFlag): the loop disarms
 //!   and returns. So does a bus that fails mid-session (an adapter unplugged): the report's
 //!   `fault` says `signal` / `bus_error`, armed or not. Every exit path — return, error, panic —
@@ -61,7 +70,7 @@ use super::heading::GyroReading;
 use super::rig::{Rig, RigError};
 #[cfg(doc)]
 use super::safety::ArmGuard;
-use super::safety::{ArmState, DisarmReason, STALL_LIMIT, SafetyError};
+use super::safety::{ArmState, DisarmReason, STALL_LIMIT, SafetyError, SilentDevice, stale_limit};
 use super::{Event, Observer};
 
 /// Default loop rate.
@@ -500,8 +509,10 @@ pub struct DriveSnapshot {
     /// Measured chassis speeds from the modules (forward kinematics), when known.
     pub measured: Option<[f64; 3]>,
     pub modules: Vec<ModuleView>,
-    /// Odometry pose: x, y (m), heading (rad).
+    /// Odometry pose: x, y (m), heading (rad) (meaningless while `odometry_invalid`).
     pub pose: [f64; 3],
+    /// Why the odometry is invalid (a module went silent), when it is.
+    pub odometry_invalid: Option<String>,
     pub timing: LoopTiming,
     /// Bus load over the last second (received + sent, worst-case stuffing), 0–1.
     pub bus_load: f64,
@@ -527,7 +538,12 @@ pub struct DriveReport {
     pub estop: bool,
     pub timing: LoopTiming,
     pub bus_load_max: f64,
-    pub pose: [f64; 3],
+    /// Odometry pose: x, y (m), heading (rad); `None` when the odometry is invalid.
+    pub pose: Option<[f64; 3]>,
+    /// Why the odometry is invalid (a module went silent), when it is.
+    pub odometry_invalid: Option<String>,
+    /// The devices that went silent while armed (the `device_silent` fault).
+    pub silent: Vec<SilentDevice>,
     pub heartbeats: u64,
     /// The motor-controller configuration at the last arm (`null`: never armed).
     pub configuration: Option<MotionConfig>,
@@ -600,6 +616,11 @@ pub struct DriveLoop {
     events: Vec<String>,
     configuration: Option<MotionConfig>,
     quit: bool,
+    /// Stale limits of the drive and spin motor-encoder status (odometry validity).
+    drive_stale: Duration,
+    spin_stale: Duration,
+    odometry_invalid: Option<String>,
+    silent: Vec<SilentDevice>,
 }
 
 impl std::fmt::Debug for DriveLoop {
@@ -688,6 +709,14 @@ impl DriveLoop {
             events: Vec::new(),
             configuration: None,
             quit: false,
+            drive_stale: stale_limit(Duration::from_millis(u64::from(
+                profile.drive.status_period_ms,
+            ))),
+            spin_stale: stale_limit(Duration::from_millis(u64::from(
+                profile.spin.status_period_ms,
+            ))),
+            odometry_invalid: None,
+            silent: Vec::new(),
         })
     }
 
@@ -884,6 +913,9 @@ impl DriveLoop {
     }
 
     fn reset_odometry(&mut self, rig: &mut Rig<'_>) {
+        if self.stale_module(rig).is_none() {
+            self.odometry_invalid = None;
+        }
         if let Some(h) = rig.heading() {
             self.heading_zero = h;
         }
@@ -901,7 +933,45 @@ impl DriveLoop {
         }
     }
 
+    /// The first module whose drive or spin position is older than its stale limit, in words.
+    fn stale_module(&self, rig: &Rig<'_>) -> Option<String> {
+        let now = rig.now();
+        self.corners.iter().find_map(|c| {
+            let parts = [
+                ("drive", c.corner.drive_id, rig.drive_position(&c.corner), self.drive_stale),
+                ("spin", c.corner.spin_id, rig.spin_position(&c.corner), self.spin_stale),
+            ];
+            parts.into_iter().find_map(|(role, id, pos, limit)| {
+                let age = pos.map(|(_, t)| now.saturating_sub(t))?;
+                (age > limit).then(|| {
+                    format!(
+                        "{}.{role} (SPARK {id}) silent for {} ms (stale limit {} ms)",
+                        c.corner.name,
+                        age.as_millis(),
+                        limit.as_millis()
+                    )
+                })
+            })
+        })
+    }
+
     fn update_odometry(&mut self, rig: &mut Rig<'_>, obs: &mut dyn Observer) {
+        if self.odometry_invalid.is_some() {
+            return;
+        }
+        if self.odometry.is_some()
+            && let Some(why) = self.stale_module(rig)
+        {
+            // A silent module's last position is not where it is: integrating it would report
+            // a pose the robot is not at. Invalid until the pose is reset.
+            self.odometry_invalid = Some(why.clone());
+            self.warn(
+                obs,
+                rig,
+                format!("odometry INVALID: {why} (Z / reset-pose once it is back)"),
+            );
+            return;
+        }
         let Some(p) = self.module_positions(rig) else {
             return;
         };
@@ -984,6 +1054,13 @@ impl DriveLoop {
         );
         if let Err(e) = self.seed(rig) {
             refuse(self, rig, obs, e);
+            return;
+        }
+        let corners: Vec<Corner> = self.corners.iter().map(|c| c.corner.clone()).collect();
+        let silent = rig.watch(&corners.iter().collect::<Vec<_>>(), false);
+        if !silent.is_empty() {
+            rig.unwatch();
+            refuse(self, rig, obs, RigError::Silent(silent).to_string());
             return;
         }
         match rig.guard.arm() {
@@ -1208,6 +1285,12 @@ impl DriveLoop {
             {
                 rig.guard.disarm(DisarmReason::Stalled);
                 self.disarmed(obs, rig, DisarmReason::Stalled);
+            } else if let Err(e) = rig.check_alive() {
+                // A watched device went silent: the rig disarmed before this period commanded
+                // anything.
+                self.silent = rig.silenced().to_vec();
+                self.disarmed(obs, rig, DisarmReason::DeviceSilent);
+                self.warn(obs, rig, e.to_string());
             } else {
                 // Setpoints first, then the heartbeat that lets the SPARKs act on them.
                 let sent = self.command(rig, robot).and_then(|delivered| {
@@ -1332,6 +1415,7 @@ impl DriveLoop {
             measured,
             modules,
             pose: [pose.x(), pose.y(), pose.rotation.radians()],
+            odometry_invalid: self.odometry_invalid.clone(),
             timing: self.stats.timing(),
             bus_load: self.bus_load,
             max_speed_mps: self.max_speed,
@@ -1361,7 +1445,12 @@ impl DriveLoop {
             estop: self.estop,
             timing: self.stats.timing(),
             bus_load_max: self.bus_load_max,
-            pose: [pose.x(), pose.y(), pose.rotation.radians()],
+            pose: self
+                .odometry_invalid
+                .is_none()
+                .then(|| [pose.x(), pose.y(), pose.rotation.radians()]),
+            odometry_invalid: self.odometry_invalid.clone(),
+            silent: self.silent.clone(),
             heartbeats: rig.guard.heartbeats_sent(),
             configuration: self.configuration.clone(),
             field_relative: self.field_relative,

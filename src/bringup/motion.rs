@@ -119,9 +119,25 @@ pub fn seed<'p>(
     Ok(out)
 }
 
-/// Arms the rig's guard (listening for a roboRIO first), reporting it.
-pub fn arm(rig: &mut Rig<'_>, obs: &mut dyn Observer) -> Result<(), RigError> {
-    rig.guard.arm()?;
+/// Arms the rig's guard (listening for a roboRIO first), reporting it. First every device the
+/// `modules` depend on is watched ([`Rig::watch`]; `heading`: the gyro too): one already silent
+/// refuses arming, and one that falls silent later disarms at the next [`cycle`].
+pub fn arm(
+    rig: &mut Rig<'_>,
+    modules: &[Module<'_>],
+    heading: bool,
+    obs: &mut dyn Observer,
+) -> Result<(), RigError> {
+    let corners: Vec<&Corner> = modules.iter().map(|m| m.corner).collect();
+    let silent = rig.watch(&corners, heading);
+    if !silent.is_empty() {
+        rig.unwatch();
+        return Err(RigError::Silent(silent));
+    }
+    if let Err(e) = rig.guard.arm() {
+        rig.unwatch();
+        return Err(e.into());
+    }
     obs.event(&Event::Arm {
         armed: true,
         reason: String::new(),
@@ -129,22 +145,32 @@ pub fn arm(rig: &mut Rig<'_>, obs: &mut dyn Observer) -> Result<(), RigError> {
     Ok(())
 }
 
-/// Disarms (neutral setpoints, heartbeat off), reporting it.
+/// Disarms (neutral setpoints, heartbeat off) and stops watching, reporting it (with the
+/// devices that went silent, when that is why the guard disarmed).
 pub fn disarm(rig: &mut Rig<'_>, obs: &mut dyn Observer) {
     let was = rig.guard.is_armed();
     rig.guard.disarm(DisarmReason::Requested);
+    rig.unwatch();
     if was {
         obs.event(&Event::Arm {
             armed: false,
             reason: "done".into(),
+        });
+    } else if !rig.silenced().is_empty() {
+        let why: Vec<String> = rig.silenced().iter().map(ToString::to_string).collect();
+        obs.event(&Event::Arm {
+            armed: false,
+            reason: format!("{}: {}", DisarmReason::DeviceSilent, why.join("; ")),
         });
     }
 }
 
 /// One control cycle: heartbeat, every module's spin target and drive duty, then wait one
 /// [`CYCLE`] reading the bus, then update every module's readings.
+/// The heartbeat goes through [`Rig::heartbeat`], so a watched device silent past its stale
+/// limit disarms here with [`RigError::Silent`].
 pub fn cycle(rig: &mut Rig<'_>, modules: &mut [Module<'_>]) -> Result<(), RigError> {
-    rig.guard.heartbeat()?;
+    rig.heartbeat()?;
     for m in modules.iter() {
         rig.command_spin(m.corner, m.target_motor)?;
         rig.command_drive_duty(m.corner, m.drive_duty)?;

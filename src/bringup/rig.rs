@@ -25,7 +25,7 @@ use crate::devices::rev::{self, EncoderStatus, SetpointKind, SparkMessage, Statu
 use crate::devices::{self as dev, roborio};
 use crate::profile::{Corner, Encoder, OffsetConvention, Profile};
 
-use super::safety::{ArmGuard, SafetyError};
+use super::safety::{ArmGuard, DisarmReason, SafetyError, SilentDevice, stale_limit};
 
 // Angle wrapping is pure math: it lives in the swerve core.
 pub use crate::swerve::geometry::{wrap_pi, wrap_unit};
@@ -67,6 +67,56 @@ pub enum RigError {
     Config(String),
     #[error("stopped: {0}")]
     Stopped(String),
+    /// Watched devices went silent while armed: the procedure disarmed ([`Rig::heartbeat`]).
+    #[error(
+        "silent while armed — {}: a corner nobody observes is not driven (check the device's \
+         CAN wiring and power; a status period longer than the profile's `status_period_ms` \
+         trips this too)",
+        join_silent(.0)
+    )]
+    Silent(Vec<SilentDevice>),
+}
+
+fn join_silent(v: &[SilentDevice]) -> String {
+    v.iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Sample period of a Redux Canandmag's `POSITION_OUTPUT` (Redux docs: 20 ms by default).
+const CANANDMAG_PERIOD: Duration = Duration::from_millis(20);
+/// Sample period of a CANcoder's absolute position (Phoenix 6: 100 Hz).
+const CANCODER_PERIOD: Duration = Duration::from_millis(10);
+/// Sample period of the gyros the heading seam reads (every one sends at 100 Hz or more,
+/// [`super::heading::STALE_AFTER`]).
+const GYRO_PERIOD: Duration = Duration::from_millis(10);
+
+/// What a watched device is.
+#[derive(Debug, Clone)]
+enum WatchedKind {
+    /// A motor controller's motor-encoder status (SPARK `STATUS_2`).
+    Motor(u8),
+    /// A corner's absolute encoder.
+    Absolute(Box<Corner>),
+    /// The heading source.
+    Gyro,
+}
+
+/// One device a motion procedure watches.
+#[derive(Debug, Clone)]
+struct Watched {
+    corner: Option<String>,
+    device: String,
+    kind: WatchedKind,
+    limit: Duration,
+}
+
+/// The devices watched while armed, and since when ([`Rig::watch`]).
+#[derive(Debug, Clone)]
+struct Watch {
+    since: Duration,
+    devices: Vec<Watched>,
 }
 
 /// Latest telemetry of one SPARK.
@@ -176,6 +226,8 @@ pub struct Rig<'a> {
     cancoders: Option<&'a mut dyn CancoderBackend>,
     heading: Option<Box<dyn HeadingSource + 'a>>,
     heading_serviced: Option<Duration>,
+    watch: Option<Watch>,
+    silent: Vec<SilentDevice>,
     pub telemetry: Telemetry,
 }
 
@@ -209,6 +261,8 @@ impl<'a> Rig<'a> {
             cancoders,
             heading,
             heading_serviced: None,
+            watch: None,
+            silent: Vec::new(),
             telemetry: Telemetry::default(),
         }
     }
@@ -607,6 +661,172 @@ impl<'a> Rig<'a> {
         self.heading
             .as_mut()
             .map(|h| (h.describe(), h.details(now)))
+    }
+
+    /// Starts watching, from now, every device `corners` depend on — each one's drive and spin
+    /// motor controller (their motor-encoder status) and absolute encoder — and the heading
+    /// source when `heading` is set (a procedure that measures by it). While watching,
+    /// [`Self::heartbeat`] disarms when one of them is silent longer than its stale limit
+    /// ([`stale_limit`] of its configured status period: the profile's `status_period_ms` for
+    /// motor controllers and data-port encoders, the vendor's default sample rate for CAN
+    /// encoders and gyros). Every procedure that moves calls this before arming (`step`,
+    /// `align`, `check`, `drive`, and `characterize` next): the one place silence is tracked.
+    ///
+    /// Returns the devices that are silent already (never heard, or not within their stale
+    /// limit before now): the caller refuses to arm.
+    pub fn watch(&mut self, corners: &[&Corner], heading: bool) -> Vec<SilentDevice> {
+        let p = self.profile;
+        let ms = |m: u32| Duration::from_millis(u64::from(m));
+        let mut devices = Vec::new();
+        for c in corners {
+            for (role, id, period) in [
+                ("drive", c.drive_id, ms(p.drive.status_period_ms)),
+                ("spin", c.spin_id, ms(p.spin.status_period_ms)),
+            ] {
+                devices.push(Watched {
+                    corner: Some(c.name.clone()),
+                    device: format!("{}.{role} (SPARK {id})", c.name),
+                    kind: WatchedKind::Motor(id),
+                    limit: stale_limit(period),
+                });
+            }
+            let (what, period) = match c.encoder {
+                Encoder::Cancoder { id } => (format!("CANcoder {id}"), CANCODER_PERIOD),
+                Encoder::Canandmag { id } => (format!("Canandmag {id}"), CANANDMAG_PERIOD),
+                Encoder::SparkDutyCycle => (
+                    format!("duty-cycle encoder on SPARK {}", c.spin_id),
+                    ms(p.spin.status_period_ms),
+                ),
+                Encoder::SparkAnalog => (
+                    format!("analog encoder on SPARK {}", c.spin_id),
+                    ms(p.spin.status_period_ms),
+                ),
+            };
+            devices.push(Watched {
+                corner: Some(c.name.clone()),
+                device: format!("{}.encoder ({what})", c.name),
+                kind: WatchedKind::Absolute(Box::new((*c).clone())),
+                limit: stale_limit(period),
+            });
+        }
+        if heading && self.heading.is_some() {
+            devices.push(Watched {
+                corner: None,
+                device: format!("gyro ({})", p.gyro.kind.name()),
+                kind: WatchedKind::Gyro,
+                limit: stale_limit(GYRO_PERIOD),
+            });
+        }
+        self.silent.clear();
+        self.watch = Some(Watch {
+            since: self.now(),
+            devices,
+        });
+        self.silent_since(None)
+    }
+
+    /// Stops watching (the procedure disarmed).
+    pub fn unwatch(&mut self) {
+        self.watch = None;
+    }
+
+    /// The stale limit of the watched device whose name starts with `device` (tests, views).
+    #[must_use]
+    pub fn stale_limit_of(&self, device: &str) -> Option<Duration> {
+        self.watch
+            .as_ref()?
+            .devices
+            .iter()
+            .find(|w| w.device.starts_with(device))
+            .map(|w| w.limit)
+    }
+
+    /// When `w` was last heard, on the bus clock (`None`: never).
+    fn last_heard(&mut self, w: &Watched) -> Option<Duration> {
+        match &w.kind {
+            WatchedKind::Motor(id) => self
+                .telemetry
+                .sparks
+                .get(id)
+                .and_then(|s| s.status2)
+                .map(|(_, t)| t),
+            WatchedKind::Absolute(c) => {
+                let s = self.read_abs(c).ok().flatten()?;
+                // CANcoders are stamped on their backend's clock: their age is measured there.
+                let age = self.abs_clock(c).saturating_sub(s.at);
+                Some(self.now().saturating_sub(age))
+            }
+            WatchedKind::Gyro => {
+                let g = self.gyro();
+                let age = Duration::try_from_secs_f64(g.age_s?).ok()?;
+                Some(self.now().saturating_sub(age))
+            }
+        }
+    }
+
+    /// The watched devices silent longer than their stale limit now (empty when not watching).
+    pub fn silent_devices(&mut self) -> Vec<SilentDevice> {
+        let since = self.watch.as_ref().map(|w| w.since);
+        since.map_or_else(Vec::new, |t| self.silent_since(Some(t)))
+    }
+
+    /// Watched devices not heard within their limit before now, counting from `since` (the
+    /// watch's start; `None`: ever, and a device never heard is silent).
+    fn silent_since(&mut self, since: Option<Duration>) -> Vec<SilentDevice> {
+        let Some(watch) = self.watch.clone() else {
+            return Vec::new();
+        };
+        let now = self.now();
+        let mut out = Vec::new();
+        for w in &watch.devices {
+            let last = self.last_heard(w);
+            let from = match (last, since) {
+                (Some(l), Some(s)) => l.max(s),
+                (Some(l), None) => l,
+                (None, Some(s)) => s,
+                (None, None) => Duration::ZERO,
+            };
+            let age = now.saturating_sub(from);
+            if age > w.limit || (last.is_none() && since.is_none()) {
+                out.push(SilentDevice {
+                    corner: w.corner.clone(),
+                    device: w.device.clone(),
+                    silent_ms: u64::try_from(age.as_millis()).unwrap_or(u64::MAX),
+                    limit_ms: u64::try_from(w.limit.as_millis()).unwrap_or(u64::MAX),
+                    heard: last.is_some(),
+                });
+            }
+        }
+        out
+    }
+
+    /// The devices that made the rig disarm (empty unless it did).
+    #[must_use]
+    pub fn silenced(&self) -> &[SilentDevice] {
+        &self.silent
+    }
+
+    /// Armed and watching: disarms (neutral, heartbeat off) if a watched device is silent, and
+    /// says which. A stalled loop is left to the guard (it is the loop that was silent).
+    pub fn check_alive(&mut self) -> Result<(), RigError> {
+        if !self.guard.is_armed() || self.guard.stalled() {
+            return Ok(());
+        }
+        let silent = self.silent_devices();
+        if silent.is_empty() {
+            return Ok(());
+        }
+        self.guard.disarm(DisarmReason::DeviceSilent);
+        self.silent.clone_from(&silent);
+        Err(RigError::Silent(silent))
+    }
+
+    /// One control-loop heartbeat through the guard, after [`Self::check_alive`]: every motion
+    /// loop calls this instead of the guard's own, so silence is checked once per period.
+    pub fn heartbeat(&mut self) -> Result<(), RigError> {
+        self.check_alive()?;
+        self.guard.heartbeat()?;
+        Ok(())
     }
 
     /// Every SPARK ID the profile names, drive and spin.

@@ -23,6 +23,13 @@
 //!   neutral (duty-cycle 0) setpoint to every SPARK the guard controls and an all-zero secondary
 //!   heartbeat, which disables REV SPARKs at once rather than after the 100 ms timeout.
 //!
+//! * **Silence while armed disarms.** A corner whose SPARK still obeys the heartbeat but whose
+//!   status frames no longer arrive (a transmit fault, a half-broken cable, a bus-off adapter on
+//!   our side) is a corner nobody observes: the loop would keep commanding it blind. Every
+//!   procedure that moves watches the age of each device's samples through
+//!   [`Rig::watch`](super::rig::Rig::watch); one silent for longer than its [`stale_limit`]
+//!   disarms with [`DisarmReason::DeviceSilent`] and a [`SilentDevice`] naming it.
+//!
 //! The guard *is* a [`Bus`]: a procedure hands it out instead of the raw bus, so every frame in
 //! either direction passes the checks above. Frames it reads while listening before arming are
 //! kept and returned by the next `recv`, so nothing is lost.
@@ -49,6 +56,62 @@ pub const STALL_LIMIT: Duration = Duration::from_millis(60);
 /// How often a motion loop should call [`ArmGuard::heartbeat`] at most (REV's own libraries
 /// send the heartbeat every 20 ms; the SPARK times out at 100 ms).
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
+
+/// The least time a device may stay silent while armed before the procedure disarms.
+///
+/// Why 250 ms and not less: REV's SPARK disables itself 100 ms after the last heartbeat
+/// (frc-docs, "If 100 ms has passed…"), so the motors are already safe when *our* loop stops;
+/// what this limit protects against is a corner that still obeys but that nobody observes (its
+/// status frames lost). Against that, a quarter of a second of blind motion on blocks is safe,
+/// while a limit near the frames' own period trips on scheduling jitter: a flat 100 ms tripped
+/// falsely in the qemu VM suite on a loaded host ("encoder silent 111 ms"), where the simulator
+/// and the tool are both starved of CPU for a few periods at a time.
+pub const STALE_FLOOR: Duration = Duration::from_millis(250);
+
+/// A device is silent after missing this many of its status periods (and at least
+/// [`STALE_FLOOR`]): one lost or late frame is normal on a busy bus, five in a row are not.
+pub const STALE_PERIODS: u32 = 5;
+
+/// The stale limit of a device that reports every `period`: `max(5 · period, 250 ms)`.
+/// SPARK `STATUS_2` at REV's default 20 ms → 250 ms; a 100 ms status period → 500 ms.
+#[must_use]
+pub fn stale_limit(period: Duration) -> Duration {
+    period.saturating_mul(STALE_PERIODS).max(STALE_FLOOR)
+}
+
+/// A device that went silent while a procedure watched it ([`DisarmReason::DeviceSilent`]).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct SilentDevice {
+    /// The corner it belongs to (`None`: the gyro).
+    pub corner: Option<String>,
+    /// What it is, in the profile's words: `front_left.drive (SPARK 7)`, `gyro (navx)`.
+    pub device: String,
+    /// How long nothing was heard from it (since it was last heard, or since the watch began
+    /// when it was never heard), ms.
+    pub silent_ms: u64,
+    /// Its stale limit, ms.
+    pub limit_ms: u64,
+    /// Whether it was ever heard (before or since the watch began).
+    pub heard: bool,
+}
+
+impl fmt::Display for SilentDevice {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.heard {
+            write!(
+                f,
+                "{} silent for {} ms (stale limit {} ms)",
+                self.device, self.silent_ms, self.limit_ms
+            )
+        } else {
+            write!(
+                f,
+                "{}: nothing heard from it (stale limit {} ms)",
+                self.device, self.limit_ms
+            )
+        }
+    }
+}
 
 /// A process-wide "stop now" flag, set by Ctrl-C or SIGTERM once [`StopFlag::install`] has run,
 /// or by hand (a TUI e-stop, a test).
@@ -111,6 +174,9 @@ pub enum DisarmReason {
     InputLost,
     /// The bus failed.
     BusError,
+    /// A watched device (a motor controller's status, an absolute encoder, the gyro) was
+    /// silent longer than its [`stale_limit`].
+    DeviceSilent,
     /// The guard was dropped (end of procedure, panic).
     Dropped,
 }
@@ -126,6 +192,7 @@ impl fmt::Display for DisarmReason {
             Self::Roborio => "a roboRIO heartbeat is on the bus",
             Self::InputLost => "input lost",
             Self::BusError => "bus error",
+            Self::DeviceSilent => "a device went silent",
             Self::Dropped => "stopped",
         })
     }
@@ -344,6 +411,16 @@ impl<'a> ArmGuard<'a> {
         }
         self.last_heartbeat = Some(now);
         Ok(())
+    }
+
+    /// Whether a heartbeat now would find the loop stalled (more than [`STALL_LIMIT`] since the
+    /// previous one): a stalled loop is reported as such, not as the devices it did not read.
+    #[must_use]
+    pub fn stalled(&self) -> bool {
+        self.is_armed()
+            && self
+                .last_heartbeat
+                .is_some_and(|last| self.bus.now().saturating_sub(last) > STALL_LIMIT)
     }
 
     /// Sends a motion command (only while armed; neutral setpoints are always allowed).
@@ -733,6 +810,7 @@ mod tests {
             (DisarmReason::Roborio, "a roboRIO heartbeat is on the bus"),
             (DisarmReason::InputLost, "input lost"),
             (DisarmReason::BusError, "bus error"),
+            (DisarmReason::DeviceSilent, "a device went silent"),
             (DisarmReason::Dropped, "stopped"),
         ];
         for (r, text) in all {
@@ -740,6 +818,45 @@ mod tests {
         }
         assert!(ArmState::Armed.is_armed());
         assert!(!ArmState::Disarmed(DisarmReason::Requested).is_armed());
+    }
+
+    #[test]
+    fn stale_limits_are_five_periods_with_a_250_ms_floor() {
+        let ms = Duration::from_millis;
+        assert_eq!(stale_limit(ms(20)), ms(250), "REV's default STATUS_2");
+        assert_eq!(stale_limit(ms(10)), ms(250));
+        assert_eq!(stale_limit(ms(100)), ms(500));
+        assert_eq!(stale_limit(Duration::ZERO), STALE_FLOOR);
+        assert_eq!(stale_limit(Duration::MAX), Duration::MAX, "saturates");
+        let d = SilentDevice {
+            corner: Some("front_left".into()),
+            device: "front_left.drive (SPARK 7)".into(),
+            silent_ms: 312,
+            limit_ms: 250,
+            heard: false,
+        };
+        assert_eq!(
+            d.to_string(),
+            "front_left.drive (SPARK 7): nothing heard from it (stale limit 250 ms)"
+        );
+        let heard = SilentDevice { heard: true, ..d };
+        assert_eq!(
+            heard.to_string(),
+            "front_left.drive (SPARK 7) silent for 312 ms (stale limit 250 ms)"
+        );
+    }
+
+    #[test]
+    fn stalled_says_whether_the_next_heartbeat_would_be_late() {
+        let (hub, mut tool, _spy) = hub();
+        let clock = hub.clock().as_manual().unwrap().clone();
+        let mut g = ArmGuard::new(&mut tool, &[2], StopFlag::new());
+        assert!(!g.stalled(), "not armed");
+        g.arm().unwrap();
+        clock.advance(STALL_LIMIT);
+        assert!(!g.stalled());
+        clock.advance(Duration::from_millis(1));
+        assert!(g.stalled());
     }
 
     #[test]

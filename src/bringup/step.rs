@@ -167,7 +167,7 @@ pub fn step(
     }
     let configuration = configure::before_motion(rig, !opts.no_configure, obs)?;
     let mut modules = motion::seed(rig, &opts.corners, obs)?;
-    motion::arm(rig, obs)?;
+    motion::arm(rig, &modules, false, obs)?;
     let result = run_steps(rig, &mut modules, opts, obs);
     motion::disarm(rig, obs);
     let traces = result?;

@@ -246,12 +246,21 @@ fn finish(report: &DriveReport, truth: Option<[f64; 3]>, json: bool, wanted_arm:
         if let Some(c) = &report.configuration {
             println!("configuration: {}", c.detail);
         }
-        println!(
-            "odometry: x {:+.3} m, y {:+.3} m, heading {:+.1}°",
-            report.pose[0],
-            report.pose[1],
-            report.pose[2].to_degrees()
-        );
+        for d in &report.silent {
+            println!("silent: {d}");
+        }
+        match (report.pose, &report.odometry_invalid) {
+            (Some(p), _) => println!(
+                "odometry: x {:+.3} m, y {:+.3} m, heading {:+.1}°",
+                p[0],
+                p[1],
+                p[2].to_degrees()
+            ),
+            (None, why) => println!(
+                "odometry: INVALID ({}): no pose",
+                why.as_deref().unwrap_or("a module went silent")
+            ),
+        }
         if let Some(p) = truth {
             println!(
                 "sim truth: x {:+.3} m, y {:+.3} m, heading {:+.1}°",

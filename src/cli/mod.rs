@@ -112,7 +112,16 @@ pub fn run() -> ExitCode {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(EXIT_ERROR)
+            // A device that went silent while armed is a finding about the robot (the
+            // procedure ran, disarmed, and names it), not a failure to run.
+            if matches!(
+                e.downcast_ref::<crate::bringup::rig::RigError>(),
+                Some(crate::bringup::rig::RigError::Silent(_))
+            ) {
+                ExitCode::from(EXIT_PROBLEMS)
+            } else {
+                ExitCode::from(EXIT_ERROR)
+            }
         }
     }
 }

@@ -300,12 +300,19 @@ fn render_chassis(f: &mut Frame<'_>, area: Rect, s: &DriveScreen) {
         lines.push(row("vx", snap.chassis[0], m.map(|v| v[0]), "m/s"));
         lines.push(row("vy", snap.chassis[1], m.map(|v| v[1]), "m/s"));
         lines.push(row("omega", snap.chassis[2], m.map(|v| v[2]), "rad/s"));
-        lines.push(Line::raw(format!(
-            "pose   x {:+.2} m  y {:+.2} m  θ {:+.1}°",
-            snap.pose[0],
-            snap.pose[1],
-            snap.pose[2].to_degrees()
-        )));
+        if let Some(why) = &snap.odometry_invalid {
+            lines.push(Line::styled(
+                format!("pose   INVALID: {why}"),
+                Style::default().fg(Color::Red),
+            ));
+        } else {
+            lines.push(Line::raw(format!(
+                "pose   x {:+.2} m  y {:+.2} m  θ {:+.1}°",
+                snap.pose[0],
+                snap.pose[1],
+                snap.pose[2].to_degrees()
+            )));
+        }
         if let Some(t) = s.truth {
             lines.push(Line::styled(
                 format!(
@@ -429,6 +436,7 @@ mod tests {
                 module("back_right", -hx, -hy, 1.0, -12.0),
             ],
             pose: [1.5, 0.4, 0.5],
+            odometry_invalid: None,
             timing: LoopTiming {
                 rate_hz: 50.0,
                 mean_period_ms: 20.0,
