@@ -746,11 +746,121 @@ impl<W: Write> LogWriter<W> {
 /// `finish` still flushes a file writer (`BufWriter` flushes on drop) but loses the error.
 pub struct Recorder<B: Bus, W: Write> {
     bus: B,
-    writer: LogWriter<W>,
+    tail: Tail<W>,
     origin: Duration,
     t0: Duration,
     iface: String,
     error: Option<io::Error>,
+}
+
+/// The log writer of a [`Recorder`], flushed when the recorder is dropped with the failure (the
+/// last buffer not fitting on a full disk) kept in its [`RecordHealth`], never lost silently.
+struct Tail<W: Write> {
+    writer: Option<LogWriter<W>>,
+    health: RecordHealth,
+}
+
+impl<W: Write> Tail<W> {
+    fn writer(&mut self) -> &mut LogWriter<W> {
+        self.writer.as_mut().expect("only finish takes the writer")
+    }
+}
+
+impl<W: Write> Drop for Tail<W> {
+    fn drop(&mut self) {
+        if let Some(w) = self.writer.as_mut()
+            && let Err(e) = w.flush()
+        {
+            self.health.fail(&e);
+        }
+    }
+}
+
+/// How a recording is going, shared with whoever must tell the user (a [`Recorder`]'s
+/// [`Recorder::health`]; cheap to clone, safe to read from another thread): the first write
+/// error, the frames recorded before it, and the frames lost since.
+#[derive(Debug, Clone, Default)]
+pub struct RecordHealth(std::sync::Arc<HealthInner>);
+
+#[derive(Default)]
+struct HealthInner {
+    error: std::sync::Mutex<Option<String>>,
+    recorded: std::sync::atomic::AtomicU64,
+    lost: std::sync::atomic::AtomicU64,
+    /// Told the first error, once, as it happens (the face prints it).
+    notify: std::sync::Mutex<Option<Box<dyn Fn(&str) + Send>>>,
+}
+
+impl std::fmt::Debug for HealthInner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HealthInner")
+            .field("error", &self.error)
+            .field("recorded", &self.recorded)
+            .field("lost", &self.lost)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RecordHealth {
+    /// The first write error, in words, once there was one.
+    #[must_use]
+    pub fn error(&self) -> Option<String> {
+        self.0
+            .error
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Frames handed to the log writer before the first error (some may still have been in its
+    /// buffer when the write failed).
+    #[must_use]
+    pub fn recorded(&self) -> u64 {
+        self.0.recorded.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Frames not recorded: the one whose write failed and every one after it.
+    #[must_use]
+    pub fn lost(&self) -> u64 {
+        self.0.lost.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Calls `f` with the first write error when it happens (once; at once if it already did).
+    pub fn on_failure(&self, f: impl Fn(&str) + Send + 'static) {
+        if let Some(e) = self.error() {
+            f(&e);
+            return;
+        }
+        *self
+            .0
+            .notify
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(Box::new(f));
+    }
+
+    fn fail(&self, e: &io::Error) {
+        let first = {
+            let mut g = self
+                .0
+                .error
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if g.is_some() {
+                return;
+            }
+            *g = Some(e.to_string());
+            e.to_string()
+        };
+        let notify = self
+            .0
+            .notify
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take();
+        if let Some(n) = notify {
+            n(&first);
+        }
+    }
 }
 
 impl<B: Bus, W: Write + Send> Recorder<B, W> {
@@ -769,12 +879,21 @@ impl<B: Bus, W: Write + Send> Recorder<B, W> {
         let iface = sanitize_iface(bus.name());
         Self {
             bus,
-            writer,
+            tail: Tail {
+                writer: Some(writer),
+                health: RecordHealth::default(),
+            },
             origin,
             t0,
             iface,
             error: None,
         }
+    }
+
+    /// The recording's health, to watch from elsewhere (a face reports a failure at once).
+    #[must_use]
+    pub fn health(&self) -> RecordHealth {
+        self.tail.health.clone()
     }
 
     /// Writes records under this interface name instead of the bus's own name.
@@ -793,7 +912,7 @@ impl<B: Bus, W: Write + Send> Recorder<B, W> {
     /// Lines recorded so far.
     #[must_use]
     pub fn lines(&self) -> u64 {
-        self.writer.lines()
+        self.tail.writer.as_ref().map_or(0, LogWriter::lines)
     }
 
     /// The wrapped bus.
@@ -807,21 +926,49 @@ impl<B: Bus, W: Write + Send> Recorder<B, W> {
     }
 
     /// Flushes the log and returns the bus and the writer, or the first write error.
-    pub fn finish(self) -> io::Result<(B, W)> {
-        if let Some(e) = self.error {
+    pub fn finish(mut self) -> io::Result<(B, W)> {
+        if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let w = self.writer.into_inner()?;
-        Ok((self.bus, w))
+        let w = self.tail.writer.take().expect("finish runs once");
+        match w.into_inner() {
+            Ok(w) => Ok((self.bus, w)),
+            Err(e) => {
+                self.tail.health.fail(&e);
+                Err(e)
+            }
+        }
+    }
+
+    /// Flushes what is buffered now, so a write error (a full disk) shows up while the
+    /// session runs rather than at its end. A failure is kept like any other.
+    pub fn flush(&mut self) {
+        if self.error.is_none()
+            && let Err(e) = self.tail.writer().flush()
+        {
+            self.tail.health.fail(&e);
+            self.error = Some(e);
+        }
     }
 
     fn record(&mut self, frame: &Frame, dir: Direction) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let health = self.tail.health.clone();
         if self.error.is_some() {
+            health.0.lost.fetch_add(1, Relaxed);
             return;
         }
         let t = self.origin + self.bus.now().saturating_sub(self.t0);
-        if let Err(e) = self.writer.write_frame(t, &self.iface, frame, Some(dir)) {
+        if let Err(e) = self
+            .tail
+            .writer()
+            .write_frame(t, &self.iface, frame, Some(dir))
+        {
+            health.fail(&e);
+            health.0.lost.fetch_add(1, Relaxed);
             self.error = Some(e);
+        } else {
+            health.0.recorded.fetch_add(1, Relaxed);
         }
     }
 }
@@ -1316,7 +1463,46 @@ mod tests {
         assert_eq!(other.recv(Duration::ZERO).unwrap().unwrap().id(), 1);
         assert_eq!(other.recv(Duration::ZERO).unwrap().unwrap().id(), 2);
         assert_eq!(rec.error().unwrap().kind(), io::ErrorKind::StorageFull);
+        let health = rec.health();
+        assert_eq!(health.error().as_deref(), Some("disk full"));
+        assert_eq!((health.recorded(), health.lost()), (0, 2));
         assert!(rec.finish().is_err());
+    }
+
+    #[test]
+    fn a_recording_whose_last_buffer_does_not_fit_says_so_on_drop() {
+        /// Takes `room` bytes, then the disk is full (what /dev/full does at once).
+        struct Room(usize);
+        impl Write for Room {
+            fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+                if self.0 == 0 {
+                    return Err(io::Error::new(io::ErrorKind::StorageFull, "disk full"));
+                }
+                let n = b.len().min(self.0);
+                self.0 -= n;
+                Ok(n)
+            }
+            fn flush(&mut self) -> io::Result<()> {
+                Ok(())
+            }
+        }
+        let hub = MemHub::new(ManualClock::new());
+        let mut rec = Recorder::new(
+            hub.endpoint("sim"),
+            LogWriter::new(io::BufWriter::with_capacity(4096, Room(100))),
+        );
+        for i in 0..10 {
+            rec.send(&Frame::standard(i, &[]).unwrap()).unwrap();
+        }
+        let health = rec.health();
+        assert_eq!(health.error(), None, "still in the buffer");
+        assert_eq!(health.recorded(), 10);
+        drop(rec);
+        assert_eq!(
+            health.error().as_deref(),
+            Some("disk full"),
+            "the failed final flush is kept, not lost"
+        );
     }
 
     #[test]

@@ -12,6 +12,7 @@
 
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
@@ -800,7 +801,37 @@ fn record(bus: Box<dyn Bus>, path: &Path) -> Result<Box<dyn Bus>> {
     let file = std::fs::File::create(path)
         .with_context(|| format!("cannot create the recording {}", path.display()))?;
     let writer = LogWriter::new(BufWriter::new(file));
-    Ok(Box::new(Recorder::new(bus, writer)))
+    let rec = Recorder::new(bus, writer);
+    let health = rec.health();
+    let name = path.display().to_string();
+    // Said at once (the live screen, or stderr), and again with the count at the end.
+    let at_once = name.clone();
+    health.on_failure(move |e| {
+        crate::tui::notify(format!(
+            "error: --record {at_once}: writing the recording failed ({e}): recording stopped, \
+             the robot is unaffected"
+        ));
+    });
+    *RECORDING.lock().unwrap_or_else(PoisonError::into_inner) = Some((name, health));
+    Ok(Box::new(rec))
+}
+
+/// The process's `--record` log and how it went (one per run).
+static RECORDING: Mutex<Option<(String, crate::can::log::RecordHealth)>> = Mutex::new(None);
+
+/// When this run's `--record` failed: what happened and how much was lost, in a sentence.
+#[must_use]
+pub fn recording_failure() -> Option<String> {
+    let g = RECORDING.lock().unwrap_or_else(PoisonError::into_inner);
+    let (name, h) = g.as_ref()?;
+    let e = h.error()?;
+    Some(format!(
+        "--record {name}: the recording is incomplete ({e}): {} frames were buffered for it \
+         before a write failed (any of them not yet on disk are missing from the file), and \
+         the {} frames after that were not recorded",
+        h.recorded(),
+        h.lost()
+    ))
 }
 
 /// Opens a SocketCAN interface.

@@ -469,6 +469,14 @@ struct ChannelSource {
 impl crate::bringup::drive::OperatorSource for ChannelSource {
     fn poll(&mut self, _now: Duration) -> Vec<Operator> {
         let mut out = Vec::new();
+        // The screen thread checks the terminal too, but it may be stuck in the terminal
+        // library when the terminal goes: the loop looks for itself every period.
+        if !self.closed && crate::serial::terminal_gone() {
+            self.closed = true;
+            out.push(Operator::InputLost("the terminal went away".into()));
+            out.push(Operator::Quit);
+            return out;
+        }
         loop {
             match self.rx.try_recv() {
                 Ok(op) => out.push(op),
@@ -519,6 +527,13 @@ fn ui_loop(
     let mut quitting = false;
     while !done.load(Ordering::SeqCst) {
         let now = Instant::now();
+        if crate::serial::terminal_gone() {
+            // The terminal went away (a closed window, a killed tmux, an ssh drop): nobody
+            // holds the sticks or sees the screen. Disarm and end the session.
+            let _ = tx.send(Operator::InputLost("the terminal went away".into()));
+            let _ = tx.send(Operator::Quit);
+            return Ok(());
+        }
         if event::poll(Duration::from_millis(10))? {
             match event::read()? {
                 TermEvent::Key(k) => match kb.key(k, Instant::now()) {
@@ -574,6 +589,9 @@ fn ui_loop(
         }
         if last_draw.is_none_or(|t| t.elapsed() >= Duration::from_millis(33)) {
             last_draw = Some(Instant::now());
+            if let Some(n) = crate::tui::take_notices().pop() {
+                screen.notice = Some(n);
+            }
             if let Some((snap, truth)) =
                 latest.lock().unwrap_or_else(PoisonError::into_inner).take()
             {

@@ -98,10 +98,12 @@ pub fn run(args: &DumpArgs) -> u8 {
     let finished = result.and_then(|()| dumper.finish().map_err(Failure::from));
     match finished {
         Ok(()) => EXIT_OK,
-        // `swerve dump … | head` closes the pipe: not an error.
-        Err(Failure::Output(e)) if e.kind() == io::ErrorKind::BrokenPipe => EXIT_OK,
+        // `swerve dump … | head` closes the pipe: quietly, with the status of a process
+        // ended by SIGPIPE, like every subcommand (`super::EXIT_BROKEN_PIPE`).
+        Err(Failure::Output(e)) if super::is_gone(&e) => super::EXIT_BROKEN_PIPE,
         Err(e) => {
-            eprintln!("swerve dump: {e}");
+            // stderr may be gone too: never a panic for it.
+            let _ = writeln!(io::stderr(), "swerve dump: {e}");
             EXIT_ERROR
         }
     }

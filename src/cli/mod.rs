@@ -23,6 +23,7 @@ pub mod profile;
 pub mod sim;
 pub mod step;
 
+use std::io::Write as _;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -33,6 +34,30 @@ pub const EXIT_OK: u8 = 0;
 pub const EXIT_PROBLEMS: u8 = 1;
 /// Exit status: usage, profile or bus error.
 pub const EXIT_ERROR: u8 = 2;
+/// Exit status when the reader of stdout or stderr went away (`swerve dump --log L | head`, a
+/// closed terminal): 128 + SIGPIPE, what a shell reports for a program SIGPIPE ended. The
+/// process ends quietly — after anything that moved was stopped (unwinding drops the guard,
+/// which sends neutral) — never with a panic message.
+pub const EXIT_BROKEN_PIPE: u8 = 141;
+
+/// Whether a write failed because its reader is gone: a closed pipe (`EPIPE`) or a hung-up
+/// terminal (`EIO`).
+#[must_use]
+pub fn is_gone(e: &std::io::Error) -> bool {
+    e.kind() == std::io::ErrorKind::BrokenPipe || e.raw_os_error() == Some(5)
+}
+
+/// Whether a panic is the standard library's "failed printing to stdout/stderr" for a reader
+/// that went away (`println!` and `eprintln!` panic on a write error).
+fn is_gone_panic(payload: &(dyn std::any::Any + Send)) -> bool {
+    let msg = payload
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| payload.downcast_ref::<&str>().copied())
+        .unwrap_or("");
+    msg.starts_with("failed printing to std")
+        && (msg.contains("os error 32") || msg.contains("os error 5)"))
+}
 
 /// Bring up an FRC swerve drive over SocketCAN: find the devices, read the absolute-encoder
 /// offsets, step the spin motors, and drive — against a real robot or the built-in simulator.
@@ -78,8 +103,25 @@ pub enum Command {
 }
 
 /// Parses the command line and runs the subcommand, mapping every outcome to an exit status.
+/// A write to stdout or stderr whose reader went away ends the run quietly with
+/// [`EXIT_BROKEN_PIPE`]: the panic `println!` raises unwinds as any panic does (so a guard
+/// that armed anything sends neutral on the way), but prints nothing.
 #[must_use]
 pub fn run() -> ExitCode {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !is_gone_panic(info.payload()) {
+            previous(info);
+        }
+    }));
+    match std::panic::catch_unwind(run_inner) {
+        Ok(code) => code,
+        Err(p) if is_gone_panic(&*p) => ExitCode::from(EXIT_BROKEN_PIPE),
+        Err(p) => std::panic::resume_unwind(p),
+    }
+}
+
+fn run_inner() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
@@ -108,10 +150,21 @@ pub fn run() -> ExitCode {
         Command::Completions(args) => completions::run(args),
         Command::Man(args) => man::run(args),
     };
+    // A `--record` that failed is an incomplete run whatever else happened: say how much was
+    // lost, exit 1 at least.
+    let outcome = match (outcome, common::recording_failure()) {
+        (Ok(code), Some(lost)) => {
+            let _ = writeln!(std::io::stderr(), "error: {lost}");
+            Ok(code.max(EXIT_PROBLEMS))
+        }
+        (Err(e), Some(lost)) => Err(e.context(lost)),
+        (o, None) => o,
+    };
     match outcome {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // stderr may be gone too (`2>&1 | head`): never a panic for it.
+            let _ = writeln!(std::io::stderr(), "error: {e:#}");
             // A device that went silent while armed is a finding about the robot (the
             // procedure ran, disarmed, and names it), not a failure to run.
             if matches!(

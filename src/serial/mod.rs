@@ -360,3 +360,28 @@ mod tests {
         assert!(e.is_gone(), "{e}");
     }
 }
+
+/// Whether the terminal on standard input went away: the other end of its pty closed (a
+/// killed tmux, a closed window, an ssh drop), the line hung up, or the descriptor is no
+/// longer valid (poll says `POLLHUP`, `POLLERR` or `POLLNVAL`). `false` while it is merely
+/// quiet. Never blocks. For the live views, which run only when stdin is a terminal.
+///
+/// The live views check this themselves because crossterm's reader does not: on a hung-up
+/// terminal its read loop retries `EIO` (and a zero-length read) for ever, at a full core
+/// (crossterm 0.29, `event/source/unix/mio.rs`).
+#[must_use]
+pub fn terminal_gone() -> bool {
+    let stdin = std::io::stdin();
+    let mut fds = [PollFd::new(&stdin, PollFlags::IN)];
+    let zero = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    match rustix::event::poll(&mut fds, Some(&zero)) {
+        Ok(n) if n > 0 => fds[0]
+            .revents()
+            .intersects(PollFlags::HUP | PollFlags::ERR | PollFlags::NVAL),
+        Ok(_) | Err(Errno::INTR) => false,
+        Err(_) => true,
+    }
+}

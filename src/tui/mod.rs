@@ -25,7 +25,8 @@ pub mod procedures;
 pub mod widgets;
 
 use std::io::{self, Write};
-use std::sync::Once;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, Once, PoisonError};
 
 use ratatui::DefaultTerminal;
 use ratatui::crossterm::event::{
@@ -53,12 +54,43 @@ impl std::fmt::Debug for Term {
 
 static HOOK: Once = Once::new();
 
+/// Whether a live screen owns the terminal now (between [`Term::enter`] and [`restore`]).
+static SCREEN: AtomicBool = AtomicBool::new(false);
+/// Notices for the live screen ([`notify`]), drained by the view that is up.
+static NOTICES: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+/// Tells the user something that cannot wait for the end of the run (a `--record` write
+/// error): on the live screen when one is up (it shows it at its next frame), else at once on
+/// stderr. Never panics, whatever became of stderr.
+pub fn notify(message: String) {
+    if SCREEN.load(Ordering::SeqCst) {
+        NOTICES
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push(message);
+    } else {
+        let _ = writeln!(io::stderr(), "{message}");
+    }
+}
+
+/// The notices not shown yet (the live screens call this each frame).
+pub fn take_notices() -> Vec<String> {
+    std::mem::take(&mut *NOTICES.lock().unwrap_or_else(PoisonError::into_inner))
+}
+
 /// Undoes everything [`Term::enter`] did; safe to call more than once and when never entered.
+/// Notices the screen did not show yet go to stderr.
 pub fn restore() {
+    let was = SCREEN.swap(false, Ordering::SeqCst);
     let mut out = io::stdout();
     let _ = execute!(out, PopKeyboardEnhancementFlags, DisableFocusChange);
     let _ = ratatui::try_restore();
     let _ = out.flush();
+    if was {
+        for n in take_notices() {
+            let _ = writeln!(io::stderr(), "{n}");
+        }
+    }
 }
 
 impl Term {
@@ -84,6 +116,7 @@ impl Term {
             )?;
         }
         execute!(out, EnableFocusChange)?;
+        SCREEN.store(true, Ordering::SeqCst);
         Ok(Self {
             terminal,
             key_release,

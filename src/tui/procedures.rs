@@ -639,11 +639,7 @@ pub fn run_live_with<T>(
     run: impl FnOnce(&mut dyn Observer) -> T,
     finish: impl FnOnce(&T, &mut LiveState),
 ) -> std::io::Result<T> {
-    use ratatui::crossterm::event;
     use std::sync::atomic::{AtomicU8, Ordering};
-    const RUNNING: u8 = 0;
-    const DONE: u8 = 1;
-    const ABORT: u8 = 2;
     struct EndOnDrop(Arc<AtomicU8>);
     impl Drop for EndOnDrop {
         fn drop(&mut self) {
@@ -655,66 +651,115 @@ pub fn run_live_with<T>(
             self.0.store(v, Ordering::SeqCst);
         }
     }
-    // The process's stop flag (the one Ctrl-C/SIGTERM set and every `ArmGuard` of a session
-    // watches): the view's stop keys set it too.
+    // The process's stop flag (the one Ctrl-C/SIGTERM/SIGHUP set and every `ArmGuard` of a
+    // session watches): the view's stop keys, and the terminal going away, set it too.
     let stop = crate::bringup::safety::StopFlag::install().unwrap_or_default();
     let state = Arc::new(Mutex::new(LiveState::new(procedure, title)));
-    let shared = state.clone();
     let phase = Arc::new(AtomicU8::new(RUNNING));
-    let phase_ui = phase.clone();
-    let mut term = super::Term::enter()?;
-    std::thread::scope(|scope| {
-        let ui = scope.spawn(move || -> std::io::Result<()> {
-            let mut done_at: Option<Instant> = None;
-            loop {
-                match phase_ui.load(Ordering::SeqCst) {
-                    ABORT => return Ok(()),
-                    DONE => {
-                        let t = *done_at.get_or_insert_with(Instant::now);
-                        if linger.is_some_and(|l| t.elapsed() >= l) {
-                            return Ok(());
-                        }
-                    }
-                    _ => {}
-                }
-                let snapshot = shared
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner)
-                    .clone();
-                term.terminal.draw(|f| render(f, f.area(), &snapshot))?;
-                if event::poll(Duration::from_millis(50))? {
-                    let ev = event::read()?;
-                    if let event::Event::Key(k) = ev {
-                        if done_at.is_some() {
-                            return Ok(());
-                        }
-                        if is_stop_key(&k) {
-                            // Raw mode turns Ctrl-C into a key: make it (and Space, Esc, q)
-                            // the stop the procedure watches, as the signal would have been.
-                            stop.set();
-                            shared
-                                .lock()
-                                .unwrap_or_else(PoisonError::into_inner)
-                                .push_log("stop requested: stopping…".into());
-                        }
-                    }
+    let term = super::Term::enter()?;
+    // Not a scoped thread: a screen thread stuck in the terminal library must never keep the
+    // process alive (a scope would join it).
+    let ui = {
+        let (shared, phase, stop) = (state.clone(), phase.clone(), stop.clone());
+        std::thread::Builder::new()
+            .name("live-view".into())
+            .spawn(move || ui_loop(term, &shared, &phase, &stop, linger))?
+    };
+    let end = EndOnDrop(phase);
+    let mut obs = Forward {
+        state: state.clone(),
+        stop: stop.clone(),
+        checked: Instant::now(),
+    };
+    let out = run(&mut obs);
+    {
+        let mut view = state.lock().unwrap_or_else(PoisonError::into_inner);
+        finish(&out, &mut view);
+        view.done = true;
+    }
+    drop(end);
+    // The procedure is over (anything it moved is neutral: its rig is gone). Wait for the
+    // screen ("done — any key"), but not past a stop or a lost terminal: then it gets a
+    // moment to restore the terminal, and is left behind if it does not.
+    let mut stopping: Option<Instant> = None;
+    loop {
+        if ui.is_finished() {
+            return match ui.join() {
+                Ok(r) => r.map(|()| out),
+                Err(_) => Err(std::io::Error::other("the live view crashed")),
+            };
+        }
+        if stopping.is_none() && (stop.is_set() || crate::serial::terminal_gone()) {
+            stopping = Some(Instant::now());
+        }
+        if stopping.is_some_and(|t| t.elapsed() >= Duration::from_millis(500)) {
+            super::restore();
+            return Ok(out);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+const RUNNING: u8 = 0;
+const DONE: u8 = 1;
+const ABORT: u8 = 2;
+
+/// The screen thread of [`run_live_with`]: draws, reads keys, and returns when the view is
+/// done and a key was pressed (or `linger` passed), when a stop was requested after the
+/// procedure finished, or when the terminal went away (which requests the stop).
+fn ui_loop(
+    mut term: super::Term,
+    shared: &Mutex<LiveState>,
+    phase: &std::sync::atomic::AtomicU8,
+    stop: &crate::bringup::safety::StopFlag,
+    linger: Option<Duration>,
+) -> std::io::Result<()> {
+    use ratatui::crossterm::event;
+    use std::sync::atomic::Ordering;
+    let mut done_at: Option<Instant> = None;
+    loop {
+        match phase.load(Ordering::SeqCst) {
+            ABORT => return Ok(()),
+            DONE => {
+                let t = *done_at.get_or_insert_with(Instant::now);
+                // "done — any key" ends on a signal too (SIGTERM, SIGHUP, SIGINT).
+                if stop.is_set() || linger.is_some_and(|l| t.elapsed() >= l) {
+                    return Ok(());
                 }
             }
-        });
-        let end = EndOnDrop(phase);
-        let mut obs = Forward(state.clone());
-        let out = run(&mut obs);
-        {
-            let mut view = state.lock().unwrap_or_else(PoisonError::into_inner);
-            finish(&out, &mut view);
-            view.done = true;
+            _ => {}
         }
-        drop(end);
-        match ui.join() {
-            Ok(r) => r.map(|()| out),
-            Err(_) => Err(std::io::Error::other("the live view crashed")),
+        if crate::serial::terminal_gone() {
+            // Nobody sees this screen any more: stop the procedure as Ctrl-C would.
+            stop.set();
+            return Ok(());
         }
-    })
+        let snapshot = {
+            let mut view = shared.lock().unwrap_or_else(PoisonError::into_inner);
+            for n in super::take_notices() {
+                view.push_log(n);
+            }
+            view.clone()
+        };
+        term.terminal.draw(|f| render(f, f.area(), &snapshot))?;
+        if event::poll(Duration::from_millis(50))? {
+            let ev = event::read()?;
+            if let event::Event::Key(k) = ev {
+                if done_at.is_some() {
+                    return Ok(());
+                }
+                if is_stop_key(&k) {
+                    // Raw mode turns Ctrl-C into a key: make it (and Space, Esc, q) the stop
+                    // the procedure watches, as the signal would have been.
+                    stop.set();
+                    shared
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .push_log("stop requested: stopping…".into());
+                }
+            }
+        }
+    }
 }
 
 /// How long a finished live view stays up: until a key is pressed (it never closes by itself,
@@ -755,11 +800,24 @@ pub fn is_stop_key(k: &ratatui::crossterm::event::KeyEvent) -> bool {
     }
 }
 
-struct Forward(Arc<Mutex<LiveState>>);
+/// The procedure's observer on a live view: forwards events to the view, and (at most every
+/// 50 ms) checks that the terminal is still there — the screen thread may be stuck in the
+/// terminal library when it goes — requesting the stop when it is not.
+struct Forward {
+    state: Arc<Mutex<LiveState>>,
+    stop: crate::bringup::safety::StopFlag,
+    checked: Instant,
+}
 
 impl Observer for Forward {
     fn event(&mut self, e: &Event<'_>) {
-        self.0
+        if self.checked.elapsed() >= Duration::from_millis(50) {
+            self.checked = Instant::now();
+            if crate::serial::terminal_gone() {
+                self.stop.set();
+            }
+        }
+        self.state
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .event(e);
