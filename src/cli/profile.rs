@@ -451,9 +451,16 @@ fn robot_name(given: Option<&str>) -> Result<String, Failure> {
     if std::io::stdin().is_terminal() && std::io::stderr().is_terminal() {
         eprint!("robot name (shown in every report): ");
         let mut line = String::new();
-        std::io::stdin()
+        let n = std::io::stdin()
             .read_line(&mut line)
             .map_err(|e| Failure::new("io", format!("cannot read the name: {e}")))?;
+        if n == 0 {
+            // End of input: the terminal went away mid-question. Nothing is written.
+            return Err(Failure::new(
+                "io",
+                "no robot name: the input ended before an answer (pass --name NAME)",
+            ));
+        }
         let n = line.trim();
         if !n.is_empty() {
             return Ok(n.to_string());
