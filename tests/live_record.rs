@@ -83,7 +83,10 @@ fn a_failed_recording_raises_a_clean_exit_to_1_for_a_procedure_too() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1), "{out:?}");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--record /dev/full: the recording is incomplete"), "{err}");
+    assert!(
+        err.contains("--record /dev/full: the recording is incomplete"),
+        "{err}"
+    );
 }
 
 fn candump_log() -> (tempfile::TempDir, PathBuf) {

@@ -69,7 +69,9 @@ fn drive(p: &Profile, scenario: &str, script: &str, secs: f64, no_configure: boo
     let mut src = Script::parse(script, "test-script").unwrap();
     let mut snaps = Vec::new();
     let report = dl
-        .run(&mut rig, &mut src, &mut Quiet, &mut |s| snaps.push(s.clone()))
+        .run(&mut rig, &mut src, &mut Quiet, &mut |s| {
+            snaps.push(s.clone())
+        })
         .unwrap();
     drop(rig);
     Run {
@@ -116,7 +118,13 @@ const FORWARD: &str = "0 arm\n0.3 drive 0.5 0 0\n";
 #[test]
 fn drive_against_bus_silent_after_ms_disarms_within_the_stale_limit_naming_every_spark() {
     let p = seed_profile();
-    let r = drive(&p, &scenario_file("bus_silent_after_ms"), FORWARD, 4.0, false);
+    let r = drive(
+        &p,
+        &scenario_file("bus_silent_after_ms"),
+        FORWARD,
+        4.0,
+        false,
+    );
     assert_eq!(r.report.arms, 1, "{:#?}", r.report.events);
     assert_eq!(r.report.fault, Some(DisarmReason::DeviceSilent));
     // The bus goes quiet 1.5 s after power-up (the simulator's clock starts with the session).
@@ -171,7 +179,8 @@ fn a_healthy_session_is_never_flagged_and_keeps_a_pose() {
 #[test]
 fn one_silent_drive_motor_disarms_naming_only_it() {
     let p = seed_profile();
-    let sc = "seed = 4\n[[fault]]\nkind = \"bus_silent_after_ms\"\ndevice = \"spark:7\"\nms = 1500\n";
+    let sc =
+        "seed = 4\n[[fault]]\nkind = \"bus_silent_after_ms\"\ndevice = \"spark:7\"\nms = 1500\n";
     let r = drive(&p, sc, FORWARD, 3.0, false);
     assert_eq!(r.report.fault, Some(DisarmReason::DeviceSilent));
     let named: Vec<&str> = r.report.silent.iter().map(|d| d.device.as_str()).collect();
@@ -298,7 +307,10 @@ fn cli_drive_against_bus_silent_after_ms_exits_1_and_names_the_devices() {
     assert_eq!(out.status.code(), Some(1));
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("safety stop: a device went silent"), "{text}");
-    assert!(text.contains("silent: back_right.spin (SPARK 4) silent for"), "{text}");
+    assert!(
+        text.contains("silent: back_right.spin (SPARK 4) silent for"),
+        "{text}"
+    );
     assert!(text.contains("odometry: INVALID"), "{text}");
     assert!(!text.contains("ended normally"), "{text}");
 }
@@ -341,7 +353,14 @@ fn cli_check_fails_the_motion_checks_a_silent_device_stopped() {
     )
     .unwrap();
     let out = swerve()
-        .args(["check", "--sim", "--arm", "--no-configure", "--json", "--scenario"])
+        .args([
+            "check",
+            "--sim",
+            "--arm",
+            "--no-configure",
+            "--json",
+            "--scenario",
+        ])
         .arg(&sc)
         .output()
         .unwrap();

@@ -307,7 +307,10 @@ fn the_robot_name_prompt_ends_with_its_terminal() {
         p.wait_for("robot name");
         let st = end(&mut p, how);
         assert!(!st.success(), "{how:?}: {st}");
-        assert!(!path.exists(), "{how:?}: no profile written without an answer");
+        assert!(
+            !path.exists(),
+            "{how:?}: no profile written without an answer"
+        );
     }
 }
 

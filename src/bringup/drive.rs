@@ -938,8 +938,18 @@ impl DriveLoop {
         let now = rig.now();
         self.corners.iter().find_map(|c| {
             let parts = [
-                ("drive", c.corner.drive_id, rig.drive_position(&c.corner), self.drive_stale),
-                ("spin", c.corner.spin_id, rig.spin_position(&c.corner), self.spin_stale),
+                (
+                    "drive",
+                    c.corner.drive_id,
+                    rig.drive_position(&c.corner),
+                    self.drive_stale,
+                ),
+                (
+                    "spin",
+                    c.corner.spin_id,
+                    rig.spin_position(&c.corner),
+                    self.spin_stale,
+                ),
             ];
             parts.into_iter().find_map(|(role, id, pos, limit)| {
                 let age = pos.map(|(_, t)| now.saturating_sub(t))?;

@@ -4,6 +4,9 @@
 //! * 0 — done, nothing wrong found;
 //! * 1 — the procedure ran and found problems (a missing device, a failed check);
 //! * 2 — usage, profile, or bus error: the procedure could not run.
+//! * 141 — stdout or stderr's reader went away ([`EXIT_BROKEN_PIPE`]): ended quietly.
+//!
+//! A `--record` log that could not be written in full raises 0 to 1 (and says how much was lost).
 
 pub mod align;
 pub mod check;

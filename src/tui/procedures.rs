@@ -610,7 +610,10 @@ fn render_step(f: &mut Frame<'_>, area: Rect, s: &LiveState) {
 /// to report through and returns its result. A panic in `procedure` ends the view at once (the
 /// panic hook has restored the terminal already). While it runs, Ctrl-C, Space, Esc and `q` set
 /// the process's [`StopFlag`](crate::bringup::safety::StopFlag) — in raw mode Ctrl-C is a key,
-/// not a signal — so a procedure that moves wheels stops exactly as it would on SIGINT.
+/// not a signal — so a procedure that moves wheels stops exactly as it would on SIGINT. The
+/// terminal going away (its line hung up) sets the flag too; a stop (signal, key, lost
+/// terminal) also ends "done — any key", and a screen thread that does not finish within half a
+/// second of it is left behind rather than keeping the process alive.
 ///
 /// ```no_run
 /// # use swerve_bringup::tui::procedures::{run_live_with, Procedure};
