@@ -70,7 +70,7 @@ fn drive(p: &Profile, scenario: &str, script: &str, secs: f64, no_configure: boo
     let mut snaps = Vec::new();
     let report = dl
         .run(&mut rig, &mut src, &mut Quiet, &mut |s| {
-            snaps.push(s.clone())
+            snaps.push(s.clone());
         })
         .unwrap();
     drop(rig);
@@ -378,5 +378,42 @@ fn cli_check_fails_the_motion_checks_a_silent_device_stopped() {
             .iter()
             .any(|f| f.contains("front_left.spin (SPARK 8) silent for")),
         "{failed:#?}"
+    );
+}
+
+#[test]
+fn cli_check_watches_the_gyro_it_measures_by() {
+    // The navX unplugs during the motion checks: they disarm, and fail naming it.
+    let dir = tempfile::tempdir().unwrap();
+    let sc = dir.path().join("navx_late.toml");
+    std::fs::write(
+        &sc,
+        "seed = 9\n[[fault]]\nkind = \"navx_unplugged\"\nafter_ms = 9000\n",
+    )
+    .unwrap();
+    let out = swerve()
+        .args(["check", "--sim", "--arm", "--json", "--scenario"])
+        .arg(&sc)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let checks = v["checks"].as_array().unwrap();
+    let gyro_sign = checks.iter().find(|c| c["name"] == "gyro_sign").unwrap();
+    assert_eq!(gyro_sign["status"], "fail");
+    assert!(
+        gyro_sign["detail"]
+            .as_str()
+            .unwrap()
+            .contains("gyro (navx) silent for"),
+        "{gyro_sign}"
+    );
+    // The steps before it passed: the watch does not trip on a healthy robot.
+    assert!(
+        checks
+            .iter()
+            .filter(|c| c["name"].as_str().unwrap().starts_with("step."))
+            .all(|c| c["status"] == "pass"),
+        "{checks:#?}"
     );
 }

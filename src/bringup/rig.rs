@@ -69,9 +69,9 @@ pub enum RigError {
     Stopped(String),
     /// Watched devices went silent while armed: the procedure disarmed ([`Rig::heartbeat`]).
     #[error(
-        "silent while armed — {}: a corner nobody observes is not driven (check the device's \
-         CAN wiring and power; a status period longer than the profile's `status_period_ms` \
-         trips this too)",
+        "silent while armed — {}: disarmed, since nothing is driven blind (check the \
+         device's wiring and power; a status period longer than the profile's \
+         `status_period_ms` trips this too)",
         join_silent(.0)
     )]
     Silent(Vec<SilentDevice>),

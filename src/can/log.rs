@@ -782,13 +782,16 @@ impl<W: Write> Drop for Tail<W> {
 #[derive(Debug, Clone, Default)]
 pub struct RecordHealth(std::sync::Arc<HealthInner>);
 
+/// What a [`RecordHealth`] tells of its first error.
+type Notify = Box<dyn Fn(&str) + Send>;
+
 #[derive(Default)]
 struct HealthInner {
     error: std::sync::Mutex<Option<String>>,
     recorded: std::sync::atomic::AtomicU64,
     lost: std::sync::atomic::AtomicU64,
     /// Told the first error, once, as it happens (the face prints it).
-    notify: std::sync::Mutex<Option<Box<dyn Fn(&str) + Send>>>,
+    notify: std::sync::Mutex<Option<Notify>>,
 }
 
 impl std::fmt::Debug for HealthInner {
@@ -930,7 +933,9 @@ impl<B: Bus, W: Write + Send> Recorder<B, W> {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let w = self.tail.writer.take().expect("finish runs once");
+        let Some(w) = self.tail.writer.take() else {
+            return Err(io::Error::other("the recording was already finished"));
+        };
         match w.into_inner() {
             Ok(w) => Ok((self.bus, w)),
             Err(e) => {

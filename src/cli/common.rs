@@ -645,22 +645,69 @@ impl Bus for NoCan {
     }
 }
 
-/// A file several links write to in turn (a navX's recording survives a reconnect).
+/// A file several links write to in turn (a navX's recording survives a reconnect). Its first
+/// write error is said at once and kept for the end of the run, and the last buffer is flushed
+/// (and a failure kept) when the last link lets go — never lost silently.
 #[derive(Clone)]
-struct SharedFile(std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>);
+struct SharedFile(std::sync::Arc<NavxLog>);
+
+struct NavxLog {
+    name: String,
+    w: Mutex<BufWriter<std::fs::File>>,
+}
+
+/// The first write error of this run's navX recording: (file, error).
+static NAVX_RECORDING: Mutex<Option<(String, String)>> = Mutex::new(None);
+
+impl NavxLog {
+    fn failed<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r {
+            let mut g = NAVX_RECORDING
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
+            if g.is_none() {
+                *g = Some((self.name.clone(), e.to_string()));
+                crate::tui::notify(format!(
+                    "error: --record: writing the navX recording {} failed ({e}): its \
+                     recording stopped, the robot is unaffected",
+                    self.name
+                ));
+            }
+        }
+        r
+    }
+}
+
+impl Drop for NavxLog {
+    fn drop(&mut self) {
+        use std::io::Write as _;
+        let r = self
+            .w
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner)
+            .flush();
+        let _ = self.failed(r);
+    }
+}
 
 impl std::io::Write for SharedFile {
     fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
-        self.0
+        let r = self
+            .0
+            .w
             .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .write(b)
+            .unwrap_or_else(PoisonError::into_inner)
+            .write(b);
+        self.0.failed(r)
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.0
+        let r = self
+            .0
+            .w
             .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .flush()
+            .unwrap_or_else(PoisonError::into_inner)
+            .flush();
+        self.0.failed(r)
     }
 }
 
@@ -731,9 +778,10 @@ fn navx_source(g: &GyroContext<'_>) -> Result<Box<dyn HeadingSource>> {
             let side = navx_record_path(path);
             let file = std::fs::File::create(&side)
                 .with_context(|| format!("cannot create the navX recording {}", side.display()))?;
-            Some(SharedFile(std::sync::Arc::new(std::sync::Mutex::new(
-                BufWriter::new(file),
-            ))))
+            Some(SharedFile(std::sync::Arc::new(NavxLog {
+                name: side.display().to_string(),
+                w: Mutex::new(BufWriter::new(file)),
+            })))
         }
         None => None,
     };
@@ -822,6 +870,21 @@ static RECORDING: Mutex<Option<(String, crate::can::log::RecordHealth)>> = Mutex
 /// When this run's `--record` failed: what happened and how much was lost, in a sentence.
 #[must_use]
 pub fn recording_failure() -> Option<String> {
+    let navx = NAVX_RECORDING
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .clone()
+        .map(|(name, e)| {
+            format!("the navX recording {name} is incomplete ({e}): it stopped at that write")
+        });
+    let can = can_recording_failure();
+    match (can, navx) {
+        (Some(c), Some(n)) => Some(format!("{c}; {n}")),
+        (c, n) => c.or(n),
+    }
+}
+
+fn can_recording_failure() -> Option<String> {
     let g = RECORDING.lock().unwrap_or_else(PoisonError::into_inner);
     let (name, h) = g.as_ref()?;
     let e = h.error()?;

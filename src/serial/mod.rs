@@ -298,6 +298,31 @@ impl Link for Port {
     }
 }
 
+/// Whether the terminal on standard input went away: the other end of its pty closed (a
+/// killed tmux, a closed window, an ssh drop), the line hung up, or the descriptor is no
+/// longer valid (poll says `POLLHUP`, `POLLERR` or `POLLNVAL`). `false` while it is merely
+/// quiet. Never blocks. For the live views, which run only when stdin is a terminal.
+///
+/// The live views check this themselves because crossterm's reader does not: on a hung-up
+/// terminal its read loop retries `EIO` (and a zero-length read) for ever, at a full core
+/// (crossterm 0.29, `event/source/unix/mio.rs`).
+#[must_use]
+pub fn terminal_gone() -> bool {
+    let stdin = std::io::stdin();
+    let mut fds = [PollFd::new(&stdin, PollFlags::IN)];
+    let zero = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    match rustix::event::poll(&mut fds, Some(&zero)) {
+        Ok(n) if n > 0 => fds[0]
+            .revents()
+            .intersects(PollFlags::HUP | PollFlags::ERR | PollFlags::NVAL),
+        Ok(_) | Err(Errno::INTR) => false,
+        Err(_) => true,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -358,30 +383,5 @@ mod tests {
             .read_into(&mut buf, Duration::from_secs(5))
             .unwrap_err();
         assert!(e.is_gone(), "{e}");
-    }
-}
-
-/// Whether the terminal on standard input went away: the other end of its pty closed (a
-/// killed tmux, a closed window, an ssh drop), the line hung up, or the descriptor is no
-/// longer valid (poll says `POLLHUP`, `POLLERR` or `POLLNVAL`). `false` while it is merely
-/// quiet. Never blocks. For the live views, which run only when stdin is a terminal.
-///
-/// The live views check this themselves because crossterm's reader does not: on a hung-up
-/// terminal its read loop retries `EIO` (and a zero-length read) for ever, at a full core
-/// (crossterm 0.29, `event/source/unix/mio.rs`).
-#[must_use]
-pub fn terminal_gone() -> bool {
-    let stdin = std::io::stdin();
-    let mut fds = [PollFd::new(&stdin, PollFlags::IN)];
-    let zero = Timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    match rustix::event::poll(&mut fds, Some(&zero)) {
-        Ok(n) if n > 0 => fds[0]
-            .revents()
-            .intersects(PollFlags::HUP | PollFlags::ERR | PollFlags::NVAL),
-        Ok(_) | Err(Errno::INTR) => false,
-        Err(_) => true,
     }
 }
