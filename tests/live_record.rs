@@ -112,7 +112,9 @@ fn with_stdout_closed_after(mut cmd: Command, keep: usize) -> (Option<i32>, Stri
         .unwrap();
     let mut stdout = child.stdout.take().unwrap();
     let mut got = vec![0u8; keep];
-    stdout.read_exact(&mut got).unwrap();
+    if keep > 0 {
+        stdout.read_exact(&mut got).unwrap();
+    }
     drop(stdout);
     let mut err = String::new();
     child
@@ -136,11 +138,12 @@ fn dump_into_a_closed_pipe_ends_quietly_with_141() {
 
 #[test]
 fn a_procedure_printing_into_a_closed_pipe_ends_quietly_with_141() {
-    // `step` prints its table with println!: the write error must not become a panic.
+    // `step` prints its table with println! at the end, after the reader is gone (closed before
+    // anything is read: a pipe whose buffer took the whole table would be no test).
     let mut cmd = swerve();
     cmd.args(["step", "--sim", "--arm", "--sequence", "0,30"])
         .env("SWERVE_QUIET", "1");
-    let (code, err) = with_stdout_closed_after(cmd, 10);
+    let (code, err) = with_stdout_closed_after(cmd, 0);
     assert_eq!(code, Some(BROKEN_PIPE), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     assert!(!err.contains("failed printing"), "{err}");
