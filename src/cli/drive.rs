@@ -520,6 +520,7 @@ fn ui_loop(
     done: &AtomicBool,
     gamepad: Option<&Gamepad>,
 ) -> std::io::Result<()> {
+    use crate::serial::TerminalWait;
     use ratatui::crossterm::event::{self, Event as TermEvent};
     let mut kb = Keyboard::new(term.key_release);
     let mut last_draw: Option<Instant> = None;
@@ -527,14 +528,20 @@ fn ui_loop(
     let mut quitting = false;
     while !done.load(Ordering::SeqCst) {
         let now = Instant::now();
-        if crate::serial::terminal_gone() {
-            // The terminal went away (a closed window, a killed tmux, an ssh drop): nobody
-            // holds the sticks or sees the screen. Disarm and end the session.
-            let _ = tx.send(Operator::InputLost("the terminal went away".into()));
-            let _ = tx.send(Operator::Quit);
-            return Ok(());
-        }
-        if event::poll(Duration::from_millis(10))? {
+        // Wait on the terminal ourselves and ask crossterm only for input that is there: its
+        // reader cannot survive a hung-up terminal (`serial::wait_terminal`).
+        let input = match crate::serial::wait_terminal(Duration::from_millis(10)) {
+            TerminalWait::Gone => {
+                // The terminal went away (a closed window, a killed tmux, an ssh drop): nobody
+                // holds the sticks or sees the screen. Disarm and end the session.
+                let _ = tx.send(Operator::InputLost("the terminal went away".into()));
+                let _ = tx.send(Operator::Quit);
+                return Ok(());
+            }
+            TerminalWait::Quiet => false,
+            TerminalWait::Input => true,
+        };
+        while input && event::poll(Duration::ZERO)? {
             match event::read()? {
                 TermEvent::Key(k) => match kb.key(k, Instant::now()) {
                     KeyAction::Op(op) => {

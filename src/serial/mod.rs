@@ -298,29 +298,52 @@ impl Link for Port {
     }
 }
 
-/// Whether the terminal on standard input went away: the other end of its pty closed (a
-/// killed tmux, a closed window, an ssh drop), the line hung up, or the descriptor is no
-/// longer valid (poll says `POLLHUP`, `POLLERR` or `POLLNVAL`). `false` while it is merely
-/// quiet. Never blocks. For the live views, which run only when stdin is a terminal.
-///
-/// The live views check this themselves because crossterm's reader does not: on a hung-up
-/// terminal its read loop retries `EIO` (and a zero-length read) for ever, at a full core
-/// (crossterm 0.29, `event/source/unix/mio.rs`).
+/// What standard input (a terminal) did while [`wait_terminal`] waited.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TerminalWait {
+    /// Input is ready to read.
+    Input,
+    /// Nothing arrived in time.
+    Quiet,
+    /// The terminal went away: the other end of its pty closed (a killed tmux, a closed
+    /// window, an ssh drop), the line hung up, or the descriptor is no longer valid (poll says
+    /// `POLLHUP`, `POLLERR` or `POLLNVAL`).
+    Gone,
+}
+
+/// Waits up to `timeout` for input on standard input, or for it to go away. For the live
+/// views, which run only when stdin is a terminal: they wait here and hand the terminal
+/// library (crossterm) only input that is there, because its reader does not survive a
+/// hung-up terminal — its read loop retries `EIO` (and a zero-length read) for ever, at a full
+/// core (crossterm 0.29, `event/source/unix/mio.rs`).
 #[must_use]
-pub fn terminal_gone() -> bool {
+pub fn wait_terminal(timeout: Duration) -> TerminalWait {
     let stdin = std::io::stdin();
     let mut fds = [PollFd::new(&stdin, PollFlags::IN)];
-    let zero = Timespec {
-        tv_sec: 0,
+    let ts = Timespec::try_from(timeout).unwrap_or(Timespec {
+        tv_sec: 1,
         tv_nsec: 0,
-    };
-    match rustix::event::poll(&mut fds, Some(&zero)) {
-        Ok(n) if n > 0 => fds[0]
-            .revents()
-            .intersects(PollFlags::HUP | PollFlags::ERR | PollFlags::NVAL),
-        Ok(_) | Err(Errno::INTR) => false,
-        Err(_) => true,
+    });
+    match rustix::event::poll(&mut fds, Some(&ts)) {
+        Ok(n) if n > 0 => {
+            let r = fds[0].revents();
+            if r.intersects(PollFlags::HUP | PollFlags::ERR | PollFlags::NVAL) {
+                TerminalWait::Gone
+            } else if r.contains(PollFlags::IN) {
+                TerminalWait::Input
+            } else {
+                TerminalWait::Quiet
+            }
+        }
+        Ok(_) | Err(Errno::INTR) => TerminalWait::Quiet,
+        Err(_) => TerminalWait::Gone,
     }
+}
+
+/// Whether the terminal on standard input went away ([`TerminalWait::Gone`]); never blocks.
+#[must_use]
+pub fn terminal_gone() -> bool {
+    wait_terminal(Duration::ZERO) == TerminalWait::Gone
 }
 
 #[cfg(test)]

@@ -717,6 +717,7 @@ fn ui_loop(
     stop: &crate::bringup::safety::StopFlag,
     linger: Option<Duration>,
 ) -> std::io::Result<()> {
+    use crate::serial::TerminalWait;
     use ratatui::crossterm::event;
     use std::sync::atomic::Ordering;
     let mut done_at: Option<Instant> = None;
@@ -732,11 +733,6 @@ fn ui_loop(
             }
             _ => {}
         }
-        if crate::serial::terminal_gone() {
-            // Nobody sees this screen any more: stop the procedure as Ctrl-C would.
-            stop.set();
-            return Ok(());
-        }
         let snapshot = {
             let mut view = shared.lock().unwrap_or_else(PoisonError::into_inner);
             for n in super::take_notices() {
@@ -745,7 +741,18 @@ fn ui_loop(
             view.clone()
         };
         term.terminal.draw(|f| render(f, f.area(), &snapshot))?;
-        if event::poll(Duration::from_millis(50))? {
+        // Wait on the terminal ourselves: crossterm is only asked for input that is there
+        // (it cannot survive a hung-up terminal: `serial::wait_terminal`).
+        match crate::serial::wait_terminal(Duration::from_millis(50)) {
+            TerminalWait::Gone => {
+                // Nobody sees this screen any more: stop the procedure as Ctrl-C would.
+                stop.set();
+                return Ok(());
+            }
+            TerminalWait::Quiet => continue,
+            TerminalWait::Input => {}
+        }
+        while event::poll(Duration::ZERO)? {
             let ev = event::read()?;
             if let event::Event::Key(k) = ev {
                 if done_at.is_some() {
