@@ -105,6 +105,17 @@ pub enum Command {
     Man(man::ManArgs),
 }
 
+/// `error: MESSAGE`, once: a message that already begins with `error:` (a rendered profile
+/// report) is not prefixed again.
+#[must_use]
+pub fn error_line(message: &str) -> String {
+    if message.starts_with("error:") {
+        message.to_string()
+    } else {
+        format!("error: {message}")
+    }
+}
+
 /// Parses the command line and runs the subcommand, mapping every outcome to an exit status.
 /// A write to stdout or stderr whose reader went away ends the run quietly with
 /// [`EXIT_BROKEN_PIPE`]: the panic `println!` raises unwinds as any panic does (so a guard
@@ -167,7 +178,7 @@ fn run_inner() -> ExitCode {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             // stderr may be gone too (`2>&1 | head`): never a panic for it.
-            let _ = writeln!(std::io::stderr(), "error: {e:#}");
+            let _ = writeln!(std::io::stderr(), "{}", error_line(&format!("{e:#}")));
             // A device that went silent while armed is a finding about the robot (the
             // procedure ran, disarmed, and names it), not a failure to run.
             if matches!(

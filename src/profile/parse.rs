@@ -379,6 +379,19 @@ impl Walker {
             );
             return None;
         }
+        // The key's range. Zero and negative values get the key's own check and message
+        // (positive, not negative) after this.
+        if let Some(l) = super::limits::of(&full)
+            && (v > l.max || (v > 0.0 && !l.contains(v)))
+        {
+            self.error(
+                &full,
+                format!("`{full}` = {} is out of range", crate::input::show(v)),
+                span,
+                Some(format!("expected {} of {}", l.what, l.range_text())),
+            );
+            return None;
+        }
         Some((v, span))
     }
 
@@ -1276,6 +1289,18 @@ impl Walker {
                     ),
                     vs,
                     Some("TOML allows nan and inf, a profile does not".into()),
+                );
+                return None;
+            }
+            if !super::limits::POSITION_M.contains(n) {
+                self.error(
+                    &full,
+                    format!("`{full}[{i}]` = {} is out of range", crate::input::show(n)),
+                    vs,
+                    Some(format!(
+                        "expected metres from the robot's centre, {}",
+                        super::limits::POSITION_M.range_text()
+                    )),
                 );
                 return None;
             }
