@@ -243,12 +243,21 @@ fn finish(report: &DriveReport, truth: Option<[f64; 3]>, json: bool, wanted_arm:
         if let Some(c) = &report.configuration {
             println!("configuration: {}", c.detail);
         }
-        println!(
-            "odometry: x {:+.3} m, y {:+.3} m, heading {:+.1}°",
-            report.pose[0],
-            report.pose[1],
-            report.pose[2].to_degrees()
-        );
+        for d in &report.silent {
+            println!("silent: {d}");
+        }
+        match (report.pose, &report.odometry_invalid) {
+            (Some(p), _) => println!(
+                "odometry: x {:+.3} m, y {:+.3} m, heading {:+.1}°",
+                p[0],
+                p[1],
+                p[2].to_degrees()
+            ),
+            (None, why) => println!(
+                "odometry: INVALID ({}): no pose",
+                why.as_deref().unwrap_or("a module went silent")
+            ),
+        }
         if let Some(p) = truth {
             println!(
                 "sim truth: x {:+.3} m, y {:+.3} m, heading {:+.1}°",
@@ -457,6 +466,14 @@ struct ChannelSource {
 impl crate::bringup::drive::OperatorSource for ChannelSource {
     fn poll(&mut self, _now: Duration) -> Vec<Operator> {
         let mut out = Vec::new();
+        // The screen thread checks the terminal too, but it may be stuck in the terminal
+        // library when the terminal goes: the loop looks for itself every period.
+        if !self.closed && crate::serial::terminal_gone() {
+            self.closed = true;
+            out.push(Operator::InputLost("the terminal went away".into()));
+            out.push(Operator::Quit);
+            return out;
+        }
         loop {
             match self.rx.try_recv() {
                 Ok(op) => out.push(op),
@@ -500,6 +517,7 @@ fn ui_loop(
     done: &AtomicBool,
     gamepad: Option<&Gamepad>,
 ) -> std::io::Result<()> {
+    use crate::serial::TerminalWait;
     use ratatui::crossterm::event::{self, Event as TermEvent};
     let mut kb = Keyboard::new(term.key_release);
     let mut last_draw: Option<Instant> = None;
@@ -507,7 +525,20 @@ fn ui_loop(
     let mut quitting = false;
     while !done.load(Ordering::SeqCst) {
         let now = Instant::now();
-        if event::poll(Duration::from_millis(10))? {
+        // Wait on the terminal ourselves and ask crossterm only for input that is there: its
+        // reader cannot survive a hung-up terminal (`serial::wait_terminal`).
+        let input = match crate::serial::wait_terminal(Duration::from_millis(10)) {
+            TerminalWait::Gone => {
+                // The terminal went away (a closed window, a killed tmux, an ssh drop): nobody
+                // holds the sticks or sees the screen. Disarm and end the session.
+                let _ = tx.send(Operator::InputLost("the terminal went away".into()));
+                let _ = tx.send(Operator::Quit);
+                return Ok(());
+            }
+            TerminalWait::Quiet => false,
+            TerminalWait::Input => true,
+        };
+        while input && event::poll(Duration::ZERO)? {
             match event::read()? {
                 TermEvent::Key(k) => match kb.key(k, Instant::now()) {
                     KeyAction::Op(op) => {
@@ -562,6 +593,9 @@ fn ui_loop(
         }
         if last_draw.is_none_or(|t| t.elapsed() >= Duration::from_millis(33)) {
             last_draw = Some(Instant::now());
+            if let Some(n) = crate::tui::take_notices().pop() {
+                screen.notice = Some(n);
+            }
             if let Some((snap, truth)) =
                 latest.lock().unwrap_or_else(PoisonError::into_inner).take()
             {
