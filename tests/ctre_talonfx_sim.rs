@@ -158,8 +158,14 @@ fn a_voltage_moves_the_simulated_rotor_when_the_physics_are_fed() {
         min_volts < -2.7 && b.status(id).unwrap().velocity_rps < -10.0
     });
     let s = b.status(id).unwrap();
-    assert!(back, "-3 V never turned the rotor back: min bridge volts {min_volts}, {s:?}");
-    assert!((min_volts + 3.0).abs() < 0.5, "VoltageOut -3 V: the bridge applied {min_volts} V");
+    assert!(
+        back,
+        "-3 V never turned the rotor back: min bridge volts {min_volts}, {s:?}"
+    );
+    assert!(
+        (min_volts + 3.0).abs() < 0.5,
+        "VoltageOut -3 V: the bridge applied {min_volts} V"
+    );
     assert!(s.position_rot < turned_at + 50.0, "{s:?}");
     b.set_control(id, Control::Neutral).unwrap();
     b.feed_enable(Duration::ZERO).unwrap();
@@ -174,7 +180,8 @@ fn the_enable_times_out_when_no_longer_fed_and_zero_disables_at_once() {
     b.set_control(id, Control::DutyCycle { output: 0.25 })
         .unwrap();
     assert!(
-        feeding_until(&mut b, Duration::from_secs(5), |b| bridge_volts(b, id) > 2.5),
+        feeding_until(&mut b, Duration::from_secs(5), |b| bridge_volts(b, id)
+            > 2.5),
         "fed, DutyCycleOut 0.25 of 12 V never reached the bridge"
     );
     assert!(b.enable_fed());
@@ -198,7 +205,8 @@ fn the_enable_times_out_when_no_longer_fed_and_zero_disables_at_once() {
     eprintln!("disabled {after:?} after the last 100 ms feed");
     // Fed again, it drives again (the request was never cancelled)…
     assert!(
-        feeding_until(&mut b, Duration::from_secs(5), |b| bridge_volts(b, id) > 2.5),
+        feeding_until(&mut b, Duration::from_secs(5), |b| bridge_volts(b, id)
+            > 2.5),
         "fed again, the Talon did not drive again"
     );
     // …and a zero feed disables at once, without waiting for the timeout.
@@ -243,7 +251,8 @@ fn neutral_out_stops_the_output_while_enabled_and_closed_loops_answer() {
     )
     .unwrap();
     assert!(
-        feeding_until(&mut b, Duration::from_secs(5), |b| (bridge_volts(b, id) - 2.0)
+        feeding_until(&mut b, Duration::from_secs(5), |b| (bridge_volts(b, id)
+            - 2.0)
             .abs()
             < 0.2),
         "PositionVoltage: 1 rotation of error at kP 2 did not give 2 V ({} V)",
@@ -252,7 +261,8 @@ fn neutral_out_stops_the_output_while_enabled_and_closed_loops_answer() {
     let mode_position = b.status(id).unwrap().control_mode;
     b.set_control(id, Control::Neutral).unwrap();
     assert!(
-        feeding_until(&mut b, Duration::from_secs(5), |b| bridge_volts(b, id).abs()
+        feeding_until(&mut b, Duration::from_secs(5), |b| bridge_volts(b, id)
+            .abs()
             < 1e-6),
         "NeutralOut left the bridge driving"
     );
@@ -276,7 +286,8 @@ fn neutral_out_stops_the_output_while_enabled_and_closed_loops_answer() {
     )
     .unwrap();
     assert!(
-        feeding_until(&mut b, Duration::from_secs(5), |b| (bridge_volts(b, id) - 1.5)
+        feeding_until(&mut b, Duration::from_secs(5), |b| (bridge_volts(b, id)
+            - 1.5)
             .abs()
             < 0.2),
         "VelocityVoltage feedforward 1.5 V never reached the bridge"

@@ -64,8 +64,13 @@ fn shipped_profiles_export_exactly_as_the_golden_files() {
         if p.drivetrain.drive_controller == profile::MotorController::TalonFx {
             golden(
                 &format!("{stem}.TunerConstants.java"),
-                &profile::tuner::tuner_constants(&p, &origin, "frc.robot.generated", "TunerConstants")
-                    .unwrap(),
+                &profile::tuner::tuner_constants(
+                    &p,
+                    &origin,
+                    "frc.robot.generated",
+                    "TunerConstants",
+                )
+                .unwrap(),
                 &mut failures,
             );
         }
@@ -303,9 +308,11 @@ fn exports_carry_the_profile_as_plain_toml_reads_it() {
 
 #[test]
 fn yagsl_names_the_talonfx_types_of_a_ctre_robot() {
-    let p = profile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/mk4i-kraken-pigeon2.toml"))
-        .unwrap()
-        .profile;
+    let p = profile::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/mk4i-kraken-pigeon2.toml"),
+    )
+    .unwrap()
+    .profile;
     let files = export::yagsl(&p).unwrap();
     let fl = &files["modules/frontleft.json"];
     let text = fl.to_string();
@@ -324,10 +331,14 @@ fn yagsl_names_the_talonfx_types_of_a_ctre_robot() {
 fn tuner_constants_carry_the_profile_in_ctres_terms_and_refuse_what_ctre_cannot_run() {
     let text = include_str!("../profiles/mk4i-kraken-pigeon2.toml");
     let p = profile::check_text(text, "k.toml").0.unwrap();
-    let java = profile::tuner::tuner_constants(&p, "k.toml", "frc.robot.generated", "TunerConstants")
-        .unwrap();
+    let java =
+        profile::tuner::tuner_constants(&p, "k.toml", "frc.robot.generated", "TunerConstants")
+            .unwrap();
     // MagnetOffset = −(raw reading at forward); the steer gain per azimuth rotation.
-    assert!(java.contains("kFrontLeftEncoderOffset = Rotations.of(-0.1523)"), "{java}");
+    assert!(
+        java.contains("kFrontLeftEncoderOffset = Rotations.of(-0.1523)"),
+        "{java}"
+    );
     assert!(java.contains(".withKP(64.285714286)"), "{java}");
     assert!(java.contains("kSlipCurrent = Amps.of(120.0)"), "{java}");
     assert!(java.contains("SteerFeedbackType.RemoteCANcoder"), "{java}");

@@ -1,8 +1,9 @@
 //! Talon FX robots in the profile: `talonfx` controllers, Kraken X60 / Falcon 500 motors, the
 //! spin feedback sensor, the Talon-only and SPARK-only keys (each refused where it does not
-//! apply, naming file:line:col), the shipped `profiles/mk4i-kraken-pigeon2.toml`, the
+//! apply, naming `file:line:col`), the shipped `profiles/mk4i-kraken-pigeon2.toml`, the
 //! configuration the tool will apply (`profile::talonfx`), and the procedures that cannot drive
 //! a Talon FX yet refusing clearly (exit 2).
+#![allow(clippy::float_cmp)] // datasheet figures and ratios of 1: exact by design
 
 use std::process::Command;
 
@@ -49,10 +50,7 @@ fn the_shipped_ctre_profile_is_talonfx_kraken_cancoders_and_a_pigeon2() {
     assert_eq!(p.spin.current_limit_a, 60);
     assert_eq!(p.drive.current_limit_a, 120);
     assert_eq!(p.drive.supply_current_limit_a, Some(70));
-    assert!(matches!(
-        p.gyro.kind,
-        profile::GyroKind::Pigeon2 { id: 1 }
-    ));
+    assert!(matches!(p.gyro.kind, profile::GyroKind::Pigeon2 { id: 1 }));
     // Talons share one ID space; CANcoders, the Pigeon 2 and Talons are separate ones.
     assert_eq!(p.can_devices().len(), 4 * 3 + 1);
     assert!(p.all_calibrated());
@@ -68,18 +66,21 @@ fn talonfx_and_talon_fx_are_the_same_controller_and_defaults_follow_ctre() {
             .join("\n")
     };
     let a = profile::check_text(&strip(SHIPPED), "a.toml").0.unwrap();
-    let b = profile::check_text(&strip(&SHIPPED.replace("\"talonfx\"", "\"talon-fx\"")), "b.toml")
-        .0
-        .unwrap();
+    let b = profile::check_text(
+        &strip(&SHIPPED.replace("\"talonfx\"", "\"talon-fx\"")),
+        "b.toml",
+    )
+    .0
+    .unwrap();
     assert_eq!(a, b);
     // Defaults on a Talon FX: Tuner X's generator (steer stator 60 A, drive kSlipCurrent 120 A,
     // supply 70 A), not the SPARK template's 20 / 50 A.
+    assert_eq!((a.spin.current_limit_a, a.drive.current_limit_a), (60, 120));
     assert_eq!(
-        (a.spin.current_limit_a, a.drive.current_limit_a),
-        (60, 120)
-    );
-    assert_eq!(
-        (a.spin.supply_current_limit_a, a.drive.supply_current_limit_a),
+        (
+            a.spin.supply_current_limit_a,
+            a.drive.supply_current_limit_a
+        ),
         (Some(70), Some(70))
     );
 }
@@ -120,7 +121,10 @@ fn the_configuration_the_tool_will_apply_translates_the_profile() {
     // Drive: rotor, motor rotations per second, volts per rps; inversion in software.
     let d = talonfx::drive_config(&p, fl);
     assert_eq!(d.feedback, FeedbackSource::Rotor);
-    assert_eq!((d.sensor_to_mechanism_ratio, d.rotor_to_sensor_ratio), (1.0, 1.0));
+    assert_eq!(
+        (d.sensor_to_mechanism_ratio, d.rotor_to_sensor_ratio),
+        (1.0, 1.0)
+    );
     assert!((d.slot0.kv - 0.01 * 12.0).abs() < 1e-12);
     assert!((d.slot0.kp - 0.0019 * 12.0).abs() < 1e-12);
     assert!(!d.clockwise_positive);
@@ -156,63 +160,126 @@ fn fused_cancoder_needs_pro_and_says_it_falls_back() {
     assert!(r.contains("Phoenix Pro"), "{r}");
     assert!(r.contains("falls back to remote-cancoder"), "{r}");
     assert!(
-        r.contains(&format!("t.toml:{}", loc(&fused, "spin_feedback = \"fused"))),
+        r.contains(&format!(
+            "t.toml:{}",
+            loc(&fused, "spin_feedback = \"fused")
+        )),
         "{r}"
     );
 }
 
 #[test]
+#[allow(clippy::too_many_lines)] // one case per key
 fn talon_and_spark_keys_are_refused_where_they_do_not_apply_naming_the_place() {
     // An unknown feedback: did-you-mean, at the value.
     let t = SHIPPED.replace(FEEDBACK, "spin_feedback = \"remote-cancodr\"");
     let r = refused(&t);
     assert!(r.contains("did you mean \"remote-cancoder\""), "{r}");
-    assert!(r.contains(&format!("t.toml:{}", loc(&t, "spin_feedback = \"remote-cancodr"))), "{r}");
+    assert!(
+        r.contains(&format!(
+            "t.toml:{}",
+            loc(&t, "spin_feedback = \"remote-cancodr")
+        )),
+        "{r}"
+    );
     // spin_feedback on a SPARK spin motor.
     let t = SHIPPED
-        .replace("spin_controller = \"talonfx\"", "spin_controller = \"spark-max\"")
+        .replace(
+            "spin_controller = \"talonfx\"",
+            "spin_controller = \"spark-max\"",
+        )
         .replace("spin_motor = \"kraken-x60\"", "spin_motor = \"neo\"")
-        .replace("supply_current_limit_a = 70  # supply limit: Phoenix", "# Phoenix");
+        .replace(
+            "supply_current_limit_a = 70  # supply limit: Phoenix",
+            "# Phoenix",
+        );
     let r = refused(&t);
-    assert!(r.contains("`drivetrain.spin_feedback` is a Talon FX setting"), "{r}");
+    assert!(
+        r.contains("`drivetrain.spin_feedback` is a Talon FX setting"),
+        "{r}"
+    );
     assert!(r.contains(&format!("t.toml:{}", loc(&t, FEEDBACK))), "{r}");
     // A supply limit on a SPARK.
     let t = SHIPPED
-        .replace("spin_controller = \"talonfx\"", "spin_controller = \"spark-max\"")
+        .replace(
+            "spin_controller = \"talonfx\"",
+            "spin_controller = \"spark-max\"",
+        )
         .replace("spin_motor = \"kraken-x60\"", "spin_motor = \"neo\"")
         .replace(FEEDBACK, "");
     let r = refused(&t);
     assert!(r.contains("a spark-max has no supply current limit"), "{r}");
-    assert!(r.contains(&format!("t.toml:{}", loc(&t, "supply_current_limit_a = 70"))), "{r}");
+    assert!(
+        r.contains(&format!(
+            "t.toml:{}",
+            loc(&t, "supply_current_limit_a = 70")
+        )),
+        "{r}"
+    );
     // A free-speed limit on a Talon.
     let t = SHIPPED.replace(
         "current_limit_a = 120 ",
         "free_current_limit_a = 40\ncurrent_limit_a = 120 ",
     );
     let r = refused(&t);
-    assert!(r.contains("a Talon FX has no free-speed current limit"), "{r}");
-    assert!(r.contains(&format!("t.toml:{}", loc(&t, "free_current_limit_a = 40"))), "{r}");
+    assert!(
+        r.contains("a Talon FX has no free-speed current limit"),
+        "{r}"
+    );
+    assert!(
+        r.contains(&format!("t.toml:{}", loc(&t, "free_current_limit_a = 40"))),
+        "{r}"
+    );
     // A closed-loop ramp the tool does not set on a Talon yet.
     let t = SHIPPED.replace("kd = 0.0\nidle", "kd = 0.0\nclosed_loop_ramp_s = 0.2\nidle");
     let r = refused(&t);
     assert!(r.contains("closed-loop ramp"), "{r}");
-    assert!(r.contains(&format!("t.toml:{}", loc(&t, "closed_loop_ramp_s = 0.2"))), "{r}");
+    assert!(
+        r.contains(&format!("t.toml:{}", loc(&t, "closed_loop_ramp_s = 0.2"))),
+        "{r}"
+    );
     // A supply limit out of range.
-    let t = SHIPPED.replace("supply_current_limit_a = 70  # supply limit: Tuner", "supply_current_limit_a = 900  # supply limit: Tuner");
+    let t = SHIPPED.replace(
+        "supply_current_limit_a = 70  # supply limit: Tuner",
+        "supply_current_limit_a = 900  # supply limit: Tuner",
+    );
     let r = refused(&t);
-    assert!(r.contains("`drive.supply_current_limit_a` = 900 is out of range"), "{r}");
-    assert!(r.contains(&format!("t.toml:{}", loc(&t, "supply_current_limit_a = 900"))), "{r}");
+    assert!(
+        r.contains("`drive.supply_current_limit_a` = 900 is out of range"),
+        "{r}"
+    );
+    assert!(
+        r.contains(&format!(
+            "t.toml:{}",
+            loc(&t, "supply_current_limit_a = 900")
+        )),
+        "{r}"
+    );
     // The CANcoder loop needs a CANcoder at every corner.
     let t = SHIPPED.replace(
         "encoder = { kind = \"cancoder\", id = 13 }",
         "encoder = { kind = \"canandmag\", id = 13 }",
     );
     let r = refused(&t);
-    assert!(r.contains("needs a CANcoder at every corner, but corner `back_left` reads a canandmag"), "{r}");
-    assert!(r.contains(&format!("t.toml:{}", loc(&t, "encoder = { kind = \"canandmag\""))), "{r}");
+    assert!(
+        r.contains("needs a CANcoder at every corner, but corner `back_left` reads a canandmag"),
+        "{r}"
+    );
+    assert!(
+        r.contains(&format!(
+            "t.toml:{}",
+            loc(&t, "encoder = { kind = \"canandmag\"")
+        )),
+        "{r}"
+    );
     // Every refusal above is an error, none a warning in disguise.
     let (_, report) = profile::check_text(&t, "t.toml");
-    assert!(report.diagnostics.iter().any(|d| d.severity == Severity::Error));
+    assert!(
+        report
+            .diagnostics
+            .iter()
+            .any(|d| d.severity == Severity::Error)
+    );
 }
 
 #[test]
@@ -225,7 +292,11 @@ fn the_cli_checks_the_ctre_profile_and_exits_2_on_a_bad_key() {
         .arg(&good)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let bad = dir.path().join("bad.toml");
     let text = SHIPPED.replace(FEEDBACK, "spin_feedback = \"cancoder\"");
     std::fs::write(&bad, &text).unwrap();
@@ -236,7 +307,13 @@ fn the_cli_checks_the_ctre_profile_and_exits_2_on_a_bad_key() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains(&format!("bad.toml:{}", loc(&text, "spin_feedback = \"cancoder\""))), "{err}");
+    assert!(
+        err.contains(&format!(
+            "bad.toml:{}",
+            loc(&text, "spin_feedback = \"cancoder\"")
+        )),
+        "{err}"
+    );
 }
 
 #[test]
@@ -262,10 +339,16 @@ fn procedures_that_move_motors_refuse_a_talonfx_robot_clearly_before_opening_any
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(
-            err.contains(&format!("`swerve {}` cannot drive Talon FX motors yet", args[0])),
+            err.contains(&format!(
+                "`swerve {}` cannot drive Talon FX motors yet",
+                args[0]
+            )),
             "{args:?}: {err}"
         );
-        assert!(err.contains("drive and spin controllers are talonfx"), "{err}");
+        assert!(
+            err.contains("drive and spin controllers are talonfx"),
+            "{err}"
+        );
         assert!(err.contains("swerve probe"), "names what works: {err}");
     }
 }

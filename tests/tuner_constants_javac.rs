@@ -43,11 +43,21 @@ fn the_exported_tuner_constants_compile_against_ctre_and_wpilib_signatures() {
         return;
     }
     let out = Command::new(env!("CARGO_BIN_EXE_swerve"))
-        .args(["profile", "export", "--format", "tuner-constants", "--profile"])
+        .args([
+            "profile",
+            "export",
+            "--format",
+            "tuner-constants",
+            "--profile",
+        ])
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/mk4i-kraken-pigeon2.toml"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let java = String::from_utf8(out.stdout).unwrap();
     assert!(java.contains("public class TunerConstants"), "{java}");
     let dir = tempfile::tempdir().unwrap();

@@ -149,8 +149,8 @@ pub enum ProfileCommand {
         /// frc.robot.generated)
         #[arg(long)]
         package: Option<String>,
-        /// Java class name for wpilib-java (default SwerveConstants) and tuner-constants
-        /// (default TunerConstants)
+        /// Java class name for wpilib-java (default `SwerveConstants`) and tuner-constants
+        /// (default `TunerConstants`)
         #[arg(long)]
         class: Option<String>,
     },
@@ -810,6 +810,7 @@ fn swap(
     Ok(EXIT_OK)
 }
 
+#[allow(clippy::too_many_lines)] // one match over the formats
 fn export_cmd(
     args: &ProfileArgs,
     format: ExportFormat,
@@ -864,8 +865,16 @@ fn export_cmd(
         }
         (ExportFormat::WpilibJava | ExportFormat::TunerConstants, out) => {
             let tuner = format == ExportFormat::TunerConstants;
-            let package = package.unwrap_or(if tuner { "frc.robot.generated" } else { "frc.robot" });
-            let class = class.unwrap_or(if tuner { "TunerConstants" } else { "SwerveConstants" });
+            let package = package.unwrap_or(if tuner {
+                "frc.robot.generated"
+            } else {
+                "frc.robot"
+            });
+            let class = class.unwrap_or(if tuner {
+                "TunerConstants"
+            } else {
+                "SwerveConstants"
+            });
             let java = if tuner {
                 profile::tuner::tuner_constants(p, &origin, package, class)
             } else {

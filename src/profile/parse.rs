@@ -992,9 +992,13 @@ impl Walker {
                 format!("`{p}.free_current_limit_a`: a Talon FX has no free-speed current limit"),
                 "use current_limit_a (the stator limit) and supply_current_limit_a",
             );
-            if let Some((v, span)) = t
-                .and_then(|t| Self::get(t, "closed_loop_ramp_s"))
-                .and_then(|(i, s)| i.as_float().or(i.as_integer().map(|x| x as f64)).map(|v| (v, s)))
+            if let Some((v, span)) =
+                t.and_then(|t| Self::get(t, "closed_loop_ramp_s"))
+                    .and_then(|(i, s)| {
+                        i.as_float()
+                            .or(i.as_integer().map(|x| x as f64))
+                            .map(|v| (v, s))
+                    })
                 && v != 0.0
             {
                 self.error(

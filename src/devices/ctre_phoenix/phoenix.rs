@@ -342,8 +342,19 @@ type DeserializeBoolFn = unsafe extern "C" fn(c_int, *const c_char, u32, *mut bo
 /// `DutyCycleOut` / `VoltageOut`: network, hash, update Hz, output, `EnableFOC`,
 /// `OverrideBrakeDurNeutral`, `LimitForwardMotion`, `LimitReverseMotion`,
 /// `IgnoreHardwareLimits`, `IgnoreSoftwareLimits`, `UseTimesync` (phoenix6 26.x ctypes).
-type OpenLoopFn =
-    unsafe extern "C" fn(*const c_char, u32, f64, f64, bool, bool, bool, bool, bool, bool, bool) -> c_int;
+type OpenLoopFn = unsafe extern "C" fn(
+    *const c_char,
+    u32,
+    f64,
+    f64,
+    bool,
+    bool,
+    bool,
+    bool,
+    bool,
+    bool,
+    bool,
+) -> c_int;
 /// `PositionVoltage` / `VelocityVoltage`: network, hash, update Hz, position (velocity), velocity
 /// (acceleration), `EnableFOC`, `FeedForward`, `Slot`, then the six flags as above.
 type ClosedLoopFn = unsafe extern "C" fn(
@@ -1420,7 +1431,8 @@ impl PhoenixBackend {
         }
         for (n, v) in ints {
             // SAFETY: as above.
-            text += &self.talon_fragment(id, |out| unsafe { (self.rt.serialize_int)(n, v, out) })?;
+            text +=
+                &self.talon_fragment(id, |out| unsafe { (self.rt.serialize_int)(n, v, out) })?;
         }
         for (n, v) in bools {
             // SAFETY: as above.
@@ -1630,25 +1642,35 @@ impl TalonFxBackend for PhoenixBackend {
 
     fn status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
         let wait = (!self.talons_read.contains(&id)).then_some(self.timeouts.version);
-        let [pos, vel, volts, supply_a, stator_a, supply_v, temp, dev_en, robot_en, mode] = self
-            .signals_of(
-                Model::TalonFx,
-                id,
-                [
-                    spn::TALONFX_POSITION,
-                    spn::TALONFX_VELOCITY,
-                    spn::TALONFX_MOTOR_VOLTAGE,
-                    spn::TALONFX_SUPPLY_CURRENT,
-                    spn::TALONFX_STATOR_CURRENT,
-                    spn::TALONFX_SUPPLY_VOLTAGE,
-                    spn::TALONFX_DEVICE_TEMP,
-                    spn::TALONFX_DEVICE_ENABLE,
-                    spn::TALONFX_ROBOT_ENABLE,
-                    spn::TALONFX_CONTROL_MODE,
-                ],
-                wait,
-                "reading the status",
-            )?;
+        let [
+            pos,
+            vel,
+            volts,
+            supply_a,
+            stator_a,
+            supply_v,
+            temp,
+            dev_en,
+            robot_en,
+            mode,
+        ] = self.signals_of(
+            Model::TalonFx,
+            id,
+            [
+                spn::TALONFX_POSITION,
+                spn::TALONFX_VELOCITY,
+                spn::TALONFX_MOTOR_VOLTAGE,
+                spn::TALONFX_SUPPLY_CURRENT,
+                spn::TALONFX_STATOR_CURRENT,
+                spn::TALONFX_SUPPLY_VOLTAGE,
+                spn::TALONFX_DEVICE_TEMP,
+                spn::TALONFX_DEVICE_ENABLE,
+                spn::TALONFX_ROBOT_ENABLE,
+                spn::TALONFX_CONTROL_MODE,
+            ],
+            wait,
+            "reading the status",
+        )?;
         if wait.is_some() {
             self.talons_read.push(id);
         }
@@ -1706,8 +1728,9 @@ impl TalonFxBackend for PhoenixBackend {
             Some(self.timeouts.version),
             "reading the FRC lock",
         ) {
-            Ok([v]) if v.value == 1.0 => FrcLock::Locked,
-            Ok([v]) if v.value == 0.0 => FrcLock::Unlocked,
+            // `FrcLockValue`: an enum sent as a small integer (FRC_LOCKED 1, FRC_UNLOCKED 0).
+            Ok([v]) if (v.value - 1.0).abs() < 0.5 => FrcLock::Locked,
+            Ok([v]) if v.value.abs() < 0.5 => FrcLock::Unlocked,
             Ok([v]) => FrcLock::Unknown(format!("FrcLock reads {}", v.value)),
             // CTRE's simulated Talon (26.3.0) never answers it (RxTimeout): CTRE's Python has no
             // getter for the lock, so a device need not publish it.

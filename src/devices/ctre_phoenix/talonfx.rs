@@ -140,7 +140,7 @@ impl TalonFxConfig {
             ("kV", s.kv),
             ("kA", s.ka),
         ] {
-            if !v.is_finite() || v < 0.0 || v > 3.4e38 {
+            if !v.is_finite() || !(0.0..=3.4e38).contains(&v) {
                 return bad(what, v);
             }
         }
@@ -179,7 +179,8 @@ impl TalonFxConfig {
     /// 1/256 or 0.5 %. Empty when they agree.
     #[must_use]
     pub fn differences(&self, read: &Self) -> Vec<String> {
-        let close = |a: f64, b: f64| (a - b).abs() <= (5e-3 * a.abs().max(b.abs())).max(1.0 / 256.0);
+        let close =
+            |a: f64, b: f64| (a - b).abs() <= (5e-3 * a.abs().max(b.abs())).max(1.0 / 256.0);
         let mut out = Vec::new();
         let mut num = |name: &str, a: f64, b: f64| {
             if !close(a, b) {
@@ -203,7 +204,11 @@ impl TalonFxConfig {
             self.rotor_to_sensor_ratio,
             read.rotor_to_sensor_ratio,
         );
-        num("PeakForwardVoltage", self.peak_voltage_v, read.peak_voltage_v);
+        num(
+            "PeakForwardVoltage",
+            self.peak_voltage_v,
+            read.peak_voltage_v,
+        );
         let limit = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) => close(a, b),
             (None, None) => true,
