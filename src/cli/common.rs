@@ -12,6 +12,7 @@
 
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
@@ -277,8 +278,31 @@ impl Session {
     /// whose gyro is not on CAN gets no CAN interface unless `-i` names one (`swerve gyro` with
     /// a navX on USB needs no adapter).
     pub fn open_with(args: &BusArgs, navx: NavxConfig, needs_can: bool) -> Result<Self> {
+        Self::open_inner(args, navx, needs_can, None)
+    }
+
+    /// [`Self::open`] for `command`, a procedure that moves motors: refused (exit 2, before any
+    /// bus is opened) when the profile's motor controllers are ones it cannot drive yet.
+    pub fn open_moving(args: &BusArgs, command: &str) -> Result<Self> {
+        Self::open_inner(args, NavxConfig::default(), true, Some(command))
+    }
+
+    /// [`Self::open_with`] for `command`, a procedure that moves motors (see [`Self::open_moving`]).
+    pub fn open_moving_with(args: &BusArgs, navx: NavxConfig, command: &str) -> Result<Self> {
+        Self::open_inner(args, navx, true, Some(command))
+    }
+
+    fn open_inner(
+        args: &BusArgs,
+        navx: NavxConfig,
+        needs_can: bool,
+        moving: Option<&str>,
+    ) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
+        if let Some(command) = moving {
+            refuse_unsupported_motors(&profile, command)?;
+        }
         let stop = match StopFlag::install() {
             Ok(f) => f,
             Err(e) => {
@@ -618,6 +642,33 @@ fn load_profile(args: &BusArgs) -> Result<(Profile, Option<PathBuf>, String)> {
     Ok((profile, choice.path().map(Path::to_path_buf), name))
 }
 
+/// The one place the procedures that move motors refuse motor controllers they cannot drive yet:
+/// today every procedure speaks REV SPARK frames, and a Talon FX has no public CAN protocol (it is
+/// driven through CTRE's Phoenix 6 runtime, `devices::ctre_phoenix::talonfx`, which the
+/// procedures do not use yet). Refusing here keeps a Talon FX robot from being sent SPARK
+/// heartbeats and setpoints it would ignore, and says what works instead.
+pub fn refuse_unsupported_motors(p: &Profile, command: &str) -> Result<()> {
+    let dt = &p.drivetrain;
+    let talons: Vec<&str> = [("drive", dt.drive_controller), ("spin", dt.spin_controller)]
+        .into_iter()
+        .filter(|(_, c)| !c.is_spark())
+        .map(|(role, _)| role)
+        .collect();
+    if talons.is_empty() {
+        return Ok(());
+    }
+    Err(anyhow!(
+        "`swerve {command}` cannot drive Talon FX motors yet: this profile's {} controller{} \
+         {} talonfx, and the procedures that move motors drive REV SPARKs only so far (the Talon \
+         FX motor-controller seam is a later part of issue 12). With this profile today: \
+         `swerve profile check`, `swerve probe`, `swerve offsets` (CANcoders), `swerve gyro` \
+         (Pigeon 2) and `swerve profile export` (YAGSL, WPILib, --format tuner-constants) work",
+        talons.join(" and "),
+        if talons.len() > 1 { "s" } else { "" },
+        if talons.len() > 1 { "are" } else { "is" },
+    ))
+}
+
 fn has_cancoders(p: &Profile) -> bool {
     p.corners
         .iter()
@@ -667,22 +718,69 @@ impl Bus for NoCan {
     }
 }
 
-/// A file several links write to in turn (a navX's recording survives a reconnect).
+/// A file several links write to in turn (a navX's recording survives a reconnect). Its first
+/// write error is said at once and kept for the end of the run, and the last buffer is flushed
+/// (and a failure kept) when the last link lets go — never lost silently.
 #[derive(Clone)]
-struct SharedFile(std::sync::Arc<std::sync::Mutex<BufWriter<std::fs::File>>>);
+struct SharedFile(std::sync::Arc<NavxLog>);
+
+struct NavxLog {
+    name: String,
+    w: Mutex<BufWriter<std::fs::File>>,
+}
+
+/// The first write error of this run's navX recording: (file, error).
+static NAVX_RECORDING: Mutex<Option<(String, String)>> = Mutex::new(None);
+
+impl NavxLog {
+    fn failed<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r {
+            let mut g = NAVX_RECORDING
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
+            if g.is_none() {
+                *g = Some((self.name.clone(), e.to_string()));
+                crate::tui::notify(format!(
+                    "error: --record: writing the navX recording {} failed ({e}): its \
+                     recording stopped, the robot is unaffected",
+                    self.name
+                ));
+            }
+        }
+        r
+    }
+}
+
+impl Drop for NavxLog {
+    fn drop(&mut self) {
+        use std::io::Write as _;
+        let r = self
+            .w
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner)
+            .flush();
+        let _ = self.failed(r);
+    }
+}
 
 impl std::io::Write for SharedFile {
     fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
-        self.0
+        let r = self
+            .0
+            .w
             .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .write(b)
+            .unwrap_or_else(PoisonError::into_inner)
+            .write(b);
+        self.0.failed(r)
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.0
+        let r = self
+            .0
+            .w
             .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .flush()
+            .unwrap_or_else(PoisonError::into_inner)
+            .flush();
+        self.0.failed(r)
     }
 }
 
@@ -753,9 +851,10 @@ fn navx_source(g: &GyroContext<'_>) -> Result<Box<dyn HeadingSource>> {
             let side = navx_record_path(path);
             let file = std::fs::File::create(&side)
                 .with_context(|| format!("cannot create the navX recording {}", side.display()))?;
-            Some(SharedFile(std::sync::Arc::new(std::sync::Mutex::new(
-                BufWriter::new(file),
-            ))))
+            Some(SharedFile(std::sync::Arc::new(NavxLog {
+                name: side.display().to_string(),
+                w: Mutex::new(BufWriter::new(file)),
+            })))
         }
         None => None,
     };
@@ -823,7 +922,52 @@ fn record(bus: Box<dyn Bus>, path: &Path) -> Result<Box<dyn Bus>> {
     let file = std::fs::File::create(path)
         .with_context(|| format!("cannot create the recording {}", path.display()))?;
     let writer = LogWriter::new(BufWriter::new(file));
-    Ok(Box::new(Recorder::new(bus, writer)))
+    let rec = Recorder::new(bus, writer);
+    let health = rec.health();
+    let name = path.display().to_string();
+    // Said at once (the live screen, or stderr), and again with the count at the end.
+    let at_once = name.clone();
+    health.on_failure(move |e| {
+        crate::tui::notify(format!(
+            "error: --record {at_once}: writing the recording failed ({e}): recording stopped, \
+             the robot is unaffected"
+        ));
+    });
+    *RECORDING.lock().unwrap_or_else(PoisonError::into_inner) = Some((name, health));
+    Ok(Box::new(rec))
+}
+
+/// The process's `--record` log and how it went (one per run).
+static RECORDING: Mutex<Option<(String, crate::can::log::RecordHealth)>> = Mutex::new(None);
+
+/// When this run's `--record` failed: what happened and how much was lost, in a sentence.
+#[must_use]
+pub fn recording_failure() -> Option<String> {
+    let navx = NAVX_RECORDING
+        .lock()
+        .unwrap_or_else(PoisonError::into_inner)
+        .clone()
+        .map(|(name, e)| {
+            format!("the navX recording {name} is incomplete ({e}): it stopped at that write")
+        });
+    let can = can_recording_failure();
+    match (can, navx) {
+        (Some(c), Some(n)) => Some(format!("{c}; {n}")),
+        (c, n) => c.or(n),
+    }
+}
+
+fn can_recording_failure() -> Option<String> {
+    let g = RECORDING.lock().unwrap_or_else(PoisonError::into_inner);
+    let (name, h) = g.as_ref()?;
+    let e = h.error()?;
+    Some(format!(
+        "--record {name}: the recording is incomplete ({e}): {} frames were buffered for it \
+         before a write failed (any of them not yet on disk are missing from the file), and \
+         the {} frames after that were not recorded",
+        h.recorded(),
+        h.lost()
+    ))
 }
 
 /// Opens a SocketCAN interface.
