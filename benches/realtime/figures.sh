@@ -8,9 +8,7 @@
 #     the bus;
 #   * under `swerve drive -i IFACE --arm` at 50 Hz and at 250 Hz (driving slowly forward and
 #     turning): the simulator's and the drive loop's CPU, the loop's p99 jitter, worst period and
-#     overruns (from drive's own --json report), and the frames per second;
-#   * each time, how busy the whole machine was (/proc/stat: the kernel and the counting candump
-#     included), % of all its CPUs.
+#     overruns (from drive's own --json report), and the frames per second.
 # --navx also serves the profile's navX on a pty (`swerve sim --navx-pty`) and points the
 # drive's `[gyro] port` at it (the profile's gyro must be a navX).
 # CPU is utime + stime from /proc/PID/stat (USER_HZ ticks, 100 per second on Linux) over the
@@ -61,21 +59,14 @@ ticks() {
     sed 's/.*) //' "/proc/$1/stat" 2>/dev/null | awk '{ print $12 + $13 }'
 }
 uptime_s() { cut -d ' ' -f 1 /proc/uptime; }
-# cpu_stat: busy and total jiffies of the whole machine (the first line of /proc/stat: user nice
-# system idle iowait irq softirq steal ...; idle and iowait are not busy).
-cpu_stat() { head -n 1 /proc/stat | awk '{ t = 0; for (i = 2; i <= 9; i++) t += $i; print t - $5 - $6, t }'; }
 
 # measure NAME PID...: CPU % of each PID and frames/s on IFACE over SECS; sets CPU_1, CPU_2 and FPS.
 measure() {
     t0=$(uptime_s)
     a1=$(ticks "$2"); a2=${3:+$(ticks "$3")}
-    s0=$(cpu_stat)
     timeout -s INT "$SECS" candump -L "$IFACE" >"$TMP/frames" 2>/dev/null
-    s1=$(cpu_stat)
     t1=$(uptime_s)
     b1=$(ticks "$2"); b2=${3:+$(ticks "$3")}
-    # Everything the machine did meanwhile (kernel, this candump, the rest), % of all its CPUs.
-    BUSY=$(echo "$s0 $s1" | awk '{ if ($4 > $2) printf "%.0f", 100 * ($3 - $1) / ($4 - $2); else print "?" }')
     n=$(grep -c " $IFACE " "$TMP/frames")
     CPU_1=$(awk -v a="$a1" -v b="$b1" -v t0="$t0" -v t1="$t1" 'BEGIN { printf "%.1f", (b - a) / (t1 - t0) }')
     CPU_2=
@@ -99,7 +90,7 @@ sleep 2
 kill -0 "$SIM" 2>/dev/null || { cat "$TMP/sim.log"; echo "figures.sh: swerve sim exited" >&2; exit 1; }
 echo "figures: $(uname -r), $(grep -c ^processor /proc/cpuinfo) CPUs, profile $(basename "$PROFILE")${NAVX:+, navX on a pty}, ${SECS} s each"
 measure idle "$SIM"
-echo "figure: sim idle: sim ${CPU_1} % of a core; ${FPS} frames/s; machine ${BUSY} % busy"
+echo "figure: sim idle: sim ${CPU_1} % of a core; ${FPS} frames/s"
 
 json_num() { tr -d ' \n' <"$1" | sed -n "s/.*\"$2\":\([-0-9.eE+]*\).*/\1/p" | head -n 1; }
 for rate in 50 250; do
@@ -117,5 +108,5 @@ for rate in 50 250; do
         echo "figure: drive $rate Hz: exited $rc: $(tail -n 3 "$TMP/drive.err" | tr '\n' ' ')"
         continue
     fi
-    echo "figure: drive $rate Hz: sim ${CPU_1} % of a core, drive ${CPU_2} %; p99 jitter $(json_num "$TMP/drive.json" p99_jitter_ms) ms, worst period $(json_num "$TMP/drive.json" max_period_ms) ms, $(json_num "$TMP/drive.json" overruns) overruns; ${FPS} frames/s; machine ${BUSY} % busy"
+    echo "figure: drive $rate Hz: sim ${CPU_1} % of a core, drive ${CPU_2} %; p99 jitter $(json_num "$TMP/drive.json" p99_jitter_ms) ms, worst period $(json_num "$TMP/drive.json" max_period_ms) ms, $(json_num "$TMP/drive.json" overruns) overruns; ${FPS} frames/s"
 done
