@@ -148,7 +148,12 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             // Only the scenario about offsets sets them; the others are the robot as its
             // profile records it (a baseline that passes `check` on every profile).
             let stem = p.file_stem().unwrap().to_string_lossy();
-            let want = if stem == "stale_offsets" { 4 } else { 0 };
+            // offset_180 pins the one corner it is about (so a corrected profile stays wrong).
+            let want = match stem.as_ref() {
+                "stale_offsets" => 4,
+                "offset_180" => 1,
+                _ => 0,
+            };
             assert_eq!(s.true_offset_rotations.len(), want, "{}", p.display());
             assert!(
                 s.description.as_ref().is_some_and(|d| !d.is_empty()),
@@ -180,6 +185,7 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             "frozen_encoder",
             "healthy",
             "inverted_drive",
+            "inverted_encoder",
             "inverted_spin",
             "laptop_freeze",
             "legacy_firmware",
@@ -188,11 +194,15 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             "navx_corrupt",
             "navx_unplugged",
             "noisy_encoder",
+            "offset_180",
             "persisted_params",
             "roborio_present",
             "slipping_magnet",
             "stale_offsets",
-            "swapped_corners"
+            "swapped_corners",
+            "swapped_encoders",
+            "swapped_ids",
+            "wrong_steer_ratio"
         ]
     );
 }
@@ -354,6 +364,116 @@ fn swapped_corners_move_the_other_module() {
     let mut s = start(wire_robot(), "swapped_corners");
     let fl = encoder_delta_for_spin_command(&mut s, 8, 23);
     assert!(fl.abs() < 0.002, "FL must not move: {fl}");
+}
+
+/// The robot with every SPARK configured for position control (whatever it is wired to).
+fn start_all(spec: SimSpec, sc: &Scenario) -> InProcessSim {
+    let mut s = in_process(spec, sc).unwrap();
+    for id in 1..=8 {
+        support::configure_position_control(&mut s.bus, id);
+    }
+    s
+}
+
+#[test]
+fn inverted_encoder_reads_the_module_turning_the_other_way() {
+    let mut s = start(wire_robot(), "inverted_encoder");
+    let angle = |s: &InProcessSim| {
+        s.sim
+            .lock()
+            .module_truth(Corner::FrontLeft)
+            .unwrap()
+            .angle_rad
+    };
+    let before = angle(&s);
+    let fl = encoder_delta_for_spin_command(&mut s, 8, 23);
+    assert!((fl + 0.1).abs() < 0.01, "FL encoder: -0.1 rot, got {fl}");
+    // The module itself turned the commanded way (counter-clockwise, +36°).
+    let turned = (angle(&s) - before).to_degrees();
+    assert!((turned.rem_euclid(360.0) - 36.0).abs() < 2.0, "{turned}");
+}
+
+#[test]
+fn swapped_ids_steer_with_the_profiles_drive_id() {
+    let sc = scenario("swapped_ids");
+    let fl = encoder_delta_for_spin_command(&mut start_all(wire_robot(), &sc), 7, 23);
+    assert!((fl - 0.1).abs() < 0.01, "SPARK 7 steers FL: {fl}");
+    let fl = encoder_delta_for_spin_command(&mut start_all(wire_robot(), &sc), 8, 23);
+    assert!(fl.abs() < 0.002, "SPARK 8 drives, it does not steer: {fl}");
+}
+
+#[test]
+fn swapped_encoders_read_the_other_module() {
+    let fr = encoder_delta_for_spin_command(&mut start(wire_robot(), "swapped_encoders"), 8, 20);
+    assert!(
+        (fr - 0.1).abs() < 0.01,
+        "FL's module carries encoder 20: {fr}"
+    );
+    let fl = encoder_delta_for_spin_command(&mut start(wire_robot(), "swapped_encoders"), 8, 23);
+    assert!(fl.abs() < 0.002, "{fl}");
+}
+
+#[test]
+fn wrong_steer_ratio_turns_each_module_by_the_true_ratio() {
+    // 1.28 rotor rotations through 150/7 (SDS MK4i) instead of 12.8.
+    let d = encoder_delta_for_spin_command(&mut start(wire_robot(), "wrong_steer_ratio"), 2, 20);
+    assert!((d - 1.28 / (150.0 / 7.0)).abs() < 0.005, "{d}");
+}
+
+#[test]
+fn offset_180_puts_forward_half_a_turn_from_the_recorded_offset() {
+    let s = start(wire_robot(), "offset_180");
+    let t = s.sim.lock().truth();
+    let fl = t
+        .modules
+        .iter()
+        .find(|m| m.corner == Corner::FrontLeft)
+        .unwrap();
+    assert!((fl.true_offset_rot - 0.6042).abs() < 1e-9, "{fl:?}");
+}
+
+/// Swapping a spec's front-left and front-right IDs, as `check --fix` edits a profile.
+fn crossed(mut spec: SimSpec) -> SimSpec {
+    let fl = spec
+        .modules
+        .iter()
+        .position(|m| m.corner == Corner::FrontLeft)
+        .unwrap();
+    let fr = spec
+        .modules
+        .iter()
+        .position(|m| m.corner == Corner::FrontRight)
+        .unwrap();
+    let (d, sp) = (spec.modules[fl].drive_id, spec.modules[fl].spin_id);
+    spec.modules[fl].drive_id = spec.modules[fr].drive_id;
+    spec.modules[fl].spin_id = spec.modules[fr].spin_id;
+    spec.modules[fr].drive_id = d;
+    spec.modules[fr].spin_id = sp;
+    spec
+}
+
+#[test]
+fn wiring_pins_the_robot_and_the_shorthand_follows_the_profile() {
+    // Pinned: with the profile's IDs crossed to match, SPARK 2 steers the front-left module.
+    let pinned = scenario("swapped_corners");
+    let d = encoder_delta_for_spin_command(&mut start_all(crossed(wire_robot()), &pinned), 2, 23);
+    assert!((d - 0.1).abs() < 0.01, "{d}");
+    // The shorthand crosses whatever the profile says: crossed back, SPARK 8 steers FL again.
+    let shorthand = Scenario::parse(
+        "s.toml",
+        "[[fault]]\nkind = \"swapped_corners\"\ncorners = [\"front_left\", \"front_right\"]\n",
+    )
+    .unwrap();
+    let d =
+        encoder_delta_for_spin_command(&mut start_all(crossed(wire_robot()), &shorthand), 8, 23);
+    assert!((d - 0.1).abs() < 0.01, "{d}");
+    // A wiring that puts one ID on two motors is an error at its table.
+    let bad = Scenario::parse("s.toml", "[wiring.front_left]\nspin_id = 2\n").unwrap();
+    let e = in_process(wire_robot(), &bad).err().unwrap().to_string();
+    assert!(
+        e.starts_with("s.toml:1:9: ") && e.contains("SPARK 2 on two motors"),
+        "{e}"
+    );
 }
 
 #[test]

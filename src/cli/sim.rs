@@ -34,8 +34,10 @@ Examples:
   swerve sim -i vcan0 --wheels-forward              wheels lined up, ready for `swerve offsets`
   swerve sim -i vcan0 --navx-pty /tmp/navx          the navX on a pty: [gyro] port = "/tmp/navx"
 
-A scenario file sets `seed`, `[true_offset_rotations]` per corner and `[[fault]]` entries:
-missing, duplicate, inverted_spin, inverted_drive, swapped_corners, frozen_encoder,
+A scenario file sets `seed`, `[true_offset_rotations]` per corner, `[wiring.CORNER]` (drive_id,
+spin_id, encoder_id: the IDs physically there, whatever the profile says) and `[[fault]]`
+entries: missing, duplicate, inverted_spin, inverted_drive, inverted_encoder, swapped_corners,
+swapped_ids, swapped_encoders, wrong_steer_ratio (ratio), offset_180, frozen_encoder,
 noisy_encoder (sigma_deg), slipping_magnet (drift_deg_per_s), roborio_present (after_ms),
 bus_silent_after_ms (ms), legacy_firmware, navx_unplugged (after_ms), navx_calibrating (ms),
 navx_corrupt (fraction); each names its `device` ("spark:7", "encoder:front_left", "gyro") or

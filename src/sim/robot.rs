@@ -151,6 +151,8 @@ struct ModuleSim {
     spin_slot: Option<usize>,
     spin_sign: f64,
     drive_sign: f64,
+    /// Spin-motor rotations per module rotation, as built (`wrong_steer_ratio`).
+    steer_ratio: f64,
     /// −1 when the encoder reads clockwise-positive.
     encoder_sign: f64,
     /// Module angle (rotations, CCW from forward) when the spin rotor is at zero.
@@ -216,6 +218,160 @@ pub struct SimRobot {
     events: Vec<SimEvent>,
 }
 
+/// Whether a fault's target names `corner` (its `corners`, or `encoder:CORNER`).
+fn names_corner(target: &Target, corner: Corner) -> bool {
+    match target {
+        Target::Corners(cs) => cs.contains(&corner),
+        Target::Device(DeviceRef::Encoder(c)) => *c == corner,
+        _ => false,
+    }
+}
+
+/// What is physically wired at one module.
+#[derive(Debug, Clone, Copy)]
+struct Wired {
+    drive_id: u8,
+    spin_id: u8,
+    encoder: EncoderSpec,
+    /// The module whose data-port encoder is plugged into this module's spin SPARK.
+    sensor_module: usize,
+}
+
+/// The robot's wiring as built: the profile's IDs, crossed by the scenario's shorthand swaps
+/// (which therefore follow the profile), then pinned by its `[wiring.CORNER]` tables (which do
+/// not).
+struct Built(Vec<Wired>);
+
+impl Built {
+    fn of(spec: &SimSpec, scenario: &Scenario) -> Result<Self, SimError> {
+        let mut w: Vec<Wired> = spec
+            .modules
+            .iter()
+            .enumerate()
+            .map(|(i, m)| Wired {
+                drive_id: m.drive_id,
+                spin_id: m.spin_id,
+                encoder: m.encoder,
+                sensor_module: i,
+            })
+            .collect();
+        let index = |c: Corner, at: &str| {
+            spec.modules
+                .iter()
+                .position(|m| m.corner == c)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = spec.modules.iter().map(|m| m.corner.name()).collect();
+                    fault_err(
+                        at,
+                        format!(
+                            "this robot has no `{c}` module (its corners: {}): adapt the \
+                             scenario's corner names to this profile",
+                            names.join(", ")
+                        ),
+                    )
+                })
+        };
+        for f in &scenario.faults {
+            let Target::Corners(cs) = &f.target else {
+                continue;
+            };
+            let at = f.target_at.as_str();
+            match f.kind {
+                FaultKind::SwappedCorners => {
+                    let (a, b) = (index(cs[0], at)?, index(cs[1], at)?);
+                    let (da, sa) = (w[a].drive_id, w[a].spin_id);
+                    (w[a].drive_id, w[a].spin_id) = (w[b].drive_id, w[b].spin_id);
+                    (w[b].drive_id, w[b].spin_id) = (da, sa);
+                }
+                FaultKind::SwappedIds => {
+                    for c in cs {
+                        let i = index(*c, at)?;
+                        (w[i].drive_id, w[i].spin_id) = (w[i].spin_id, w[i].drive_id);
+                    }
+                }
+                FaultKind::SwappedEncoders => {
+                    let (a, b) = (index(cs[0], at)?, index(cs[1], at)?);
+                    let port = |e: EncoderSpec| {
+                        matches!(e, EncoderSpec::SparkDutyCycle | EncoderSpec::SparkAnalog)
+                    };
+                    match (port(w[a].encoder), port(w[b].encoder)) {
+                        // CAN encoders: each module carries the other's ID.
+                        (false, false) => {
+                            (w[a].encoder, w[b].encoder) = (w[b].encoder, w[a].encoder);
+                        }
+                        // Data-port encoders: the cables are crossed at the SPARKs.
+                        (true, true) => {
+                            (w[a].sensor_module, w[b].sensor_module) =
+                                (w[b].sensor_module, w[a].sensor_module);
+                        }
+                        _ => {
+                            return Err(fault_err(
+                                at,
+                                "one of these corners' encoders is on CAN and the other on a \
+                                 SPARK's data port: they cannot be crossed",
+                            ));
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        for (corner, (pin, at)) in &scenario.wiring {
+            let i = index(*corner, at)?;
+            if let Some(id) = pin.drive_id {
+                w[i].drive_id = id;
+            }
+            if let Some(id) = pin.spin_id {
+                w[i].spin_id = id;
+            }
+            if let Some(id) = pin.encoder_id {
+                w[i].encoder = match w[i].encoder {
+                    EncoderSpec::Cancoder { .. } => EncoderSpec::Cancoder { id },
+                    EncoderSpec::Canandmag { .. } => EncoderSpec::Canandmag { id },
+                    _ => {
+                        return Err(fault_err(
+                            at,
+                            format!(
+                                "`encoder_id`: this robot's {corner} encoder is on the spin \
+                                 SPARK's data port, not on CAN"
+                            ),
+                        ));
+                    }
+                };
+            }
+        }
+        let mut sparks = BTreeSet::new();
+        let mut encoders = BTreeSet::new();
+        for (i, x) in w.iter().enumerate() {
+            let corner = spec.modules[i].corner;
+            let at = scenario
+                .wiring
+                .get(&corner)
+                .map_or("scenario", |(_, at)| at.as_str());
+            for id in [x.drive_id, x.spin_id] {
+                if !sparks.insert(id) {
+                    return Err(fault_err(
+                        at,
+                        format!(
+                            "the wiring puts SPARK {id} on two motors (again at {corner}): a CAN \
+                             ID is one device"
+                        ),
+                    ));
+                }
+            }
+            if let EncoderSpec::Cancoder { id } | EncoderSpec::Canandmag { id } = x.encoder
+                && !encoders.insert(id)
+            {
+                return Err(fault_err(
+                    at,
+                    format!("the wiring puts encoder {id} on two modules (again at {corner})"),
+                ));
+            }
+        }
+        Ok(Self(w))
+    }
+}
+
 fn fault_err(at: &str, message: impl Into<String>) -> SimError {
     SimError {
         at: at.to_string(),
@@ -229,9 +385,11 @@ impl SimRobot {
     #[allow(clippy::too_many_lines)] // one block per fault kind
     pub fn new(spec: SimSpec, scenario: &Scenario, now: Duration) -> Result<Self, SimError> {
         let seed = scenario.seed;
+        let built = Built::of(&spec, scenario)?;
         let mut slots: Vec<SparkSlot> = Vec::new();
         let mut modules = Vec::new();
         for (mi, m) in spec.modules.iter().enumerate() {
+            let b = built.0[mi];
             let stream = mi as u64 * 16;
             let mut mk = |id: u8, steer: bool, k: u64| {
                 let mut rng = Rng::stream(seed, stream + k);
@@ -258,35 +416,45 @@ impl SimRobot {
                 });
                 slots.len() - 1
             };
-            let drive = mk(m.drive_id, false, 1);
-            let spin = mk(m.spin_id, true, 2);
+            let drive = mk(b.drive_id, false, 1);
+            let spin = mk(b.spin_id, true, 2);
             if matches!(
                 m.encoder,
                 EncoderSpec::SparkDutyCycle | EncoderSpec::SparkAnalog
             ) {
-                slots[spin].sensor_of = Some(mi);
+                slots[spin].sensor_of = Some(b.sensor_module);
                 slots[spin].sensor_kind = Some(m.encoder);
             }
             let mut rng = Rng::stream(seed, stream + 3);
             let random = rng.uniform();
-            let offset = scenario
+            let base = scenario
                 .true_offset_rotations
                 .get(&m.corner)
                 .copied()
                 .or(m.recorded_offset_rot)
                 .unwrap_or(random);
+            // `offset_180`: calibrated with the wheel backwards, so forward reads half a turn on.
+            let offset = if scenario
+                .faults
+                .iter()
+                .any(|f| f.kind == FaultKind::Offset180 && names_corner(&f.target, m.corner))
+            {
+                (base + 0.5).rem_euclid(1.0)
+            } else {
+                base
+            };
             let mut cancoder = MagnetConfig::FACTORY_DEFAULT;
             if m.offset_in_device {
                 match m.encoder {
                     EncoderSpec::Cancoder { .. } => {
                         // As `offsets --write-device` would have written it (CTRE model).
                         cancoder.magnet_offset_rotations =
-                            model::device_offset_for_forward_reading(offset);
+                            model::device_offset_for_forward_reading(base);
                     }
                     EncoderSpec::SparkDutyCycle => {
                         slots[spin].spark.left_persisted_f32(
                             param::DUTY_CYCLE_OFFSET,
-                            offset.rem_euclid(1.0) as f32,
+                            base.rem_euclid(1.0) as f32,
                         );
                     }
                     // Set below, once the Canandmag exists.
@@ -294,7 +462,7 @@ impl SimRobot {
                 }
             }
             let angle0 = rng.uniform();
-            let canandmag = match m.encoder {
+            let canandmag = match b.encoder {
                 EncoderSpec::Canandmag { id } => {
                     let mut c = CanandmagSim::new(
                         id,
@@ -302,7 +470,7 @@ impl SimRobot {
                         now + Duration::from_micros(rng.next_u64() % 20_000),
                     );
                     if m.offset_in_device {
-                        c.zero_offset_rot = offset.rem_euclid(1.0);
+                        c.zero_offset_rot = base.rem_euclid(1.0);
                     }
                     Some(c)
                 }
@@ -314,6 +482,7 @@ impl SimRobot {
                 spin_slot: Some(spin),
                 spin_sign: if m.spin_inverted { -1.0 } else { 1.0 },
                 drive_sign: if m.drive_inverted { -1.0 } else { 1.0 },
+                steer_ratio: spec.steer_ratio,
                 encoder_sign: if m.encoder_inverted { -1.0 } else { 1.0 },
                 angle0_rot: angle0,
                 drive0_rot: 0.0,
@@ -322,7 +491,7 @@ impl SimRobot {
                     EncoderFaults::default(),
                     Rng::stream(seed, stream + 4),
                 ),
-                encoder_spec: m.encoder,
+                encoder_spec: b.encoder,
                 canandmag,
                 cancoder_config: StoredMagnetConfig::from_written(&cancoder),
                 encoder_silent_after: None,
@@ -506,24 +675,43 @@ impl SimRobot {
                 twin.sensor_kind = None;
                 self.slots.push(twin);
             }
+            // Facts of the hardware, whatever the profile says (so a profile edit can fix
+            // them): a positive output turns the module clockwise / rolls the wheel backwards,
+            // the encoder counts clockwise.
             FaultKind::InvertedSpin => {
                 for mi in self.fault_corners(&fault.target, at, Some(true))? {
-                    self.modules[mi].spin_sign = -self.modules[mi].spin_sign;
+                    self.modules[mi].spin_sign = -1.0;
                 }
             }
             FaultKind::InvertedDrive => {
                 for mi in self.fault_corners(&fault.target, at, Some(false))? {
-                    self.modules[mi].drive_sign = -self.modules[mi].drive_sign;
+                    self.modules[mi].drive_sign = -1.0;
                 }
             }
-            FaultKind::SwappedCorners => {
-                let idx = self.fault_corners(&fault.target, at, None)?;
-                let (a, b) = (idx[0], idx[1]);
-                let (da, sa) = (self.modules[a].drive_slot, self.modules[a].spin_slot);
-                self.modules[a].drive_slot = self.modules[b].drive_slot;
-                self.modules[a].spin_slot = self.modules[b].spin_slot;
-                self.modules[b].drive_slot = da;
-                self.modules[b].spin_slot = sa;
+            FaultKind::InvertedEncoder => {
+                for mi in self.fault_corners(&fault.target, at, None)? {
+                    self.modules[mi].encoder_sign = -1.0;
+                }
+            }
+            FaultKind::WrongSteerRatio { ratio } => {
+                let idx: Vec<usize> = match &fault.target {
+                    Target::Robot => (0..self.modules.len()).collect(),
+                    t => self.fault_corners(t, at, None)?,
+                };
+                for mi in idx {
+                    self.modules[mi].steer_ratio = *ratio;
+                }
+            }
+            // Wiring and offsets: applied as the robot is built ([`Built`]).
+            FaultKind::SwappedCorners
+            | FaultKind::SwappedIds
+            | FaultKind::SwappedEncoders
+            | FaultKind::Offset180 => {
+                if let Target::Corners(cs) = &fault.target {
+                    for c in cs {
+                        self.module_index(*c, at)?;
+                    }
+                }
             }
             FaultKind::FrozenEncoder => {
                 for mi in self.fault_corners(&fault.target, at, None)? {
@@ -765,7 +953,7 @@ impl SimRobot {
         let spin = m
             .spin_slot
             .map_or(0.0, |s| self.slots[s].spark.motor.position_rot);
-        m.angle0_rot + m.spin_sign * spin / self.spec.steer_ratio
+        m.angle0_rot + m.spin_sign * spin / m.steer_ratio
     }
 
     fn module_state(&self, m: &ModuleSim) -> (SwerveModuleState, f64) {

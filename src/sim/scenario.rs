@@ -22,6 +22,11 @@
 //! | `duplicate` | `device = "spark:N"` (a second SPARK answers on N with another unique ID) | |
 //! | `inverted_spin`, `inverted_drive` | `corners`, or the motor's `device = "spark:N"` | |
 //! | `swapped_corners` | `corners` = exactly two (their motors' wiring crossed) | |
+//! | `inverted_encoder` | `device = "encoder:CORNER"` or `corners` (the encoder counts clockwise) | |
+//! | `swapped_ids` | `corners` (each module's drive and spin IDs crossed) | |
+//! | `swapped_encoders` | `corners` = exactly two (their absolute encoders crossed) | |
+//! | `wrong_steer_ratio` | none (every module) or `corners` | `ratio` (required: the true one) |
+//! | `offset_180` | `device = "encoder:CORNER"` or `corners` (wheel backwards at the offset) | |
 //! | `frozen_encoder` | `device = "encoder:CORNER"` or `corners` | |
 //! | `noisy_encoder` | as above | `sigma_deg` (required, > 0) |
 //! | `slipping_magnet` | as above | `drift_deg_per_s` (default 1.0) |
@@ -43,6 +48,13 @@
 //! `adapter_unplugged` and `laptop_freeze` are faults of the link between the tool and the
 //! robot, not of the robot: the in-process simulator applies them to the tool's end of the bus
 //! ([`super::link`]).
+//!
+//! `[wiring.CORNER]` pins the IDs physically at a corner (`drive_id`, `spin_id`, `encoder_id`,
+//! any subset), whatever the profile says: the robot as built, so that editing the profile can
+//! fix a miswired one. The shorthand swaps (`swapped_corners`, `swapped_ids`,
+//! `swapped_encoders`) cross the *profile's* IDs each time the robot is built, so they follow
+//! a profile edit; the inversion kinds and `wrong_steer_ratio` are facts of the hardware and do
+//! not ([`super::robot`]).
 //!
 //! Parsing is strict: an unknown key, kind, corner or device, or a key the kind does not take,
 //! is an error naming `file:line:column`.
@@ -112,6 +124,16 @@ pub enum Target {
     Robot,
 }
 
+/// The IDs physically at one corner (`[wiring.CORNER]`), each pinned independently of the
+/// profile.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wiring {
+    pub drive_id: Option<u8>,
+    pub spin_id: Option<u8>,
+    /// The CAN ID of the absolute encoder on this corner's module (CAN encoders only).
+    pub encoder_id: Option<u8>,
+}
+
 /// One fault, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub enum FaultKind {
@@ -120,6 +142,19 @@ pub enum FaultKind {
     InvertedSpin,
     InvertedDrive,
     SwappedCorners,
+    /// The absolute encoder counts clockwise-positive.
+    InvertedEncoder,
+    /// Each listed module's drive and spin IDs are crossed.
+    SwappedIds,
+    /// Two modules' absolute encoders are crossed.
+    SwappedEncoders,
+    /// The module's real steering ratio (spin-motor rotations per module rotation).
+    WrongSteerRatio {
+        ratio: f64,
+    },
+    /// The offset was recorded with the wheel facing backwards: the wheel faces backwards when
+    /// the encoder reads its offset.
+    Offset180,
     FrozenEncoder,
     NoisyEncoder {
         sigma_deg: f64,
@@ -182,6 +217,8 @@ pub struct Scenario {
     pub description: Option<String>,
     /// Corners with a written true offset, rotations in `[0, 1)`.
     pub true_offset_rotations: BTreeMap<Corner, f64>,
+    /// `[wiring.CORNER]`: IDs pinned at a corner, with where each table was written.
+    pub wiring: BTreeMap<Corner, (Wiring, String)>,
     pub faults: Vec<Fault>,
     /// Where it came from (a path, or `<built-in>`).
     pub source: String,
@@ -194,6 +231,7 @@ impl Default for Scenario {
             seed: 0,
             description: None,
             true_offset_rotations: BTreeMap::new(),
+            wiring: BTreeMap::new(),
             faults: Vec::new(),
             source: "<built-in>".into(),
         }
@@ -216,7 +254,17 @@ struct RawScenario {
     #[serde(default)]
     true_offset_rotations: BTreeMap<Spanned<String>, Spanned<f64>>,
     #[serde(default)]
+    wiring: BTreeMap<Spanned<String>, RawWiring>,
+    #[serde(default)]
     fault: Vec<RawFault>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWiring {
+    drive_id: Option<Spanned<i64>>,
+    spin_id: Option<Spanned<i64>>,
+    encoder_id: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -227,6 +275,12 @@ enum RawKind {
     InvertedSpin,
     InvertedDrive,
     SwappedCorners,
+    InvertedEncoder,
+    SwappedIds,
+    SwappedEncoders,
+    WrongSteerRatio,
+    #[serde(rename = "offset_180")]
+    Offset180,
     FrozenEncoder,
     NoisyEncoder,
     SlippingMagnet,
@@ -256,6 +310,7 @@ struct RawFault {
     params: Option<Spanned<RawParams>>,
     role: Option<Spanned<String>>,
     fraction: Option<Spanned<f64>>,
+    ratio: Option<Spanned<f64>>,
 }
 
 /// Line and column (1-based, columns in characters) of a byte offset.
@@ -324,6 +379,44 @@ impl Scenario {
             }
             offsets.insert(corner, r.rem_euclid(1.0));
         }
+        let mut wiring = BTreeMap::new();
+        for (k, w) in &raw.wiring {
+            let corner = Corner::parse(k.get_ref()).ok_or_else(|| {
+                ctx.err(
+                    &k.span(),
+                    format!(
+                        "unknown corner `{}` (front_left, front_right, back_left, back_right)",
+                        k.get_ref()
+                    ),
+                )
+            })?;
+            let id = |v: &Option<Spanned<i64>>, key: &str, max: i64| {
+                v.as_ref()
+                    .map(|v| {
+                        u8::try_from(*v.get_ref())
+                            .ok()
+                            .filter(|n| i64::from(*n) <= max)
+                            .ok_or_else(|| {
+                                ctx.err(&v.span(), format!("`{key}` must be a CAN ID 0–{max}"))
+                            })
+                    })
+                    .transpose()
+            };
+            let entry = Wiring {
+                drive_id: id(&w.drive_id, "drive_id", 62)?,
+                spin_id: id(&w.spin_id, "spin_id", 62)?,
+                encoder_id: id(&w.encoder_id, "encoder_id", 62)?,
+            };
+            if entry == Wiring::default() {
+                return Err(ctx.err(
+                    &k.span(),
+                    format!(
+                        "`[wiring.{corner}]` pins nothing: give drive_id, spin_id or encoder_id"
+                    ),
+                ));
+            }
+            wiring.insert(corner, (entry, ctx.at(&k.span())));
+        }
         let faults = raw
             .fault
             .iter()
@@ -333,6 +426,7 @@ impl Scenario {
             seed,
             description: raw.description,
             true_offset_rotations: offsets,
+            wiring,
             faults,
             source: name.to_string(),
         })
@@ -346,6 +440,11 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::InvertedSpin => "inverted_spin",
         RawKind::InvertedDrive => "inverted_drive",
         RawKind::SwappedCorners => "swapped_corners",
+        RawKind::InvertedEncoder => "inverted_encoder",
+        RawKind::SwappedIds => "swapped_ids",
+        RawKind::SwappedEncoders => "swapped_encoders",
+        RawKind::WrongSteerRatio => "wrong_steer_ratio",
+        RawKind::Offset180 => "offset_180",
         RawKind::FrozenEncoder => "frozen_encoder",
         RawKind::NoisyEncoder => "noisy_encoder",
         RawKind::SlippingMagnet => "slipping_magnet",
@@ -513,6 +612,11 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         &[RawKind::PersistedParams],
     )?;
     only(
+        f.ratio.as_ref().map(Spanned::span),
+        "ratio",
+        &[RawKind::WrongSteerRatio],
+    )?;
+    only(
         f.role.as_ref().map(Spanned::span),
         "role",
         &[RawKind::PersistedParams],
@@ -601,6 +705,39 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
             Target::Corners(c) if c.len() == 2 => FaultKind::SwappedCorners,
             _ => return Err(bad_target("`corners` with exactly two corners")),
         },
+        RawKind::InvertedEncoder => {
+            encoder_target(&target)?;
+            FaultKind::InvertedEncoder
+        }
+        RawKind::Offset180 => {
+            encoder_target(&target)?;
+            FaultKind::Offset180
+        }
+        RawKind::SwappedIds => match &target {
+            Target::Corners(_) => FaultKind::SwappedIds,
+            _ => return Err(bad_target("`corners`")),
+        },
+        RawKind::SwappedEncoders => match &target {
+            Target::Corners(c) if c.len() == 2 => FaultKind::SwappedEncoders,
+            _ => return Err(bad_target("`corners` with exactly two corners")),
+        },
+        RawKind::WrongSteerRatio => {
+            if !matches!(target, Target::Robot | Target::Corners(_)) {
+                return Err(bad_target("no target (every module) or `corners`"));
+            }
+            let r = f.ratio.as_ref().ok_or_else(|| {
+                ctx.err(
+                    &kspan,
+                    "kind \"wrong_steer_ratio\" needs `ratio` (the module's real spin-motor \
+                     rotations per module rotation, e.g. 21.43 for an MK4i's 150/7)",
+                )
+            })?;
+            let ratio = *r.get_ref();
+            if !(ratio.is_finite() && (1.0..=100.0).contains(&ratio)) {
+                return Err(ctx.err(&r.span(), "`ratio` must be a number from 1 to 100"));
+            }
+            FaultKind::WrongSteerRatio { ratio }
+        }
         RawKind::FrozenEncoder => {
             encoder_target(&target)?;
             FaultKind::FrozenEncoder
@@ -1023,6 +1160,56 @@ params = { closed_loop_control_sensor = 1 }
     fn syntax_errors_name_the_position() {
         let e = err("seed = \n");
         assert!(e.starts_with("s.toml:1:"), "{e}");
+    }
+
+    #[test]
+    fn wiring_and_the_diagnosis_kinds_parse_strictly() {
+        let s = Scenario::parse(
+            "s.toml",
+            "[wiring.front_left]\ndrive_id = 1\nspin_id = 2\n[wiring.back_right]\nencoder_id = 20\n\
+             [[fault]]\nkind = \"wrong_steer_ratio\"\nratio = 21.4286\n\
+             [[fault]]\nkind = \"offset_180\"\ncorners = [\"front_left\"]\n\
+             [[fault]]\nkind = \"inverted_encoder\"\ndevice = \"encoder:back_left\"\n\
+             [[fault]]\nkind = \"swapped_ids\"\ncorners = [\"front_right\"]\n\
+             [[fault]]\nkind = \"swapped_encoders\"\ncorners = [\"front_right\", \"back_left\"]\n",
+        )
+        .unwrap();
+        let (w, at) = &s.wiring[&Corner::FrontLeft];
+        assert_eq!(
+            *w,
+            Wiring {
+                drive_id: Some(1),
+                spin_id: Some(2),
+                encoder_id: None
+            }
+        );
+        assert_eq!(at, "s.toml:1:9");
+        assert_eq!(s.wiring[&Corner::BackRight].0.encoder_id, Some(20));
+        assert_eq!(
+            s.faults[0].kind,
+            FaultKind::WrongSteerRatio { ratio: 21.4286 }
+        );
+        assert_eq!(s.faults[0].target, Target::Robot);
+        assert_eq!(s.faults[1].kind, FaultKind::Offset180);
+        assert_eq!(s.faults[2].kind, FaultKind::InvertedEncoder);
+        assert_eq!(s.faults[3].kind, FaultKind::SwappedIds);
+        assert_eq!(s.faults[4].kind, FaultKind::SwappedEncoders);
+        assert!(err("[wiring.middle]\nspin_id = 2\n").starts_with("s.toml:1:9: unknown corner"));
+        assert!(err("[wiring.front_left]\nspin_id = 63\n").starts_with("s.toml:2:11: "));
+        assert!(err("[wiring.front_left]\n").contains("pins nothing"));
+        assert!(err("[wiring.front_left]\ncolour = 2\n").contains("unknown field `colour`"));
+        assert!(err("[[fault]]\nkind = \"wrong_steer_ratio\"\n").contains("needs `ratio`"));
+        assert!(
+            err("[[fault]]\nkind = \"wrong_steer_ratio\"\nratio = 0\n").starts_with("s.toml:3:9: ")
+        );
+        assert!(
+            err("[[fault]]\nkind = \"missing\"\ndevice = \"gyro\"\nratio = 2\n")
+                .contains("`ratio` only applies")
+        );
+        assert!(
+            err("[[fault]]\nkind = \"swapped_encoders\"\ncorners = [\"front_left\"]\n")
+                .contains("exactly two")
+        );
     }
 
     #[test]
