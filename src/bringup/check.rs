@@ -4,16 +4,23 @@
 //! 2. `offsets.CORNER` — each module calibrated and consistent (spread, magnet, the encoder's own
 //!    offset vs the convention); when the plan says the wheels are aligned forward (a jig), the
 //!    measured offset must match the profile within a tolerance.
-//! 3. `step.CORNER` — the step test (direction, ratio, response) per module.
-//! 4. `drive_direction.CORNER` — wheels at 0, one drive at a small duty at a time: its encoder
+//! 3. `wiring.CORNER` — what is really wired where ([`super::wiring`]): one spin motor at a
+//!    time turns a little both ways while every absolute encoder is watched, one drive motor at
+//!    a time pushes forward and back; [`super::diagnosis`] names the fault (swapped IDs,
+//!    corners or encoders, an inverted spin motor or encoder — told apart by the gyro — a wrong
+//!    steering ratio) and the fix as profile edits. The checks after it depend on it: where a
+//!    corner's wiring is wrong their advice is left out (a crossed module is never reported as
+//!    an inversion).
+//! 4. `step.CORNER` — the step test (direction, ratio, response) per module.
+//! 5. `drive_direction.CORNER` — wheels at 0, one drive at a small duty at a time: its encoder
 //!    must count forward, and the gyro must turn the way a forward push at that corner turns the
 //!    robot (a forward push on the left turns it clockwise) — a drive motor that is inverted
 //!    physically still counts "forward" on its own encoder; the gyro tells.
-//! 5. `module_order` — a distinct angle per corner, read back from the absolute encoders: each
+//! 6. `module_order` — a distinct angle per corner, read back from the absolute encoders: each
 //!    encoder must read its own corner's angle (swapped CAN IDs or cables read another's).
-//! 6. `gyro_sign` — a commanded counter-clockwise spin must read counter-clockwise.
+//! 7. `gyro_sign` — a commanded counter-clockwise spin must read counter-clockwise.
 //!
-//! The motion checks (3–6) need `--arm`; without it they are skipped, with a reason. Armed, a
+//! The motion checks (3–7) need `--arm`; without it they are skipped, with a reason. Armed, a
 //! `configure` check comes first: the motor controllers are configured and verified before
 //! anything else (so the probe sees them as the tool drives them), or the motion checks are
 //! skipped; `--no-configure` skips it, and says so.
@@ -22,7 +29,11 @@
 //! Before them `check` waits (robot still, nothing moving) up to [`GYRO_READY_TIMEOUT`] for a
 //! calibrating or silent gyro; a gyro the profile names that still cannot be read — stale,
 //! unplugged, calibrating — fails `gyro_sign` with the reason, rather than skipping it.
+//!
+//! A failing check may carry a [`Fix`]: profile edits and one sentence (`swerve check --fix`
+//! applies the edits). A check whose cause is another failed check carries none.
 
+use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
 use std::path::Path;
 use std::time::Duration;
@@ -32,12 +43,15 @@ use serde::{Deserialize, Serialize};
 use crate::swerve::SpinMode;
 
 use super::configure;
+use super::diagnosis::{self, module_path};
+pub use super::diagnosis::{Edit, EditValue, Fix};
 use super::heading::{GyroReading, GyroState};
 use super::motion::{self, Module};
 use super::offsets::{self, OffsetsOptions};
 use super::probe::{self, ProbeOptions};
 use super::rig::{Rig, RigError, wrap_pi};
 use super::step::{self, StepOptions};
+use super::wiring::{self, WiringOptions};
 use super::{Event, Observer};
 
 /// How long `check` waits for the profile's gyro to answer and finish calibrating before the
@@ -102,6 +116,9 @@ pub struct CheckResult {
     pub detail: String,
     /// Bus time the check took, seconds.
     pub time_s: f64,
+    /// How to fix it (failing checks whose cause is known; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fix: Option<Fix>,
 }
 
 /// The report (`--json`).
@@ -203,7 +220,7 @@ pub struct DrivePlan {
 /// A complete plan with every key at its default, but with the wheels declared aligned: shown by
 /// `swerve check --help` (a test parses it from there).
 pub const PLAN_EXAMPLE: &str = "\
-checks = [\"probe\", \"offsets\", \"step\", \"drive_direction\", \"module_order\", \"gyro_sign\"]
+checks = [\"probe\", \"offsets\", \"wiring\", \"step\", \"drive_direction\", \"module_order\", \"gyro_sign\"]
 
 [probe]
 listen_s = 2.5
@@ -222,9 +239,10 @@ time_s = 0.6
 ";
 
 /// Every check, in order.
-pub const ALL_CHECKS: [&str; 6] = [
+pub const ALL_CHECKS: [&str; 7] = [
     "probe",
     "offsets",
+    "wiring",
     "step",
     "drive_direction",
     "module_order",
@@ -358,8 +376,10 @@ impl Runner<'_> {
         findings: &[(String, String)],
         depends_on: &[String],
         time: Duration,
+        fix: Option<Fix>,
     ) {
         let failed = self.failed_among(depends_on);
+        let fix = if failed.is_empty() { fix } else { None };
         let detail = if failed.is_empty() {
             findings
                 .iter()
@@ -380,10 +400,21 @@ impl Runner<'_> {
                 failed.join(", ")
             )
         };
-        self.push(name, CheckStatus::Fail, detail, time);
+        self.push_fix(name, CheckStatus::Fail, detail, time, fix);
     }
 
     fn push(&mut self, name: &str, status: CheckStatus, detail: String, time: Duration) {
+        self.push_fix(name, status, detail, time, None);
+    }
+
+    fn push_fix(
+        &mut self,
+        name: &str,
+        status: CheckStatus,
+        detail: String,
+        time: Duration,
+        fix: Option<Fix>,
+    ) {
         self.obs.event(&Event::Check {
             name,
             status: status.name(),
@@ -394,6 +425,7 @@ impl Runner<'_> {
             status,
             detail,
             time_s: time.as_secs_f64(),
+            fix,
         });
     }
 }
@@ -411,7 +443,15 @@ pub fn check(
         obs,
     };
     let mut roborio = false;
-    let motion_checks = ["step", "drive_direction", "module_order", "gyro_sign"];
+    let motion_checks = [
+        "wiring",
+        "step",
+        "drive_direction",
+        "module_order",
+        "gyro_sign",
+    ];
+    // Offsets measured with every wheel facing forward, by corner (the wiring verdicts use them).
+    let mut aligned_offsets: BTreeMap<String, offsets::CornerOffset> = BTreeMap::new();
     let wanted: Vec<&str> = motion_checks
         .iter()
         .copied()
@@ -513,17 +553,44 @@ pub fn check(
             }
             let mut detail = format!("reads {:.2}° (spread {:.2}°)", c.offset_deg, c.spread_deg);
             let mut compared = false;
+            let mut fix = None;
             if plan.offsets.aligned {
                 if let Some(d) = c.change_deg {
                     compared = true;
+                    aligned_offsets.insert(c.corner.clone(), c.clone());
                     detail = format!("{detail}, {d:+.2}° from the profile");
                     if d.abs() > plan.offsets.tolerance_deg {
-                        problems.push(format!(
-                            "measured offset is {d:+.2}° from the profile's (tolerance ±{}°): \
-                             with the wheels facing forward run `swerve offsets --corner {} \
-                             --write`, or check for a slipped magnet",
-                            plan.offsets.tolerance_deg, c.corner
-                        ));
+                        let half_turn = (d.abs() - 180.0).abs() <= plan.offsets.tolerance_deg * 5.0;
+                        problems.push(if half_turn {
+                            format!(
+                                "offset_180 at {}: the measured offset is {d:+.2}° from the \
+                                 profile's, half a turn: it was recorded with the wheel facing \
+                                 backwards (bevel gear on the wrong side), so the wheel drives \
+                                 backwards everywhere",
+                                c.corner
+                            )
+                        } else {
+                            format!(
+                                "measured offset is {d:+.2}° from the profile's (tolerance ±{}°): \
+                                 with the wheels facing forward run `swerve offsets --corner {} \
+                                 --write`, or check for a slipped magnet",
+                                plan.offsets.tolerance_deg, c.corner
+                            )
+                        });
+                        fix = Some(Fix {
+                            edits: vec![Edit {
+                                path: module_path(&c.module, "offset_rotations"),
+                                from: c.profile_offset_rotations.map(EditValue::Float),
+                                to: EditValue::Float(crate::profile::edit::normalise_rotations(
+                                    c.offset_rotations,
+                                )),
+                            }],
+                            advice: format!(
+                                "Record module {}'s offset as measured with the wheel facing \
+                                 forward (what `swerve offsets --corner {} --write` does).",
+                                c.module, c.corner
+                            ),
+                        });
                     }
                 }
             } else {
@@ -533,7 +600,7 @@ pub fn check(
                 );
             }
             if !problems.is_empty() {
-                r.push(&name, CheckStatus::Fail, problems.join("; "), dt);
+                r.push_fix(&name, CheckStatus::Fail, problems.join("; "), dt, fix);
             } else if compared {
                 r.push(&name, CheckStatus::Pass, detail, dt);
             } else {
@@ -580,6 +647,39 @@ pub fn check(
             checks: r.checks,
         });
     }
+    // The gyro (robot still) before anything that reads it: the wiring map asks it which of a
+    // spin motor and an encoder is inverted.
+    let gyro_wanted = wanted
+        .iter()
+        .any(|c| matches!(*c, "gyro_sign" | "drive_direction" | "wiring"));
+    let gyro = if gyro_wanted && rig.profile.gyro.kind != crate::profile::GyroKind::None {
+        Some(wait_for_gyro(rig, r.obs)?)
+    } else {
+        None
+    };
+    if plan.wants("wiring") {
+        let t0 = rig.now();
+        motion::arm(rig, r.obs)?;
+        let result = wiring_stage(rig, plan, &aligned_offsets, r.obs);
+        motion::disarm(rig, r.obs);
+        let dt = rig.now().saturating_sub(t0);
+        match result {
+            Ok(verdicts) => {
+                for v in verdicts {
+                    let status = if v.ok {
+                        CheckStatus::Pass
+                    } else {
+                        CheckStatus::Fail
+                    };
+                    r.push_fix(&format!("wiring.{}", v.corner), status, v.detail, dt, v.fix);
+                }
+            }
+            Err(e @ (RigError::Safety(_) | RigError::Stopped(_) | RigError::Bus(_))) => {
+                return Err(e);
+            }
+            Err(e) => r.push("wiring", CheckStatus::Fail, e.to_string(), dt),
+        }
+    }
     if plan.wants("step") {
         let t0 = rig.now();
         match step::step(
@@ -614,7 +714,22 @@ pub fn check(
                             dt,
                         );
                     } else {
-                        r.push(&name, CheckStatus::Fail, c.problems.join("; "), dt);
+                        // A module whose wiring is wrong fails its steps because of that: the
+                        // step's own guesses (an inversion) would be advice against the fix.
+                        let deps = [format!("wiring.{}", c.corner), "wiring".to_string()];
+                        let findings: Vec<(String, String)> = if r.failed_among(&deps).is_empty() {
+                            c.problems
+                                .iter()
+                                .map(|p| (p.clone(), String::new()))
+                                .collect()
+                        } else {
+                            let failed = c.steps.iter().filter(|s| !s.passed).count();
+                            vec![(
+                                format!("{failed} of {} steps failed", c.steps.len()),
+                                String::new(),
+                            )]
+                        };
+                        r.fail_with(&name, &findings, &deps, dt, None);
                     }
                 }
             }
@@ -626,21 +741,17 @@ pub fn check(
             Err(e) => r.push("step", CheckStatus::Fail, e.to_string(), Duration::ZERO),
         }
     }
-    let later: Vec<&str> = wanted.iter().copied().filter(|c| *c != "step").collect();
+    let later: Vec<&str> = wanted
+        .iter()
+        .copied()
+        .filter(|c| *c != "step" && *c != "wiring")
+        .collect();
     if later.is_empty() {
         return Ok(CheckReport {
             schema: 1,
             checks: r.checks,
         });
     }
-    let gyro_wanted = later
-        .iter()
-        .any(|c| *c == "gyro_sign" || *c == "drive_direction");
-    let gyro = if gyro_wanted && rig.profile.gyro.kind != crate::profile::GyroKind::None {
-        Some(wait_for_gyro(rig, r.obs)?)
-    } else {
-        None
-    };
     let mut modules = match motion::seed(rig, &[], r.obs) {
         Ok(m) => m,
         Err(e @ (RigError::Safety(_) | RigError::Stopped(_) | RigError::Bus(_))) => {
@@ -669,6 +780,37 @@ pub fn check(
         schema: 1,
         checks: r.checks,
     })
+}
+
+/// The wiring map, the gyro's answer for every module whose spin motor and encoder disagree,
+/// and the verdicts (armed by the caller).
+fn wiring_stage(
+    rig: &mut Rig<'_>,
+    plan: &Plan,
+    aligned: &BTreeMap<String, offsets::CornerOffset>,
+    obs: &mut dyn Observer,
+) -> Result<Vec<diagnosis::Verdict>, RigError> {
+    let map = wiring::map(rig, &WiringOptions::default(), obs)?;
+    let mut probes = BTreeMap::new();
+    if rig.heading().is_some() {
+        let profile = rig.profile;
+        for c in &profile.corners {
+            if let Some(link) = map.spin_of(&c.name)
+                && link.turns.as_deref() == Some(c.name.as_str())
+                && link.rad_per_rotation.is_some_and(|k| k < 0.0)
+            {
+                let p = wiring::which_is_inverted(rig, c, link, plan.drive.duty, obs)?;
+                probes.insert(c.name.clone(), p);
+            }
+        }
+    }
+    Ok(diagnosis::judge_wiring(
+        rig.profile,
+        &map,
+        &probes,
+        aligned,
+        plan.offsets.tolerance_deg,
+    ))
 }
 
 /// Holds the current targets for `d`, cycling the loop.
@@ -723,6 +865,7 @@ fn motion_tests(
             let corner = modules[i].corner.name.clone();
             let mut problems: Vec<(String, String)> = Vec::new();
             let mut notes = Vec::new();
+            let mut fix = None;
             match counted {
                 None => problems.push((
                     "no drive-motor position (STATUS_2) heard".to_string(),
@@ -750,10 +893,26 @@ fn motion_tests(
                                 "clockwise"
                             }
                         ),
-                        "the wheel rolls backwards (drive_inverted, or the module is mounted the \
-                         other way round)"
-                            .to_string(),
+                        format!(
+                            "inverted_drive at {corner}: the wheel rolls backwards (or \
+                             offset_180: its offset was recorded with the wheel facing backwards; \
+                             with every wheel facing forward, --aligned tells which)"
+                        ),
                     ));
+                    let cal = modules[i].corner.calibration;
+                    fix = Some(Fix {
+                        edits: vec![Edit {
+                            path: module_path(&modules[i].corner.module, "drive_inverted"),
+                            from: Some(EditValue::Bool(cal.drive_inverted)),
+                            to: EditValue::Bool(!cal.drive_inverted),
+                        }],
+                        advice: format!(
+                            "Flip module {}'s drive_inverted; if its bevel gear faces the other \
+                             way from the other modules' with the wheels forward, record its \
+                             offset again instead (offset_180).",
+                            modules[i].corner.module
+                        ),
+                    });
                 }
                 Some(w) if w.to_degrees().abs() >= 0.5 => {
                     notes.push(format!("gyro {:+.1}° as expected", w.to_degrees()));
@@ -774,16 +933,23 @@ fn motion_tests(
                     format!("step.{corner}"),
                     "step".to_string(),
                     format!("offsets.{corner}"),
+                    format!("wiring.{corner}"),
+                    "wiring".to_string(),
                 ];
-                r.fail_with(&name, &problems, &deps, dt);
+                r.fail_with(&name, &problems, &deps, dt, fix);
             }
         }
     }
     // `step` alone is the row of a step test that could not run at all.
     let steps: Vec<String> = modules
         .iter()
-        .map(|m| format!("step.{}", m.corner.name))
-        .chain(std::iter::once("step".to_string()))
+        .flat_map(|m| {
+            [
+                format!("step.{}", m.corner.name),
+                format!("wiring.{}", m.corner.name),
+            ]
+        })
+        .chain(["step".to_string(), "wiring".to_string()])
         .collect();
     if plan.wants("module_order") {
         let t0 = rig.now();
@@ -829,7 +995,7 @@ fn motion_tests(
         if problems.is_empty() {
             r.push("module_order", CheckStatus::Pass, readings.join(", "), dt);
         } else {
-            r.fail_with("module_order", &problems, &steps, dt);
+            r.fail_with("module_order", &problems, &steps, dt, None);
         }
     }
     if plan.wants("gyro_sign") && rig.profile.gyro.kind == crate::profile::GyroKind::None {
@@ -898,6 +1064,7 @@ fn motion_tests(
                         .map(|m| format!("drive_direction.{}", m.corner.name)),
                 );
                 deps.push("module_order".to_string());
+                let now = rig.profile.gyro.yaw_inverted;
                 r.fail_with(
                     "gyro_sign",
                     &[(
@@ -907,6 +1074,14 @@ fn motion_tests(
                     )],
                     &deps,
                     dt,
+                    Some(Fix {
+                        edits: vec![Edit {
+                            path: "gyro.yaw_inverted".into(),
+                            from: Some(EditValue::Bool(now)),
+                            to: EditValue::Bool(!now),
+                        }],
+                        advice: "Flip gyro.yaw_inverted: the gyro counts clockwise.".into(),
+                    }),
                 );
             }
         } else {
@@ -953,18 +1128,21 @@ mod tests {
                     status: CheckStatus::Pass,
                     detail: "ok".into(),
                     time_s: 2.5,
+                    fix: None,
                 },
                 CheckResult {
                     name: "step.front_left".into(),
                     status: CheckStatus::Fail,
                     detail: "a < b & \"c\"".into(),
                     time_s: 1.0,
+                    fix: None,
                 },
                 CheckResult {
                     name: "gyro_sign".into(),
                     status: CheckStatus::Skip,
                     detail: "not armed".into(),
                     time_s: 0.0,
+                    fix: None,
                 },
             ],
         };

@@ -5,7 +5,7 @@
 //! * [`probe`] — who is on the bus (and configuration drift); [`configure`] — the motor
 //!   controllers' configuration, through a vendor-neutral seam; [`offsets`] — absolute-encoder
 //!   offsets (and `--write`);
-//!   [`step`] — spin step responses; [`align`] — every wheel to 0, and `identify`; [`check`] —
+//!   [`step`] — spin step responses; [`wiring`] — which motor and encoder are really where; [`align`] — every wheel to 0, and `identify`; [`check`] —
 //!   the headless bring-up (pass / fail / skip, `JUnit`); the drive loop is in `drive`;
 //!   [`doctor`] — the laptop and the bus before bring-up, each problem with its fix.
 //! * [`rig`] — the robot as procedures see it (telemetry, absolute-encoder reads with the
@@ -42,6 +42,7 @@
 pub mod align;
 pub mod check;
 pub mod configure;
+pub mod diagnosis;
 pub mod doctor;
 pub mod drive;
 pub mod gyro;
@@ -52,6 +53,7 @@ pub mod probe;
 pub mod rig;
 pub mod safety;
 pub mod step;
+pub mod wiring;
 
 use std::fmt;
 use std::time::Duration;

@@ -556,6 +556,30 @@ impl<'a> Rig<'a> {
         self.command(&f)
     }
 
+    /// Commands SPARK `id` directly, in its own sense (no corner, no inversion): the wiring map
+    /// moves one motor at a time before it knows which module a SPARK really turns. Armed only.
+    pub fn command_spark(
+        &mut self,
+        id: u8,
+        kind: SetpointKind,
+        value: f64,
+    ) -> Result<(), RigError> {
+        let f = SparkMessage::setpoint(kind, value as f32)
+            .encode(id)
+            .map_err(|e| RigError::Config(e.to_string()))?;
+        self.command(&f)
+    }
+
+    /// SPARK `id`'s motor position in its own sense (rotations), if heard.
+    #[must_use]
+    pub fn spark_position(&self, id: u8) -> Option<f64> {
+        self.telemetry
+            .sparks
+            .get(&id)
+            .and_then(|s| s.status2)
+            .map(|(e, _)| f64::from(e.position))
+    }
+
     /// Sends a motion command through the guard (armed only). A full transmit queue (ENOBUFS)
     /// drops this one frame: the loop sends the setpoint again next cycle, so a short burst
     /// costs one period instead of ending the procedure.

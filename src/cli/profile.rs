@@ -297,6 +297,7 @@ impl From<EditError> for Failure {
             EditError::Invalid(_) | EditError::ResultInvalid(_) => "invalid_profile",
             EditError::UnknownCorner { .. } => "unknown_corner",
             EditError::UnknownModule { .. } => "unknown_module",
+            EditError::UnknownKey { .. } => "unknown_key",
             EditError::AlreadyInstalled { .. } => "already_installed",
             EditError::Uncalibrated { .. } => "uncalibrated",
             EditError::BadOffset(_) | EditError::BadSpread(_) | EditError::BadTimestamp(_) => {

@@ -68,6 +68,8 @@ pub enum EditError {
         /// The serial as it can be pasted into a shell.
         module_word: String,
     },
+    #[error("no `{path}` in the profile to set")]
+    UnknownKey { path: String },
     #[error("offset {0} is not a finite number of rotations")]
     BadOffset(f64),
     #[error("spread {0}° is not a finite, non-negative number of degrees")]
@@ -443,6 +445,32 @@ impl ProfileEditor {
         Ok(())
     }
 
+    /// Sets the value at a dotted key path (`corners.front_left.spin_id`,
+    /// `corners.front_left.encoder.id`, `modules.MK4-04.spin_inverted`, `drivetrain.steer_ratio`;
+    /// quoted keys as TOML writes them). Every table on the way must exist; the last key is
+    /// replaced keeping its decor (spacing, trailing comment), or added. `check --fix` writes its
+    /// edits with this; offsets go through [`Self::record_offset`] (their history).
+    pub fn set_path(&mut self, path: &str, value: Value) -> Result<(), EditError> {
+        let unknown = || EditError::UnknownKey {
+            path: path.to_string(),
+        };
+        let keys = split_path(path).ok_or_else(unknown)?;
+        let (last, tables) = keys.split_last().ok_or_else(unknown)?;
+        let mut t: &mut dyn TableLike = self.doc.as_table_mut();
+        for k in tables {
+            t = t
+                .get_mut(k)
+                .and_then(Item::as_table_like_mut)
+                .ok_or_else(unknown)?;
+        }
+        if t.get(last).is_some_and(|i| !i.is_value()) {
+            return Err(unknown());
+        }
+        let change = set_value(t, last, value, path.to_string());
+        self.changes.push(change);
+        Ok(())
+    }
+
     /// Validates the edited profile and writes it atomically, keeping the previous file as
     /// `PATH.bak`. Returns false when there was nothing to write.
     pub fn save(&mut self) -> Result<bool, EditError> {
@@ -466,6 +494,42 @@ impl ProfileEditor {
         self.original = text;
         self.changes.clear();
         Ok(true)
+    }
+}
+
+/// Splits a dotted key path into its keys (`"…"` quoted keys unquoted); `None` when malformed.
+fn split_path(path: &str) -> Option<Vec<String>> {
+    let mut keys = Vec::new();
+    let mut chars = path.chars().peekable();
+    loop {
+        let mut k = String::new();
+        if chars.peek() == Some(&'"') {
+            chars.next();
+            loop {
+                match chars.next()? {
+                    '"' => break,
+                    '\\' => k.push(chars.next()?),
+                    c => k.push(c),
+                }
+            }
+        } else {
+            while let Some(&c) = chars.peek() {
+                if c == '.' {
+                    break;
+                }
+                k.push(c);
+                chars.next();
+            }
+        }
+        if k.is_empty() {
+            return None;
+        }
+        keys.push(k);
+        match chars.next() {
+            None => return Some(keys),
+            Some('.') => {}
+            Some(_) => return None,
+        }
     }
 }
 
@@ -736,6 +800,52 @@ mod tests {
             utc_datetime(951_782_400).to_string(),
             "2000-02-29T00:00:00Z"
         );
+    }
+
+    #[test]
+    fn set_path_keeps_comments_and_refuses_unknown_keys() {
+        let dir = std::env::temp_dir().join(format!("swerve-set-path-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.toml");
+        let src = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/a05annex-mk4-2022.toml"),
+        )
+        .unwrap();
+        std::fs::write(&path, &src).unwrap();
+        let mut e = ProfileEditor::open(&path).unwrap();
+        e.set_path("corners.front_left.spin_id", Value::from(2))
+            .unwrap();
+        e.set_path("corners.front_left.encoder.id", Value::from(20))
+            .unwrap();
+        e.set_path("modules.\"MK4-04\".spin_inverted", Value::from(true))
+            .unwrap();
+        e.set_path("drivetrain.steer_ratio", Value::from(21.428_571))
+            .unwrap();
+        let text = e.text();
+        assert!(
+            text.contains("steer_ratio = 21.428571           # spin-motor rotations"),
+            "{text}"
+        );
+        assert!(text.contains("encoder = { kind = \"cancoder\", id = 20 }"));
+        assert_eq!(
+            e.changes()[0].to_string(),
+            "corners.front_left.spin_id: 8 -> 2"
+        );
+        for bad in [
+            "corners.middle.spin_id",
+            "corners",
+            "a..b",
+            "corners.front_left",
+        ] {
+            assert!(
+                matches!(
+                    e.set_path(bad, Value::from(1)),
+                    Err(EditError::UnknownKey { .. })
+                ),
+                "{bad}"
+            );
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -1,0 +1,454 @@
+//! `wiring`: what is really wired where, from the sensors alone, before anything judges
+//! directions.
+//!
+//! * **Spin motors.** One spin motor at a time turns a small, bounded angle out and back (both
+//!   directions: +`turn_deg`, then −`turn_deg`, then home, in its own position control) while
+//!   every absolute encoder is watched. The encoder that follows it both ways names the module it
+//!   really turns; the ratio of the two readings gives the sign (do the spin motor and the
+//!   encoder agree in the profile's sense?) and the steering ratio.
+//! * **Drive motors.** One drive motor at a time runs a short push forward and back at a small
+//!   duty: its own encoder shows that it turns and which way, and an absolute encoder that follows
+//!   it shows a drive ID that really steers a module (drive and spin IDs crossed).
+//! * **What the sensors cannot say.** A spin motor and its encoder that disagree in sign mean one
+//!   of them is inverted, and nothing on the module tells which; [`which_is_inverted`] asks the
+//!   gyro (two pushes of that corner's wheel, a quarter turn apart: the yaw each causes depends on
+//!   which way the wheel really points). On blocks, or without a gyro, it says so. No sensor tells
+//!   which module a drive motor belongs to on blocks (front from back); `check` infers it only
+//!   from its spin motor's module and says so.
+//!
+//! Procedures talk to "a spin motor", "a drive motor", "an absolute encoder": the rig's seams.
+//! Every move is armed (the caller arms the guard), bounded in angle and time, and ends with the
+//! motor at neutral.
+
+use std::f64::consts::TAU;
+use std::time::Duration;
+
+use serde::Serialize;
+
+use crate::devices::rev::SetpointKind;
+use crate::profile::Corner;
+
+use super::motion::CYCLE;
+use super::rig::{Rig, RigError, wrap_pi};
+use super::{Event, Observer};
+
+/// Smallest encoder movement (degrees) that counts as "followed the motor".
+pub const MOVED_DEG: f64 = 2.0;
+
+/// Settings.
+#[derive(Debug, Clone, Copy)]
+pub struct WiringOptions {
+    /// Module angle of each spin move, degrees (out, then back past the start by as much).
+    pub turn_deg: f64,
+    /// How long each spin move is held.
+    pub hold: Duration,
+    /// Drive duty of the pushes (each way).
+    pub drive_duty: f64,
+    /// How long each push lasts.
+    pub drive_time: Duration,
+}
+
+impl Default for WiringOptions {
+    fn default() -> Self {
+        Self {
+            turn_deg: 15.0,
+            hold: Duration::from_millis(400),
+            drive_duty: 0.08,
+            drive_time: Duration::from_millis(300),
+        }
+    }
+}
+
+/// What moving one spin motor showed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpinLink {
+    pub spark: u8,
+    /// Where the profile puts this SPARK.
+    pub profile_corner: String,
+    /// Rotations its own encoder measured over the return move (its own sense).
+    pub motor_rotations: Option<f64>,
+    /// The corner whose absolute encoder (as the profile assigns encoders) followed it.
+    pub turns: Option<String>,
+    /// Module angle per motor rotation at that encoder, rad/rot, in the profile's sense for both
+    /// (this SPARK's corner's `spin_inverted`, the encoder's corner's `encoder_inverted`):
+    /// positive when they agree.
+    pub rad_per_rotation: Option<f64>,
+    /// Spin-motor rotations per module rotation, measured.
+    pub ratio: Option<f64>,
+    /// Other encoders that also followed it (nothing should).
+    pub also_moved: Vec<String>,
+}
+
+/// What pushing one drive motor showed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DriveLink {
+    pub spark: u8,
+    pub profile_corner: String,
+    /// Rotations its own encoder counted for the forward push (its own sense); `None` when it
+    /// did not turn both ways.
+    pub motor_rotations: Option<f64>,
+    /// The corner whose absolute encoder followed this drive motor: it steers a module.
+    pub steers: Option<String>,
+}
+
+/// The wiring map.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WiringMap {
+    pub spin: Vec<SpinLink>,
+    pub drive: Vec<DriveLink>,
+    /// What the sensors could not establish, in words.
+    pub not_established: Vec<String>,
+}
+
+impl WiringMap {
+    /// The spin link of the SPARK the profile puts at `corner`.
+    #[must_use]
+    pub fn spin_of(&self, corner: &str) -> Option<&SpinLink> {
+        self.spin.iter().find(|l| l.profile_corner == corner)
+    }
+
+    /// The drive link of the SPARK the profile puts at `corner`.
+    #[must_use]
+    pub fn drive_of(&self, corner: &str) -> Option<&DriveLink> {
+        self.drive.iter().find(|l| l.profile_corner == corner)
+    }
+}
+
+fn sign(b: bool) -> f64 {
+    if b { -1.0 } else { 1.0 }
+}
+
+/// Every corner's module angle from its absolute encoder (profile sense), `None` where unread.
+fn angles(rig: &mut Rig<'_>) -> Vec<Option<f64>> {
+    let corners: Vec<&Corner> = rig.profile.corners.iter().collect();
+    corners
+        .into_iter()
+        .map(|c| {
+            rig.read_abs(c)
+                .ok()
+                .flatten()
+                .and_then(|s| Rig::abs_angle(c, s.raw_rotations))
+        })
+        .collect()
+}
+
+/// Holds for `d`: heartbeat, `active` at `kind`/`value`, every other profile SPARK at neutral.
+fn hold(
+    rig: &mut Rig<'_>,
+    active: u8,
+    kind: SetpointKind,
+    value: f64,
+    d: Duration,
+) -> Result<(), RigError> {
+    let others: Vec<u8> = Rig::profile_sparks(rig.profile)
+        .into_iter()
+        .filter(|&id| id != active)
+        .collect();
+    let t0 = rig.now();
+    while rig.now().saturating_sub(t0) < d {
+        rig.guard.heartbeat()?;
+        rig.command_spark(active, kind, value)?;
+        for &id in &others {
+            rig.command_spark(id, SetpointKind::DutyCycle, 0.0)?;
+        }
+        rig.pump(CYCLE)?;
+    }
+    Ok(())
+}
+
+fn profile_first(rig: &Rig<'_>) -> u8 {
+    rig.profile.corners.first().map_or(0, |c| c.spin_id)
+}
+
+/// Which encoders followed a move out (`a0`→`a1`) and back (`a1`→`a2`): index and the return
+/// move's change (rad), largest first.
+fn followed(a0: &[Option<f64>], a1: &[Option<f64>], a2: &[Option<f64>]) -> Vec<(usize, f64)> {
+    let mut out: Vec<(usize, f64)> = (0..a0.len())
+        .filter_map(|i| {
+            let (x0, x1, x2) = (a0[i]?, a1[i]?, a2[i]?);
+            let (d1, d2) = (wrap_pi(x1 - x0), wrap_pi(x2 - x1));
+            let min = MOVED_DEG.to_radians();
+            (d1.abs() > min && d2.abs() > min && d1 * d2 < 0.0).then_some((i, d2))
+        })
+        .collect();
+    out.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    out
+}
+
+/// Maps every spin and drive SPARK of the profile (armed: the caller arms the guard).
+pub fn map(
+    rig: &mut Rig<'_>,
+    opts: &WiringOptions,
+    obs: &mut dyn Observer,
+) -> Result<WiringMap, RigError> {
+    rig.enable_telemetry()?;
+    // Fresh readings of everything, every motor at neutral (heartbeat kept: the guard is armed).
+    let first = profile_first(rig);
+    hold(
+        rig,
+        first,
+        SetpointKind::DutyCycle,
+        0.0,
+        Duration::from_millis(100),
+    )?;
+    let profile = rig.profile;
+    let names: Vec<String> = profile.corners.iter().map(|c| c.name.clone()).collect();
+    let mut spin = Vec::new();
+    for c in &profile.corners {
+        obs.event(&Event::Phase {
+            name: "wiring",
+            detail: format!(
+                "turning spin motor {} (the profile's {}) ±{:.0}° and watching every encoder",
+                c.spin_id, c.name, opts.turn_deg
+            ),
+        });
+        let id = c.spin_id;
+        let Some(m0) = rig.spark_position(id) else {
+            spin.push(SpinLink {
+                spark: id,
+                profile_corner: c.name.clone(),
+                motor_rotations: None,
+                turns: None,
+                rad_per_rotation: None,
+                ratio: None,
+                also_moved: Vec::new(),
+            });
+            continue;
+        };
+        let delta = profile.drivetrain.steer_ratio.abs() * opts.turn_deg / 360.0;
+        let a0 = angles(rig);
+        hold(rig, id, SetpointKind::Position, m0 + delta, opts.hold)?;
+        let (m1, a1) = (rig.spark_position(id).unwrap_or(m0), angles(rig));
+        hold(rig, id, SetpointKind::Position, m0 - delta, opts.hold * 2)?;
+        let (m2, a2) = (rig.spark_position(id).unwrap_or(m1), angles(rig));
+        hold(rig, id, SetpointKind::Position, m0, opts.hold)?;
+        hold(rig, id, SetpointKind::DutyCycle, 0.0, CYCLE)?;
+        let dm = m2 - m1;
+        let turned = (m1 - m0).abs() > 0.3 * delta && dm.abs() > 0.3 * delta;
+        let f = if turned {
+            followed(&a0, &a1, &a2)
+        } else {
+            Vec::new()
+        };
+        let (turns, k) = match f.first() {
+            Some(&(i, d)) => {
+                let k = d / dm * sign(c.calibration.spin_inverted);
+                (Some(names[i].clone()), Some(k))
+            }
+            None => (None, None),
+        };
+        spin.push(SpinLink {
+            spark: id,
+            profile_corner: c.name.clone(),
+            motor_rotations: turned.then_some(dm),
+            turns,
+            rad_per_rotation: k,
+            ratio: k.map(|k| TAU / k.abs()),
+            also_moved: f.iter().skip(1).map(|&(i, _)| names[i].clone()).collect(),
+        });
+    }
+    let mut drive = Vec::new();
+    for c in &profile.corners {
+        obs.event(&Event::Phase {
+            name: "wiring",
+            detail: format!(
+                "pushing drive motor {} (the profile's {}) forward and back",
+                c.drive_id, c.name
+            ),
+        });
+        let id = c.drive_id;
+        let Some(q0) = rig.spark_position(id) else {
+            drive.push(DriveLink {
+                spark: id,
+                profile_corner: c.name.clone(),
+                motor_rotations: None,
+                steers: None,
+            });
+            continue;
+        };
+        let settle = Duration::from_millis(200);
+        let a0 = angles(rig);
+        hold(
+            rig,
+            id,
+            SetpointKind::DutyCycle,
+            opts.drive_duty,
+            opts.drive_time,
+        )?;
+        hold(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
+        let (q1, a1) = (rig.spark_position(id).unwrap_or(q0), angles(rig));
+        hold(
+            rig,
+            id,
+            SetpointKind::DutyCycle,
+            -opts.drive_duty,
+            opts.drive_time,
+        )?;
+        hold(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
+        let (q2, a2) = (rig.spark_position(id).unwrap_or(q1), angles(rig));
+        let (d1, d2) = (q1 - q0, q2 - q1);
+        let turned = d1.abs() > 0.05 && d2.abs() > 0.05 && d1 * d2 < 0.0;
+        let f = followed(&a0, &a1, &a2);
+        drive.push(DriveLink {
+            spark: id,
+            profile_corner: c.name.clone(),
+            motor_rotations: turned.then_some(d1),
+            steers: f.first().map(|&(i, _)| names[i].clone()),
+        });
+    }
+    let not_established = vec![
+        "which module a drive motor belongs to: on blocks nothing moves but its own wheel (front \
+         from back cannot be told); on the floor a push's yaw depends on which way its wheel \
+         points and rolls as well as where it is"
+            .to_string(),
+        "whether the spin motor or the absolute encoder is the inverted one when they disagree: \
+         only an outside reference (the gyro on the floor, or a person watching) tells"
+            .to_string(),
+    ];
+    Ok(WiringMap {
+        spin,
+        drive,
+        not_established,
+    })
+}
+
+/// Which of a module's spin motor and absolute encoder is inverted, when they disagree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Inverted {
+    Spin,
+    Encoder,
+}
+
+/// What the gyro said about a module whose spin motor and encoder disagree.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DirectionProbe {
+    /// `None`: the gyro could not tell (no heading, on blocks, or too close to call).
+    pub inverted: Option<Inverted>,
+    /// Yaw of the two pushes, degrees.
+    pub yaw_deg: (Option<f64>, Option<f64>),
+    pub detail: String,
+}
+
+/// Tells an inverted spin motor from an inverted absolute encoder at `corner` with the gyro: its
+/// wheel is pushed forward twice, a quarter turn of its spin motor apart. A push at wheel angle
+/// θ turns the robot by K·sin(θ − φ) (φ: the direction of the module from the centre; torque
+/// z = x·Fy − y·Fx), so the two yaws are K·(sin(θ₀ − φ), s·cos(θ₀ − φ)) where s is the spin
+/// motor's true sense. With the encoder's true sense e, θ₀ = e·(its reading) and s = e·(the
+/// measured sign, −1 here); the hypothesis whose predicted pair points along the measured pair
+/// wins. Armed only; the wheel turns back afterwards.
+pub fn which_is_inverted(
+    rig: &mut Rig<'_>,
+    corner: &Corner,
+    link: &SpinLink,
+    duty: f64,
+    obs: &mut dyn Observer,
+) -> Result<DirectionProbe, RigError> {
+    obs.event(&Event::Phase {
+        name: "wiring",
+        detail: format!(
+            "{}: spin motor and encoder disagree; asking the gyro which is inverted (two short \
+             pushes of its wheel)",
+            corner.name
+        ),
+    });
+    let none = |detail: String| DirectionProbe {
+        inverted: None,
+        yaw_deg: (None, None),
+        detail,
+    };
+    let (Some(ratio), Some(m0)) = (link.ratio, rig.spark_position(corner.spin_id)) else {
+        return Ok(none("the spin motor's move was not measured".into()));
+    };
+    hold_spin(rig, corner, m0, Duration::from_millis(100))?;
+    let Some(a0) = rig
+        .read_abs(corner)
+        .ok()
+        .flatten()
+        .and_then(|s| Rig::abs_angle(corner, s.raw_rotations))
+    else {
+        return Ok(none("no absolute reading".into()));
+    };
+    let drive_raw = duty * sign(corner.calibration.drive_inverted);
+    let push = |rig: &mut Rig<'_>, spin_target: f64| -> Result<Option<f64>, RigError> {
+        let t0 = rig.now();
+        let before = rig.heading();
+        while rig.now().saturating_sub(t0) < Duration::from_millis(500) {
+            rig.guard.heartbeat()?;
+            rig.command_spark(corner.spin_id, SetpointKind::Position, spin_target)?;
+            rig.command_spark(corner.drive_id, SetpointKind::DutyCycle, drive_raw)?;
+            rig.pump(CYCLE)?;
+        }
+        hold_spin(rig, corner, spin_target, Duration::from_millis(250))?;
+        Ok(before.zip(rig.heading()).map(|(a, b)| b - a))
+    };
+    let t0 = push(rig, m0)?;
+    let quarter = sign(corner.calibration.spin_inverted) * ratio / 4.0;
+    hold_spin(rig, corner, m0 + quarter, Duration::from_millis(700))?;
+    let t1 = push(rig, m0 + quarter)?;
+    hold_spin(rig, corner, m0, Duration::from_millis(700))?;
+    hold(rig, corner.spin_id, SetpointKind::DutyCycle, 0.0, CYCLE)?;
+    let yaw_deg = (t0.map(f64::to_degrees), t1.map(f64::to_degrees));
+    let (Some(y0), Some(y1)) = (t0, t1) else {
+        return Ok(DirectionProbe {
+            yaw_deg,
+            ..none(format!("no usable heading ({})", rig.gyro().summary()))
+        });
+    };
+    let size = y0.hypot(y1);
+    if size.to_degrees() < 0.5 {
+        return Ok(DirectionProbe {
+            yaw_deg,
+            ..none(format!(
+                "the pushes turned the robot only {:.2}° (on blocks?)",
+                size.to_degrees()
+            ))
+        });
+    }
+    let phi = corner.position.y_m.atan2(corner.position.x_m);
+    // The measured sign is −1: s = −e.
+    let score = |e: f64| {
+        let th = e * a0;
+        let s = -e;
+        let v = ((th - phi).sin(), s * (th - phi).cos());
+        (v.0 * y0 + v.1 * y1).abs() / size
+    };
+    let (plus, minus) = (score(1.0), score(-1.0));
+    let detail = format!(
+        "pushes at the wheel's angle and a quarter turn of the spin motor on turned the robot \
+         {:+.1}° and {:+.1}°; {} fits (agreement {:.2} against {:.2})",
+        y0.to_degrees(),
+        y1.to_degrees(),
+        if plus >= minus {
+            "an inverted spin motor"
+        } else {
+            "an inverted encoder"
+        },
+        plus.max(minus),
+        plus.min(minus)
+    );
+    let inverted = if (plus - minus).abs() < 0.3 {
+        None
+    } else if plus > minus {
+        Some(Inverted::Spin)
+    } else {
+        Some(Inverted::Encoder)
+    };
+    Ok(DirectionProbe {
+        inverted,
+        yaw_deg,
+        detail,
+    })
+}
+
+/// Holds `corner`'s spin motor at `target` (its own sense) for `d`, its drive at neutral.
+fn hold_spin(rig: &mut Rig<'_>, corner: &Corner, target: f64, d: Duration) -> Result<(), RigError> {
+    let t0 = rig.now();
+    while rig.now().saturating_sub(t0) < d {
+        rig.guard.heartbeat()?;
+        rig.command_spark(corner.spin_id, SetpointKind::Position, target)?;
+        rig.command_spark(corner.drive_id, SetpointKind::DutyCycle, 0.0)?;
+        rig.pump(CYCLE)?;
+    }
+    Ok(())
+}
