@@ -671,6 +671,21 @@ pub fn check(
                     } else {
                         CheckStatus::Fail
                     };
+                    // An offset read through a crossed encoder is another module's: its row
+                    // loses its fix (recording it would make two wrongs).
+                    if !v.ok
+                        && let Some(o) = r.checks.iter_mut().find(|c| {
+                            c.name == format!("offsets.{}", v.corner)
+                                && c.status == CheckStatus::Fail
+                        })
+                        && o.fix.take().is_some()
+                    {
+                        o.detail.push_str(&format!(
+                            "; wiring.{} failed: this encoder may be another module's, so \
+                             fix the wiring first",
+                            v.corner
+                        ));
+                    }
                     r.push_fix(&format!("wiring.{}", v.corner), status, v.detail, dt, v.fix);
                 }
             }
