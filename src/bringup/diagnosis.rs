@@ -378,7 +378,29 @@ pub fn judge_wiring(
                 let k = s.rad_per_rotation.unwrap_or(0.0);
                 let r = s.ratio.unwrap_or(0.0);
                 let p = profile.drivetrain.steer_ratio;
-                if (r / p.abs() - 1.0).abs() * 100.0 > RATIO_TOLERANCE_PCT {
+                let noisy = s.scatter_deg.filter(|x| *x > super::wiring::NOISY_DEG);
+                let slipping = s
+                    .ratio_out
+                    .filter(|o| noisy.is_none() && (o / r - 1.0).abs() * 100.0 > 3.0);
+                if let Some(x) = noisy {
+                    problems.push(format!(
+                        "noisy_encoder at {name}: its readings scatter by {x:.1}° (standard \
+                         deviation) with the module held still; its ratio and sign are not \
+                         judged"
+                    ));
+                    advice.push(format!(
+                        "Check {name}'s encoder magnet (seated, the right distance) and its cable."
+                    ));
+                } else if let Some(o) = slipping {
+                    problems.push(format!(
+                        "slipping_magnet at {name}: the encoder gave {o:.2} spin-motor rotations \
+                         per module rotation on the move out and {r:.2} on the move back, \
+                         which a gear ratio cannot do: the magnet turns against the module"
+                    ));
+                    advice.push(format!(
+                        "Glue or re-seat {name}'s encoder magnet, then record its offset again."
+                    ));
+                } else if (r / p.abs() - 1.0).abs() * 100.0 > RATIO_TOLERANCE_PCT {
                     match ratio {
                         Some((to, module)) => {
                             problems.push(format!(
@@ -411,7 +433,7 @@ pub fn judge_wiring(
                         }
                     }
                 }
-                if k < 0.0 {
+                if k < 0.0 && noisy.is_none() {
                     let probe = probes.get(name);
                     match probe.and_then(|pr| pr.inverted) {
                         Some(Inverted::Spin) => {

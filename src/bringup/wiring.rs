@@ -33,7 +33,12 @@ use super::rig::{Rig, RigError, wrap_pi};
 use super::{Event, Observer};
 
 /// Smallest encoder movement (degrees) that counts as "followed the motor".
-pub const MOVED_DEG: f64 = 2.0;
+pub const MOVED_DEG: f64 = 4.0;
+/// How long each reading is averaged at the end of a move (the encoders' noise averages out).
+pub const SAMPLE: Duration = Duration::from_millis(100);
+/// Scatter of an encoder's readings at rest (standard deviation, degrees) above which it is
+/// called noisy.
+pub const NOISY_DEG: f64 = 1.0;
 
 /// Settings.
 #[derive(Debug, Clone, Copy)]
@@ -77,6 +82,11 @@ pub struct SpinLink {
     pub ratio: Option<f64>,
     /// Other encoders that also followed it (nothing should).
     pub also_moved: Vec<String>,
+    /// The ratio over the move out alone: a magnet slipping while the module turns makes it
+    /// differ from [`Self::ratio`] (the move back is twice as long).
+    pub ratio_out: Option<f64>,
+    /// The largest scatter of the followed encoder's readings while held still, degrees.
+    pub scatter_deg: Option<f64>,
 }
 
 /// What pushing one drive motor showed.
@@ -119,7 +129,7 @@ fn sign(b: bool) -> f64 {
 }
 
 /// Every corner's module angle from its absolute encoder (profile sense), `None` where unread.
-fn angles(rig: &mut Rig<'_>) -> Vec<Option<f64>> {
+fn angles_now(rig: &mut Rig<'_>) -> Vec<Option<f64>> {
     let corners: Vec<&Corner> = rig.profile.corners.iter().collect();
     corners
         .into_iter()
@@ -130,6 +140,40 @@ fn angles(rig: &mut Rig<'_>) -> Vec<Option<f64>> {
                 .and_then(|s| Rig::abs_angle(c, s.raw_rotations))
         })
         .collect()
+}
+
+/// Mean and standard deviation (radians) of each encoder's readings.
+type Sampled = Vec<Option<(f64, f64)>>;
+
+fn means(samples: &[Vec<Option<f64>>], n: usize) -> Sampled {
+    (0..n)
+        .map(|i| {
+            let xs: Vec<f64> = samples.iter().filter_map(|s| s[i]).collect();
+            let first = *xs.first()?;
+            let d: Vec<f64> = xs.iter().map(|x| wrap_pi(x - first)).collect();
+            let mean = d.iter().sum::<f64>() / d.len() as f64;
+            let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64;
+            Some((wrap_pi(first + mean), var.sqrt()))
+        })
+        .collect()
+}
+
+/// Holds like [`hold`], averaging every encoder over the last [`SAMPLE`] of it.
+fn hold_sampled(
+    rig: &mut Rig<'_>,
+    active: u8,
+    kind: SetpointKind,
+    value: f64,
+    d: Duration,
+) -> Result<Sampled, RigError> {
+    hold(rig, active, kind, value, d.saturating_sub(SAMPLE))?;
+    let t0 = rig.now();
+    let mut samples = Vec::new();
+    while rig.now().saturating_sub(t0) < SAMPLE {
+        hold(rig, active, kind, value, CYCLE)?;
+        samples.push(angles_now(rig));
+    }
+    Ok(means(&samples, rig.profile.corners.len()))
 }
 
 /// Holds for `d`: heartbeat, `active` at `kind`/`value`, every other profile SPARK at neutral.
@@ -162,10 +206,10 @@ fn profile_first(rig: &Rig<'_>) -> u8 {
 
 /// Which encoders followed a move out (`a0`→`a1`) and back (`a1`→`a2`): index and the return
 /// move's change (rad), largest first.
-fn followed(a0: &[Option<f64>], a1: &[Option<f64>], a2: &[Option<f64>]) -> Vec<(usize, f64)> {
+fn followed(a0: &Sampled, a1: &Sampled, a2: &Sampled) -> Vec<(usize, f64)> {
     let mut out: Vec<(usize, f64)> = (0..a0.len())
         .filter_map(|i| {
-            let (x0, x1, x2) = (a0[i]?, a1[i]?, a2[i]?);
+            let (x0, x1, x2) = (a0[i]?.0, a1[i]?.0, a2[i]?.0);
             let (d1, d2) = (wrap_pi(x1 - x0), wrap_pi(x2 - x1));
             let min = MOVED_DEG.to_radians();
             (d1.abs() > min && d2.abs() > min && d1 * d2 < 0.0).then_some((i, d2))
@@ -212,15 +256,18 @@ pub fn map(
                 rad_per_rotation: None,
                 ratio: None,
                 also_moved: Vec::new(),
+                ratio_out: None,
+                scatter_deg: None,
             });
             continue;
         };
         let delta = profile.drivetrain.steer_ratio.abs() * opts.turn_deg / 360.0;
-        let a0 = angles(rig);
-        hold(rig, id, SetpointKind::Position, m0 + delta, opts.hold)?;
-        let (m1, a1) = (rig.spark_position(id).unwrap_or(m0), angles(rig));
-        hold(rig, id, SetpointKind::Position, m0 - delta, opts.hold * 2)?;
-        let (m2, a2) = (rig.spark_position(id).unwrap_or(m1), angles(rig));
+        let a0 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, SAMPLE)?;
+        let m0 = rig.spark_position(id).unwrap_or(m0);
+        let a1 = hold_sampled(rig, id, SetpointKind::Position, m0 + delta, opts.hold)?;
+        let m1 = rig.spark_position(id).unwrap_or(m0);
+        let a2 = hold_sampled(rig, id, SetpointKind::Position, m0 - delta, opts.hold * 2)?;
+        let m2 = rig.spark_position(id).unwrap_or(m1);
         hold(rig, id, SetpointKind::Position, m0, opts.hold)?;
         hold(rig, id, SetpointKind::DutyCycle, 0.0, CYCLE)?;
         let dm = m2 - m1;
@@ -230,12 +277,20 @@ pub fn map(
         } else {
             Vec::new()
         };
-        let (turns, k) = match f.first() {
+        let (turns, k, k_out, scatter) = match f.first() {
             Some(&(i, d)) => {
                 let k = d / dm * sign(c.calibration.spin_inverted);
-                (Some(names[i].clone()), Some(k))
+                let out = a0[i]
+                    .zip(a1[i])
+                    .map(|(x0, x1)| wrap_pi(x1.0 - x0.0) / (m1 - m0));
+                let scatter = [a0[i], a1[i], a2[i]]
+                    .iter()
+                    .flatten()
+                    .map(|x| x.1.to_degrees())
+                    .fold(0.0, f64::max);
+                (Some(names[i].clone()), Some(k), out, Some(scatter))
             }
-            None => (None, None),
+            None => (None, None, None, None),
         };
         spin.push(SpinLink {
             spark: id,
@@ -245,6 +300,8 @@ pub fn map(
             rad_per_rotation: k,
             ratio: k.map(|k| TAU / k.abs()),
             also_moved: f.iter().skip(1).map(|&(i, _)| names[i].clone()).collect(),
+            ratio_out: k_out.map(|k| TAU / k.abs()),
+            scatter_deg: scatter,
         });
     }
     let mut drive = Vec::new();
@@ -267,7 +324,8 @@ pub fn map(
             continue;
         };
         let settle = Duration::from_millis(200);
-        let a0 = angles(rig);
+        let a0 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, SAMPLE)?;
+        let q0 = rig.spark_position(id).unwrap_or(q0);
         hold(
             rig,
             id,
@@ -275,8 +333,8 @@ pub fn map(
             opts.drive_duty,
             opts.drive_time,
         )?;
-        hold(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
-        let (q1, a1) = (rig.spark_position(id).unwrap_or(q0), angles(rig));
+        let a1 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
+        let q1 = rig.spark_position(id).unwrap_or(q0);
         hold(
             rig,
             id,
@@ -284,8 +342,8 @@ pub fn map(
             -opts.drive_duty,
             opts.drive_time,
         )?;
-        hold(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
-        let (q2, a2) = (rig.spark_position(id).unwrap_or(q1), angles(rig));
+        let a2 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
+        let q2 = rig.spark_position(id).unwrap_or(q1);
         let (d1, d2) = (q1 - q0, q2 - q1);
         let turned = d1.abs() > 0.05 && d2.abs() > 0.05 && d1 * d2 < 0.0;
         let f = followed(&a0, &a1, &a2);
