@@ -126,6 +126,18 @@ pub struct CheckResult {
 pub struct CheckReport {
     pub schema: u32,
     pub checks: Vec<CheckResult>,
+    /// What the procedures measured, for the HTML report (not in `--json`: its schema is the
+    /// rows).
+    #[serde(skip)]
+    pub measured: Measured,
+}
+
+/// The procedures' own reports, kept for `--report`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Measured {
+    pub probe: Option<probe::ProbeReport>,
+    pub wiring: Option<wiring::WiringMap>,
+    pub step: Option<step::StepReport>,
 }
 
 impl CheckReport {
@@ -355,6 +367,7 @@ pub struct CheckOptions {
 struct Runner<'o> {
     checks: Vec<CheckResult>,
     obs: &'o mut dyn Observer,
+    measured: Measured,
 }
 
 impl Runner<'_> {
@@ -441,6 +454,7 @@ pub fn check(
     let mut r = Runner {
         checks: Vec::new(),
         obs,
+        measured: Measured::default(),
     };
     let mut roborio = false;
     let motion_checks = [
@@ -497,6 +511,7 @@ pub fn check(
             r.obs,
         )?;
         roborio = p.roborio;
+        r.measured.probe = Some(p.clone());
         let present = p
             .devices
             .iter()
@@ -613,6 +628,7 @@ pub fn check(
         return Ok(CheckReport {
             schema: 1,
             checks: r.checks,
+            measured: r.measured,
         });
     }
     let skip_all = |r: &mut Runner<'_>, why: &str| {
@@ -628,6 +644,7 @@ pub fn check(
         return Ok(CheckReport {
             schema: 1,
             checks: r.checks,
+            measured: r.measured,
         });
     }
     if roborio || rig.guard.roborio_seen().is_some() {
@@ -635,6 +652,7 @@ pub fn check(
         return Ok(CheckReport {
             schema: 1,
             checks: r.checks,
+            measured: r.measured,
         });
     }
     if configured == Some(false) {
@@ -645,6 +663,7 @@ pub fn check(
         return Ok(CheckReport {
             schema: 1,
             checks: r.checks,
+            measured: r.measured,
         });
     }
     // The gyro (robot still) before anything that reads it: the wiring map asks it which of a
@@ -660,7 +679,7 @@ pub fn check(
     if plan.wants("wiring") {
         let t0 = rig.now();
         motion::arm(rig, r.obs)?;
-        let result = wiring_stage(rig, plan, &aligned_offsets, r.obs);
+        let result = wiring_stage(rig, plan, &aligned_offsets, r.obs, &mut r.measured.wiring);
         motion::disarm(rig, r.obs);
         let dt = rig.now().saturating_sub(t0);
         match result {
@@ -709,6 +728,7 @@ pub fn check(
         ) {
             Ok(rep) => {
                 let dt = rig.now().saturating_sub(t0);
+                r.measured.step = Some(rep.clone());
                 for c in &rep.corners {
                     let name = format!("step.{}", c.corner);
                     if c.passed {
@@ -765,6 +785,7 @@ pub fn check(
         return Ok(CheckReport {
             schema: 1,
             checks: r.checks,
+            measured: r.measured,
         });
     }
     let mut modules = match motion::seed(rig, &[], r.obs) {
@@ -784,6 +805,7 @@ pub fn check(
             return Ok(CheckReport {
                 schema: 1,
                 checks: r.checks,
+            measured: r.measured,
             });
         }
     };
@@ -794,6 +816,7 @@ pub fn check(
     Ok(CheckReport {
         schema: 1,
         checks: r.checks,
+        measured: r.measured,
     })
 }
 
@@ -804,8 +827,10 @@ fn wiring_stage(
     plan: &Plan,
     aligned: &BTreeMap<String, offsets::CornerOffset>,
     obs: &mut dyn Observer,
+    keep: &mut Option<wiring::WiringMap>,
 ) -> Result<Vec<diagnosis::Verdict>, RigError> {
     let map = wiring::map(rig, &WiringOptions::default(), obs)?;
+    *keep = Some(map.clone());
     let mut probes = BTreeMap::new();
     if rig.heading().is_some() {
         let profile = rig.profile;
@@ -1137,6 +1162,7 @@ mod tests {
     fn junit_escapes_and_counts() {
         let r = CheckReport {
             schema: 1,
+            measured: Measured::default(),
             checks: vec![
                 CheckResult {
                     name: "probe".into(),
