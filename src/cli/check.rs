@@ -63,6 +63,11 @@ pub struct CheckArgs {
     /// With --fix: write without asking (for scripts).
     #[arg(long, requires = "fix")]
     pub yes: bool,
+
+    /// Also write a self-contained HTML report to FILE (verdicts and fixes, probe table, step
+    /// responses, the wiring map as a drawing, drive directions): no network, no scripts.
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<PathBuf>,
 }
 
 /// The heading that introduces the plan example in `--help` (a test finds the example by it).
@@ -102,7 +107,12 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
         arm: args.arm,
         no_configure: args.no_configure,
     };
-    let report = s.with_rig(|rig| check::check(rig, &opts, &mut progress))?;
+    let mut rec = super::report::Recorder::new(&mut progress);
+    let report = s.with_rig(|rig| check::check(rig, &opts, &mut rec))?;
+    let traces = std::mem::take(&mut rec.traces);
+    if let Some(path) = &args.report {
+        super::report::write(path, &super::report::check_html(&s.profile, &report, &traces))?;
+    }
     if let Some(path) = &args.junit {
         let xml = report.junit(&s.profile.robot.name);
         let tmp = path.with_extension("xml.tmp");

@@ -20,6 +20,7 @@ pub mod man;
 pub mod offsets;
 pub mod probe;
 pub mod profile;
+pub mod report;
 pub mod sim;
 pub mod step;
 

@@ -45,6 +45,10 @@ pub struct OffsetsArgs {
 
     #[command(flatten)]
     pub corners: CornerArgs,
+
+    /// Also write a self-contained HTML report of the offsets to FILE.
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<std::path::PathBuf>,
 }
 
 pub fn run(args: &OffsetsArgs) -> Result<u8> {
@@ -92,6 +96,9 @@ pub fn run(args: &OffsetsArgs) -> Result<u8> {
         |obs| s.with_rig(|rig| offsets::offsets(rig, &opts, obs)),
         |_, _| {},
     )??;
+    if let Some(path) = &args.report {
+        super::report::write(path, &super::report::offsets_html(&s.profile, &report))?;
+    }
     let (written, device_written) = if args.write && report.errors.is_empty() {
         write(&mut s, args, &report)?
     } else {

@@ -3,6 +3,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Result, bail};
@@ -65,6 +66,11 @@ pub struct StepArgs {
     /// configure --dry-run), and the report says so.
     #[arg(long)]
     pub no_configure: bool,
+
+    /// Also write a self-contained HTML report to FILE: each module's step response as a plot
+    /// (target, absolute and relative angle, the settling band) and the results.
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<PathBuf>,
 }
 
 /// What the step table's columns mean, printed under it.
@@ -110,6 +116,7 @@ pub fn run(args: &StepArgs) -> Result<u8> {
     };
     let interactive = s.output.interactive();
     let title = format!("swerve step — {}", s.profile.robot.name);
+    let mut traces = std::collections::BTreeMap::new();
     // The live response plot on a terminal (its Ctrl-C, Space, Esc and q set the session's stop
     // flag: raw mode makes Ctrl-C a key, not SIGINT); progress lines otherwise.
     let report = crate::tui::procedures::observe(
@@ -117,9 +124,17 @@ pub fn run(args: &StepArgs) -> Result<u8> {
         crate::tui::procedures::Procedure::Step,
         &title,
         &mut progress,
-        |obs| s.with_rig(|rig| step::step(rig, &opts, obs)),
+        |obs| {
+            let mut rec = super::report::Recorder::new(obs);
+            let r = s.with_rig(|rig| step::step(rig, &opts, &mut rec));
+            traces = std::mem::take(&mut rec.traces);
+            r
+        },
         |_, _| {},
     )??;
+    if let Some(path) = &args.report {
+        super::report::write(path, &super::report::step_html(&s.profile, &report, &traces))?;
+    }
     if s.output.is_json() {
         print_json(&report)?;
     } else {
