@@ -27,10 +27,17 @@ fn profile_copy(tag: &str) -> PathBuf {
 
 fn check(profile: &Path, scenario: &Path, fix: bool) -> (i32, Value) {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_swerve"));
-    cmd.args(["check", "--sim", "--arm", "--aligned", "--json", "--profile"])
-        .arg(profile)
-        .arg("--scenario")
-        .arg(scenario);
+    cmd.args([
+        "check",
+        "--sim",
+        "--arm",
+        "--aligned",
+        "--json",
+        "--profile",
+    ])
+    .arg(profile)
+    .arg("--scenario")
+    .arg(scenario);
     if fix {
         cmd.args(["--fix", "--yes"]);
     }
@@ -63,7 +70,10 @@ fn round_trip(tag: &str, scenario: &Path, fault: &str, corners: &[&str], fixable
         let d = c["detail"].as_str().unwrap();
         d.contains(fault) && corners.iter().all(|k| d.contains(k))
     });
-    assert!(named, "{tag}: no failing check names {fault} at {corners:?}: {v:#}");
+    assert!(
+        named,
+        "{tag}: no failing check names {fault} at {corners:?}: {v:#}"
+    );
     if !fixable {
         assert!(v.get("applied").is_none());
         return;
@@ -120,7 +130,12 @@ fn crossed_modules_are_never_reported_as_inversions() {
         let (_, v) = check(&p, &shipped(name), false);
         for c in failing(&v) {
             let d = c["detail"].as_str().unwrap();
-            for word in ["inverted_spin", "inverted_encoder", "spin_inverted", "encoder_inverted"] {
+            for word in [
+                "inverted_spin",
+                "inverted_encoder",
+                "spin_inverted",
+                "encoder_inverted",
+            ] {
                 assert!(!d.contains(word), "{name}: {}: {d}", c["name"]);
             }
             if let Some(f) = c.get("fix") {
@@ -150,7 +165,10 @@ fn a_fix_the_profile_cannot_express_changes_nothing() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("frozen_encoder"), "{text}");
-    assert!(text.contains("fix: Check back_left's absolute encoder"), "{text}");
+    assert!(
+        text.contains("fix: Check back_left's absolute encoder"),
+        "{text}"
+    );
     assert!(
         text.contains("--fix: the failing checks' fixes are not profile edits"),
         "{text}"
@@ -207,7 +225,11 @@ fn seeded_pairs_of_faults_on_different_corners_are_named_and_fixed() {
         let (f1, f2) = (corner_fault(a.0, a.1), corner_fault(b.0, b.1));
         if a.0 == "offset_180" && b.0 == "offset_180" {
             let off = |s: &str| s.lines().nth(1).unwrap().to_string();
-            text.push_str(&format!("[true_offset_rotations]\n{}\n{}\n", off(&f1), off(&f2)));
+            text.push_str(&format!(
+                "[true_offset_rotations]\n{}\n{}\n",
+                off(&f1),
+                off(&f2)
+            ));
             let tail = |s: &str| s.lines().skip(2).collect::<Vec<_>>().join("\n");
             text.push_str(&format!("{}\n{}\n", tail(&f1), tail(&f2)));
         } else if b.0 == "offset_180" {
@@ -219,10 +241,8 @@ fn seeded_pairs_of_faults_on_different_corners_are_named_and_fixed() {
             text.push_str(&f2);
         }
         let tag = format!("pair{round}");
-        let dir = std::env::temp_dir().join(format!(
-            "swerve-check-fix-sc-{}-{tag}",
-            std::process::id()
-        ));
+        let dir =
+            std::env::temp_dir().join(format!("swerve-check-fix-sc-{}-{tag}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let sc = dir.join("pair.toml");
         std::fs::write(&sc, &text).unwrap();

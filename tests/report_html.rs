@@ -75,7 +75,9 @@ fn the_report_is_self_contained_and_holds_every_part() {
         ("back_right", "#4caf50"),
     ] {
         let at = html
-            .find(&format!("<circle class=\"corner\" data-corner=\"{corner}\""))
+            .find(&format!(
+                "<circle class=\"corner\" data-corner=\"{corner}\""
+            ))
             .unwrap();
         let tag = &html[at..at + html[at..].find("/>").unwrap()];
         assert!(tag.contains(&format!("fill=\"{fill}\"")), "{tag}");

@@ -376,6 +376,29 @@ fn start_all(spec: SimSpec, sc: &Scenario) -> InProcessSim {
 }
 
 #[test]
+fn an_inversion_fault_is_relative_to_the_siblings_and_survives_a_corrected_profile() {
+    // An MK4i-like robot: every spin motor recorded inverted (mounted upside down).
+    let mk4i = |fl_recorded: bool| {
+        let mut spec = wire_robot();
+        for m in &mut spec.modules {
+            m.spin_inverted = m.corner != Corner::FrontLeft || fl_recorded;
+        }
+        spec
+    };
+    let sc = scenario("inverted_spin");
+    // The faulty front-left turns the other way from its siblings...
+    let fl = encoder_delta_for_spin_command(&mut start_all(mk4i(true), &sc), 8, 23);
+    let fr = encoder_delta_for_spin_command(&mut start_all(mk4i(true), &sc), 2, 20);
+    assert!(
+        (fl - 0.1).abs() < 0.01 && (fr + 0.1).abs() < 0.01,
+        "{fl} {fr}"
+    );
+    // ...and still does once the profile records it as it is.
+    let fixed = encoder_delta_for_spin_command(&mut start_all(mk4i(false), &sc), 8, 23);
+    assert!((fixed - 0.1).abs() < 0.01, "{fixed}");
+}
+
+#[test]
 fn inverted_encoder_reads_the_module_turning_the_other_way() {
     let mut s = start(wire_robot(), "inverted_encoder");
     let angle = |s: &InProcessSim| {

@@ -805,7 +805,7 @@ pub fn check(
             return Ok(CheckReport {
                 schema: 1,
                 checks: r.checks,
-            measured: r.measured,
+                measured: r.measured,
             });
         }
     };

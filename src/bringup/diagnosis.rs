@@ -438,9 +438,9 @@ pub fn judge_wiring(
                     match probe.and_then(|pr| pr.inverted) {
                         Some(Inverted::Spin) => {
                             problems.push(format!(
-                                "inverted_spin at {name}: its spin motor turns the module \
-                                 clockwise for a positive command (encoder and motor disagree, \
-                                 and the gyro: {})",
+                                "inverted_spin at {name}: its spin motor turns the module the \
+                                 other way from what the profile records (encoder and motor \
+                                 disagree, and the gyro: {})",
                                 probe.map_or("", |pr| pr.detail.as_str())
                             ));
                             edits.push(flip(c, "spin_inverted", c.calibration.spin_inverted));
@@ -448,8 +448,9 @@ pub fn judge_wiring(
                         }
                         Some(Inverted::Encoder) => {
                             problems.push(format!(
-                                "inverted_encoder at {name}: its absolute encoder counts \
-                                 clockwise (encoder and motor disagree, and the gyro: {})",
+                                "inverted_encoder at {name}: its absolute encoder counts the \
+                                 other way from what the profile records (encoder and motor \
+                                 disagree, and the gyro: {})",
                                 probe.map_or("", |pr| pr.detail.as_str())
                             ));
                             edits.push(flip(c, "encoder_inverted", c.calibration.encoder_inverted));

@@ -111,7 +111,10 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
     let report = s.with_rig(|rig| check::check(rig, &opts, &mut rec))?;
     let traces = std::mem::take(&mut rec.traces);
     if let Some(path) = &args.report {
-        super::report::write(path, &super::report::check_html(&s.profile, &report, &traces))?;
+        super::report::write(
+            path,
+            &super::report::check_html(&s.profile, &report, &traces),
+        )?;
     }
     if let Some(path) = &args.junit {
         let xml = report.junit(&s.profile.robot.name);

@@ -51,21 +51,21 @@ impl Observer for Recorder<'_> {
         } = e
         {
             let t = t.as_secs_f64();
-            let (base, last) = self.clock.entry((*corner).to_string()).or_insert((0.0, 0.0));
+            let (base, last) = self
+                .clock
+                .entry((*corner).to_string())
+                .or_insert((0.0, 0.0));
             if t < *last {
                 // A new step: continue the time axis after the previous one.
                 *base += *last;
             }
             *last = t;
-            self.traces
-                .entry((*corner).to_string())
-                .or_default()
-                .push((
-                    *base + t,
-                    target_rad.to_degrees(),
-                    absolute_rad.to_degrees(),
-                    relative_rad.map(f64::to_degrees),
-                ));
+            self.traces.entry((*corner).to_string()).or_default().push((
+                *base + t,
+                target_rad.to_degrees(),
+                absolute_rad.to_degrees(),
+                relative_rad.map(f64::to_degrees),
+            ));
         }
         self.inner.event(e);
     }
@@ -244,7 +244,11 @@ pub fn wiring_svg(profile: &Profile, map: &WiringMap, report: &CheckReport) -> S
             .unwrap_or_else(|| "nothing".into());
         let drive = map.drive_of(&c.name).and_then(|d| d.steers.clone());
         let anchor = if c.position.y_m > 0.0 { "end" } else { "start" };
-        let tx = if c.position.y_m > 0.0 { cx - 16.0 } else { cx + 16.0 };
+        let tx = if c.position.y_m > 0.0 {
+            cx - 16.0
+        } else {
+            cx + 16.0
+        };
         let _ = write!(
             out,
             "<circle class=\"corner\" data-corner=\"{n}\" cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"12\" \
@@ -260,7 +264,9 @@ pub fn wiring_svg(profile: &Profile, map: &WiringMap, report: &CheckReport) -> S
             esc(&turns),
             cy + 20.0,
             c.drive_id,
-            drive.map(|d| format!(" → steers {}", esc(&d))).unwrap_or_default(),
+            drive
+                .map(|d| format!(" → steers {}", esc(&d)))
+                .unwrap_or_default(),
             n = esc(&c.name),
         );
     }
@@ -458,13 +464,18 @@ pub fn offsets_html(profile: &Profile, report: &OffsetsReport) -> String {
             out,
             "<tr class=\"{}\"><td>{}</td><td>{}</td><td>{:.6}</td><td>{:.2}</td><td>{:.2}</td>\
              <td>{}</td><td>{}</td></tr>",
-            if c.warnings.is_empty() { "pass" } else { "fail" },
+            if c.warnings.is_empty() {
+                "pass"
+            } else {
+                "fail"
+            },
             esc(&c.corner),
             esc(&c.module),
             c.offset_rotations,
             c.offset_deg,
             c.spread_deg,
-            c.change_deg.map_or_else(|| "—".into(), |d| format!("{d:+.2}")),
+            c.change_deg
+                .map_or_else(|| "—".into(), |d| format!("{d:+.2}")),
             esc(&c.warnings.join("; "))
         );
     }
@@ -494,13 +505,22 @@ mod tests {
         let samples: Vec<Sample> = (0..50)
             .map(|i| {
                 let t = f64::from(i) * 0.02;
-                (t, 90.0, 90.0 * (1.0 - (-t * 8.0).exp()), Some(91.0 * (1.0 - (-t * 8.0).exp())))
+                (
+                    t,
+                    90.0,
+                    90.0 * (1.0 - (-t * 8.0).exp()),
+                    Some(91.0 * (1.0 - (-t * 8.0).exp())),
+                )
             })
             .collect();
         let svg = step_svg("front_left", &samples, 2.0);
         assert!(svg.starts_with("<svg class=\"step\" data-corner=\"front_left\""));
         for class in ["band", "target", "absolute", "relative"] {
-            assert_eq!(svg.matches(&format!("class=\"{class}\"")).count(), 1, "{class}");
+            assert_eq!(
+                svg.matches(&format!("class=\"{class}\"")).count(),
+                1,
+                "{class}"
+            );
         }
         // Every plotted point lies inside the plot area (50..590 × 20..230).
         let pts: Vec<(f64, f64)> = svg
@@ -513,9 +533,10 @@ mod tests {
             })
             .collect();
         assert!(pts.len() > 150);
-        assert!(pts
-            .iter()
-            .all(|&(x, y)| (49.9..=590.1).contains(&x) && (19.9..=230.1).contains(&y)));
+        assert!(
+            pts.iter()
+                .all(|&(x, y)| (49.9..=590.1).contains(&x) && (19.9..=230.1).contains(&y))
+        );
         assert!(svg.ends_with("</svg>"));
         assert!(step_svg("x", &[], 2.0).contains("no samples"));
     }

@@ -133,7 +133,10 @@ pub fn run(args: &StepArgs) -> Result<u8> {
         |_, _| {},
     )??;
     if let Some(path) = &args.report {
-        super::report::write(path, &super::report::step_html(&s.profile, &report, &traces))?;
+        super::report::write(
+            path,
+            &super::report::step_html(&s.profile, &report, &traces),
+        )?;
     }
     if s.output.is_json() {
         print_json(&report)?;

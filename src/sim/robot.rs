@@ -675,22 +675,25 @@ impl SimRobot {
                 twin.sensor_kind = None;
                 self.slots.push(twin);
             }
-            // Facts of the hardware, whatever the profile says (so a profile edit can fix
-            // them): a positive output turns the module clockwise / rolls the wheel backwards,
-            // the encoder counts clockwise.
+            // Facts of the hardware, whatever the profile says about the faulty module (so a
+            // profile edit can fix it): it is built the other way from its siblings, as the
+            // profile records them ([`Self::as_built_inverted`]).
             FaultKind::InvertedSpin => {
+                let built = self.as_built_inverted(&fault.kind, |m| m.spin_inverted);
                 for mi in self.fault_corners(&fault.target, at, Some(true))? {
-                    self.modules[mi].spin_sign = -1.0;
+                    self.modules[mi].spin_sign = if built { -1.0 } else { 1.0 };
                 }
             }
             FaultKind::InvertedDrive => {
+                let built = self.as_built_inverted(&fault.kind, |m| m.drive_inverted);
                 for mi in self.fault_corners(&fault.target, at, Some(false))? {
-                    self.modules[mi].drive_sign = -1.0;
+                    self.modules[mi].drive_sign = if built { -1.0 } else { 1.0 };
                 }
             }
             FaultKind::InvertedEncoder => {
+                let built = self.as_built_inverted(&fault.kind, |m| m.encoder_inverted);
                 for mi in self.fault_corners(&fault.target, at, None)? {
-                    self.modules[mi].encoder_sign = -1.0;
+                    self.modules[mi].encoder_sign = if built { -1.0 } else { 1.0 };
                 }
             }
             FaultKind::WrongSteerRatio { ratio } => {
@@ -816,6 +819,43 @@ impl SimRobot {
             FaultKind::AdapterUnplugged { .. } | FaultKind::LaptopFreeze { .. } => {}
         }
         Ok(())
+    }
+
+    /// How a module named by an inversion fault of `kind` is built: the other way from its
+    /// siblings — the modules no fault of that kind names — as the profile records them (most
+    /// of them; on a tie, or when every module is named, the other way from not inverted). The
+    /// faulty module's own flag plays no part, so correcting it in the profile fixes the robot,
+    /// and on an MK4i (every spin motor recorded inverted) `inverted_spin` is one that is not.
+    fn as_built_inverted(
+        &self,
+        kind: &FaultKind,
+        flag: impl Fn(&super::spec::ModuleSpec) -> bool,
+    ) -> bool {
+        let spin = match kind {
+            FaultKind::InvertedSpin => Some(true),
+            FaultKind::InvertedDrive => Some(false),
+            _ => None,
+        };
+        let named: BTreeSet<usize> = self
+            .scenario
+            .faults
+            .iter()
+            .filter(|f| f.kind == *kind)
+            .filter_map(|f| self.fault_corners(&f.target, &f.target_at, spin).ok())
+            .flatten()
+            .collect();
+        let (yes, no) = self
+            .spec
+            .modules
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !named.contains(i))
+            .fold(
+                (0, 0),
+                |(y, n), (_, m)| if flag(m) { (y + 1, n) } else { (y, n + 1) },
+            );
+        // The siblings' build, inverted.
+        !(yes > no)
     }
 
     fn need_navx(&self, at: &str) -> Result<(), SimError> {

@@ -53,8 +53,9 @@
 //! any subset), whatever the profile says: the robot as built, so that editing the profile can
 //! fix a miswired one. The shorthand swaps (`swapped_corners`, `swapped_ids`,
 //! `swapped_encoders`) cross the *profile's* IDs each time the robot is built, so they follow
-//! a profile edit; the inversion kinds and `wrong_steer_ratio` are facts of the hardware and do
-//! not ([`super::robot`]).
+//! a profile edit; the inversion kinds (the module is built the other way from its siblings as
+//! the profile records them) and `wrong_steer_ratio` are facts of the hardware and do not
+//! ([`super::robot`]).
 //!
 //! Parsing is strict: an unknown key, kind, corner or device, or a key the kind does not take,
 //! is an error naming `file:line:column`.

@@ -18,7 +18,8 @@
 # The tests, in the order they run. Add a test: write `t_name()` below and list it here.
 TESTS="vcan_interface_up cansend_candump_roundtrip cangen_burst socketcan_bus swerve_version swerve_help \
 dump_decodes_cansend sim_traffic dump_live dump_log configure probe probe_finds_faults offsets step \
-step_finds_fault check check_finds_fault check_finds_swapped_corners drive doctor_vcan doctor_not_can \
+step_finds_fault check check_finds_fault check_finds_swapped_corners check_fix_round_trip drive \
+doctor_vcan doctor_not_can \
 doctor_fixes navx_pty"
 # Tests that run only when --only (VCAN_ONLY) names them: each says why it is not in the suite.
 OPT_IN_TESTS="navx_pty_motion"
@@ -663,10 +664,14 @@ t_drive() {
     note "armed once for $armed s, $hb heartbeats, odometry x $x m"
 }
 
+# tests/scenarios/swapped_corners.toml pins the seed profile's IDs; this profile has its own, so
+# the test writes the shorthand (which crosses whatever the profile says).
 t_check_finds_swapped_corners() {
     need_cmd sim check
     need_profile
-    scenario_file swapped_corners
+    SCENARIO=$OUT/logs/$CURRENT.scenario.toml
+    printf 'seed = 6\n[[fault]]\nkind = "swapped_corners"\ncorners = ["front_left", "front_right"]\n' \
+        >"$SCENARIO"
     start_sim --scenario "$SCENARIO"
     json=$OUT/logs/$CURRENT.json
     MOTION_EXPECT=1
@@ -675,9 +680,43 @@ t_check_finds_swapped_corners() {
     stop_sim
     cat "$json" "$json.err"
     [ $rc -eq 1 ] || fail "swerve check exited $rc with swapped corners, expected 1"
-    json_flat "$json" | grep -q '"name":"module_order","status":"fail"' ||
+    flat=$(json_flat "$json")
+    echo "$flat" | grep -q '"name":"module_order","status":"fail"' ||
         fail "check's module_order did not fail with front_left and front_right swapped"
-    note "module_order failed as it should"
+    echo "$flat" | grep -q '"name":"wiring.front_left","status":"fail","detail":"swapped_corners' ||
+        fail "check's wiring.front_left did not name swapped_corners"
+    echo "$flat" | grep -q 'inverted_spin' && fail "swapped corners reported as an inverted spin motor"
+    note "wiring.front_left named swapped_corners; module_order failed as it should"
+}
+
+# check --fix --yes round trip over the real bus: the simulator plays the robot as built (started
+# with the profile as shipped, plus an inverted front-left encoder); check on a copy of the
+# profile names inverted_encoder and --fix --yes writes encoder_inverted into the copy; the next
+# check with the fixed copy passes. The running simulator never reads the copy.
+t_check_fix_round_trip() {
+    need_cmd sim check
+    need_profile
+    scenario_file inverted_encoder
+    fixed=$OUT/logs/$CURRENT.profile.toml
+    cp "$PROFILE" "$fixed" || fail "cannot copy $PROFILE"
+    start_sim --scenario "$SCENARIO"
+    json=$OUT/logs/$CURRENT.json
+    MOTION_EXPECT=1
+    motion "$json" "$json.err" check -i "$IFACE" --profile "$fixed" --arm --json --fix --yes
+    first=$rc
+    MOTION_EXPECT=0
+    motion "$json.2" "$json.2.err" check -i "$IFACE" --profile "$fixed" --arm --json
+    stop_sim
+    cat "$json" "$json.err" "$json.2" "$json.2.err"
+    [ $first -eq 1 ] || fail "check --fix exited $first with an inverted encoder, expected 1"
+    flat=$(json_flat "$json")
+    echo "$flat" | grep -q '"detail":"inverted_encoder at front_left' ||
+        fail "check did not name inverted_encoder at front_left"
+    echo "$flat" | grep -q '"written":true' || fail "check --fix --yes wrote nothing"
+    [ -f "$fixed.bak" ] || fail "check --fix left no $fixed.bak"
+    grep -q '^encoder_inverted = true' "$fixed" || fail "the fixed profile has no encoder_inverted = true"
+    [ $rc -eq 0 ] || fail "check after --fix exited $rc, expected 0 (the fix did not fix the robot)"
+    note "inverted_encoder named, fixed by --fix --yes, the next check passed"
 }
 
 # step --arm over the real bus: every corner passes on a healthy simulated robot (direction,
