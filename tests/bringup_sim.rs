@@ -599,8 +599,10 @@ fn check_passes_on_a_healthy_calibrated_robot() {
     let p = calibrated_profile("healthy");
     let r = check_on(&p, "healthy", true);
     assert!(r.ok(), "{r:#?}");
-    // configure + probe + 4 offsets + 4 steps + 4 drive directions + module order + gyro sign.
-    assert_eq!(r.checks.len(), 16, "{r:#?}");
+    // configure + probe + 4 offsets + 4 wiring + 4 steps + 4 drive directions + module order +
+    // gyro sign.
+    assert_eq!(r.checks.len(), 20, "{r:#?}");
+    assert!(r.checks.iter().all(|c| c.fix.is_none()), "nothing to fix");
     assert_eq!(
         r.checks[0].name, "configure",
         "configured before anything else"
@@ -629,8 +631,21 @@ fn check_flags_swapped_corners() {
         .find(|c| c.name == "module_order")
         .unwrap()
         .detail;
-    assert!(d.contains("swapped"), "{d}");
     assert!(d.contains("front_left") && d.contains("front_right"), "{d}");
+    // The wiring map names the fault (module_order depends on it, so it advises nothing).
+    assert!(d.contains("depends on wiring.front_left"), "{d}");
+    let w = &r
+        .checks
+        .iter()
+        .find(|c| c.name == "wiring.front_left")
+        .unwrap();
+    assert_eq!(w.status, check::CheckStatus::Fail);
+    assert!(
+        w.detail
+            .starts_with("swapped_corners between front_left and front_right"),
+        "{}",
+        w.detail
+    );
     assert_eq!(status_of(&r, "probe"), check::CheckStatus::Pass);
     assert!(!r.ok());
 }

@@ -324,10 +324,10 @@ fn check_sim_json_junit_and_faults() {
             assert_eq!(c["status"], "pass", "{c}");
         }
     }
-    // Armed: configure first, then probe, 4 offsets, 4 steps, 4 drive directions, module
-    // order and gyro sign.
+    // Armed: configure first, then probe, 4 offsets, 4 wiring, 4 steps, 4 drive directions,
+    // module order and gyro sign.
     assert_eq!(checks[0]["name"], "configure", "{v:#}");
-    assert_eq!(checks.len(), 1 + 1 + 4 + 4 + 4 + 1 + 1, "{v:#}");
+    assert_eq!(checks.len(), 1 + 1 + 4 + 4 + 4 + 4 + 1 + 1, "{v:#}");
     let xml = std::fs::read_to_string(&junit).unwrap();
     assert!(xml.contains("<testcase classname=\"swerve.check\" name=\"module_order\""));
     assert!(xml.contains("failures=\"0\""));

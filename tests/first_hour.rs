@@ -511,10 +511,24 @@ fn a_failure_that_follows_from_an_earlier_one_names_it_instead_of_advising() {
     let detail = dd["detail"].as_str().unwrap();
     assert_eq!(dd["status"], "fail", "{dd}");
     assert!(
-        detail.contains("depends on step.front_left, which failed"),
+        detail.contains("depends on wiring.front_left, step.front_left, which failed"),
         "{dd}"
     );
     assert!(!detail.contains("drive_inverted"), "{dd}");
+    assert!(dd.get("fix").is_none(), "{dd}");
+    // The wiring row names the cause, with its fix.
+    let w = row("wiring.front_left");
+    assert!(
+        w["detail"]
+            .as_str()
+            .unwrap()
+            .starts_with("inverted_spin at front_left"),
+        "{w}"
+    );
+    assert_eq!(
+        w["fix"]["edits"][0]["path"], "modules.MK4-04.spin_inverted",
+        "{w}"
+    );
     // An independent failure keeps its advice.
     let out = swerve_in(&root())
         .args(["check", "--sim", "--arm", "--json", "--scenario"])

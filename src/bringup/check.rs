@@ -934,9 +934,10 @@ fn motion_tests(
                             }
                         ),
                         format!(
-                            "inverted_drive at {corner}: the wheel rolls backwards (or \
-                             offset_180: its offset was recorded with the wheel facing backwards; \
-                             with every wheel facing forward, --aligned tells which)"
+                            "inverted_drive at {corner}: the wheel rolls backwards (flip \
+                             drive_inverted), or offset_180: its offset was recorded with the \
+                             wheel facing backwards (with every wheel facing forward, --aligned \
+                             tells which)"
                         ),
                     ));
                     let cal = modules[i].corner.calibration;
