@@ -208,31 +208,37 @@ fn seeded_pairs_of_faults_on_different_corners_are_named_and_fixed() {
     const CORNERS: [&str; 4] = ["front_left", "front_right", "back_left", "back_right"];
     // A fixed-seed linear congruential generator (Knuth's MMIX constants): the same pairs on
     // every run.
-    let mut x: u64 = 13;
-    let mut next = |n: usize| {
-        x = x
+    let mut state: u64 = 13;
+    let mut next = |below: usize| {
+        state = state
             .wrapping_mul(6_364_136_223_846_793_005)
             .wrapping_add(1_442_695_040_888_963_407);
-        ((x >> 33) % n as u64) as usize
+        ((state >> 33) % below as u64) as usize
     };
     for round in 0..3 {
         let (k1, k2) = (next(KINDS.len()), next(KINDS.len()));
         let c1 = next(4);
         let c2 = (c1 + 1 + next(3)) % 4;
-        let (a, b) = ((KINDS[k1], CORNERS[c1]), (KINDS[k2], CORNERS[c2]));
+        let (first, second) = ((KINDS[k1], CORNERS[c1]), (KINDS[k2], CORNERS[c2]));
         // Two `[true_offset_rotations]` tables cannot both be written: merge them.
         let mut text = format!("seed = {}\ndescription = \"pair\"\n", 100 + round);
-        let (f1, f2) = (corner_fault(a.0, a.1), corner_fault(b.0, b.1));
-        if a.0 == "offset_180" && b.0 == "offset_180" {
+        let (f1, f2) = (
+            corner_fault(first.0, first.1),
+            corner_fault(second.0, second.1),
+        );
+        if first.0 == "offset_180" && second.0 == "offset_180" {
             let off = |s: &str| s.lines().nth(1).unwrap().to_string();
-            text.push_str(&format!(
-                "[true_offset_rotations]\n{}\n{}\n",
-                off(&f1),
-                off(&f2)
-            ));
             let tail = |s: &str| s.lines().skip(2).collect::<Vec<_>>().join("\n");
-            text.push_str(&format!("{}\n{}\n", tail(&f1), tail(&f2)));
-        } else if b.0 == "offset_180" {
+            text += &[
+                "[true_offset_rotations]".to_string(),
+                off(&f1),
+                off(&f2),
+                tail(&f1),
+                tail(&f2),
+            ]
+            .join("\n");
+            text.push('\n');
+        } else if second.0 == "offset_180" {
             // Tables before the array of tables.
             text.push_str(&f2);
             text.push_str(&f1);
@@ -246,7 +252,7 @@ fn seeded_pairs_of_faults_on_different_corners_are_named_and_fixed() {
         std::fs::create_dir_all(&dir).unwrap();
         let sc = dir.join("pair.toml");
         std::fs::write(&sc, &text).unwrap();
-        for (kind, corner) in [a, b] {
+        for (kind, corner) in [first, second] {
             // Both named, each at its corner.
             let p = profile_copy(&format!("{tag}-probe"));
             let (_, v) = check(&p, &sc, false);
@@ -257,7 +263,7 @@ fn seeded_pairs_of_faults_on_different_corners_are_named_and_fixed() {
             assert!(named, "{tag} ({text}): {kind} at {corner} not named: {v:#}");
             let _ = std::fs::remove_dir_all(p.parent().unwrap());
         }
-        round_trip(&tag, &sc, a.0, &[a.1], true);
+        round_trip(&tag, &sc, first.0, &[first.1], true);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -2,7 +2,7 @@
 //! SVG, then a render in headless Chromium (Debian's `chromium`, installed by `.ci/run`): the
 //! screenshot must not be blank and the page must log no console error.
 //!
-//! "Not blank" without DevTools or an image decoder: a PNG's size measures what is drawn (a
+//! "Not blank" without `DevTools` or an image decoder: a PNG's size measures what is drawn (a
 //! blank page compresses to almost nothing), so the report's screenshot must be several times
 //! the size of a blank page's taken the same way. Console errors: Chromium with
 //! `--enable-logging=stderr --v=0` logs every console message as `INFO:CONSOLE`; a page with a

@@ -35,6 +35,7 @@
 
 use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
+use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Duration;
 
@@ -699,11 +700,12 @@ pub fn check(
                         })
                         && o.fix.take().is_some()
                     {
-                        o.detail.push_str(&format!(
+                        let _ = write!(
+                            o.detail,
                             "; wiring.{} failed: this encoder may be another module's, so \
                              fix the wiring first",
                             v.corner
-                        ));
+                        );
                     }
                     r.push_fix(&format!("wiring.{}", v.corner), status, v.detail, dt, v.fix);
                 }

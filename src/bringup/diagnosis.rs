@@ -61,8 +61,8 @@ pub struct Verdict {
     pub fix: Option<Fix>,
 }
 
-/// Steering ratios of common modules (spin-motor rotations per module rotation): SDS MK4 12.8,
-/// MK4i 150/7, MK4n 18.75 (SDS's product pages); REV MAXSwerve 9424/203 (REV's MAXSwerve
+/// Steering ratios of common modules (spin-motor rotations per module rotation): SDS `MK4` 12.8,
+/// `MK4i` 150/7, `MK4n` 18.75 (SDS's product pages); REV `MAXSwerve` 9424/203 (REV's `MAXSwerve`
 /// documentation). A measured ratio within 1 % of one of these is taken to be it.
 pub const KNOWN_STEER_RATIOS: [(f64, &str); 4] = [
     (12.8, "SDS MK4"),
@@ -151,7 +151,9 @@ fn ratio_finding(profile: &Profile, map: &WiringMap) -> Option<(f64, Option<&'st
 /// One verdict per profile corner, from the wiring map; `probes` are the gyro's answers for
 /// corners whose spin motor and encoder disagree; `aligned` the offsets measured with every
 /// wheel facing forward (by corner), when the run had them.
-#[allow(clippy::too_many_lines)] // one branch per finding, each with its words and its fix
+/// # Panics
+/// Never: the map names only the profile's corners.
+#[allow(clippy::too_many_lines, clippy::many_single_char_names)] // one branch per finding
 #[must_use]
 pub fn judge_wiring(
     profile: &Profile,
@@ -401,36 +403,32 @@ pub fn judge_wiring(
                         "Glue or re-seat {name}'s encoder magnet, then record its offset again."
                     ));
                 } else if (r / p.abs() - 1.0).abs() * 100.0 > RATIO_TOLERANCE_PCT {
-                    match ratio {
-                        Some((to, module)) => {
-                            problems.push(format!(
-                                "wrong_steer_ratio: {r:.2} spin-motor rotations per module \
+                    if let Some((to, module)) = ratio {
+                        problems.push(format!(
+                            "wrong_steer_ratio: {r:.2} spin-motor rotations per module \
                                  rotation measured, the profile says {p:.2}{}",
-                                module
-                                    .map(|m| format!(" ({m}'s is {to:.4})"))
-                                    .unwrap_or_default()
-                            ));
-                            edits.push(Edit {
-                                path: "drivetrain.steer_ratio".into(),
-                                from: Some(EditValue::Float(p)),
-                                to: EditValue::Float((to * 1e6).round() / 1e6),
-                            });
-                            advice.push(format!(
-                                "Set drivetrain.steer_ratio to {:.6}: every module measures it.",
-                                to
-                            ));
-                        }
-                        None => {
-                            problems.push(format!(
-                                "wrong_steer_ratio: {r:.2} spin-motor rotations per module \
+                            module
+                                .map(|m| format!(" ({m}'s is {to:.4})"))
+                                .unwrap_or_default()
+                        ));
+                        edits.push(Edit {
+                            path: "drivetrain.steer_ratio".into(),
+                            from: Some(EditValue::Float(p)),
+                            to: EditValue::Float((to * 1e6).round() / 1e6),
+                        });
+                        advice.push(format!(
+                            "Set drivetrain.steer_ratio to {to:.6}: every module measures it."
+                        ));
+                    } else {
+                        problems.push(format!(
+                            "wrong_steer_ratio: {r:.2} spin-motor rotations per module \
                                  rotation measured here, the profile says {p:.2}, and the other \
                                  modules do not all agree with it"
-                            ));
-                            advice.push(format!(
-                                "The profile has one steer_ratio for every module: fit {name} \
+                        ));
+                        advice.push(format!(
+                            "The profile has one steer_ratio for every module: fit {name} \
                                  with a module of the profile's type."
-                            ));
-                        }
+                        ));
                     }
                 }
                 if k < 0.0 && noisy.is_none() {

@@ -220,6 +220,7 @@ fn followed(a0: &Sampled, a1: &Sampled, a2: &Sampled) -> Vec<(usize, f64)> {
 }
 
 /// Maps every spin and drive SPARK of the profile (armed: the caller arms the guard).
+#[allow(clippy::too_many_lines)] // the spin moves, then the drive pushes, each a few lines
 pub fn map(
     rig: &mut Rig<'_>,
     opts: &WiringOptions,

@@ -3,6 +3,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
@@ -25,6 +26,7 @@ use crate::bringup::check::{self, CheckOptions, CheckStatus, Plan};
 /// drive does; a calibrating or silent gyro is waited for (up to 20 s, robot still), and one
 /// that still cannot be read fails gyro_sign with the reason. Exit 0: nothing failed; 1: a
 /// check failed; 2: could not run.
+#[allow(clippy::struct_excessive_bools)] // independent command-line flags
 #[derive(Debug, Clone, Args)]
 #[command(after_help = after_help())]
 pub struct CheckArgs {
@@ -299,6 +301,7 @@ fn apply_fixes(s: &Session, report: &check::CheckReport, yes: bool, json: bool) 
 
 /// A line diff of `a` to `b` (longest common subsequence), each change with one line of
 /// context and its line number in `a`.
+#[allow(clippy::many_single_char_names)] // the textbook names of the LCS table
 fn line_diff(a: &str, b: &str) -> String {
     let x: Vec<&str> = a.lines().collect();
     let y: Vec<&str> = b.lines().collect();
@@ -336,13 +339,13 @@ fn line_diff(a: &str, b: &str) -> String {
     };
     let mut out = String::new();
     let mut gap = true;
-    for k in 0..ops.len() {
+    for (k, op) in ops.iter().enumerate() {
         if near(k) {
             if gap {
-                out.push_str(&format!("@@ line {} @@\n", ops[k].2));
+                let _ = writeln!(out, "@@ line {} @@", op.2);
                 gap = false;
             }
-            out.push_str(&format!("{}{}\n", ops[k].0, ops[k].1));
+            let _ = writeln!(out, "{}{}", op.0, op.1);
         } else {
             gap = true;
         }

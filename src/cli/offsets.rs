@@ -51,6 +51,7 @@ pub struct OffsetsArgs {
     pub report: Option<std::path::PathBuf>,
 }
 
+#[allow(clippy::too_many_lines)] // measure, write, report (text, JSON, HTML)
 pub fn run(args: &OffsetsArgs) -> Result<u8> {
     if args.samples == 0 || args.samples > 100_000 {
         bail!("--samples {}: give 1 to 100000", args.samples);

@@ -107,6 +107,7 @@ fn head(title: &str, summary: &str) -> String {
 
 /// A step-response plot: target (dashed), absolute (blue) and relative (orange) angle against
 /// time, the settling band (±`band_deg` around the target) shaded.
+#[allow(clippy::many_single_char_names)] // plot geometry: width, height and the margins
 #[must_use]
 pub fn step_svg(corner: &str, samples: &[Sample], band_deg: f64) -> String {
     let (w, h, l, r, t, b) = (600.0, 260.0, 50.0, 10.0, 20.0, 30.0);
@@ -390,9 +391,9 @@ pub fn check_html(
     if let Some(map) = &report.measured.wiring {
         out.push_str("<h2>Wiring map</h2>\n");
         out.push_str(&wiring_svg(profile, map, report));
-        let _ = write!(
+        let _ = writeln!(
             out,
-            "<p>Not established by the sensors: {}</p>\n",
+            "<p>Not established by the sensors: {}</p>",
             esc(&map.not_established.join("; "))
         );
     }

@@ -243,6 +243,7 @@ struct Wired {
 struct Built(Vec<Wired>);
 
 impl Built {
+    #[allow(clippy::too_many_lines)] // one arm per swap kind, then the pins and their checks
     fn of(spec: &SimSpec, scenario: &Scenario) -> Result<Self, SimError> {
         let mut w: Vec<Wired> = spec
             .modules
@@ -855,7 +856,7 @@ impl SimRobot {
                 |(y, n), (_, m)| if flag(m) { (y + 1, n) } else { (y, n + 1) },
             );
         // The siblings' build, inverted.
-        !(yes > no)
+        yes <= no
     }
 
     fn need_navx(&self, at: &str) -> Result<(), SimError> {

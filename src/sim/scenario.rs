@@ -260,6 +260,7 @@ struct RawScenario {
     fault: Vec<RawFault>,
 }
 
+#[allow(clippy::struct_field_names)] // the scenario's keys
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawWiring {
