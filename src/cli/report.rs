@@ -488,13 +488,11 @@ pub fn offsets_html(profile: &Profile, report: &OffsetsReport) -> String {
     out
 }
 
-/// Writes `html` to `path` atomically (a temporary file beside it, then a rename): a report is
-/// never half-written.
+/// Writes `html` to `path` with the profile's atomic writer (as `--junit`): a regular file or a
+/// missing path only, never half-written.
 pub fn write(path: &Path, html: &str) -> Result<()> {
-    let tmp = path.with_extension("html.tmp");
-    std::fs::write(&tmp, html)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .with_context(|| format!("cannot write the report {}", path.display()))
+    crate::profile::edit::replace_file(path, html.as_bytes(), None, false, None)
+        .with_context(|| format!("--report {}", path.display()))
 }
 
 #[cfg(test)]
