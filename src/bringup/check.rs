@@ -728,8 +728,12 @@ pub fn check(
     };
     if plan.wants("wiring") {
         let t0 = rig.now();
-        motion::arm(rig, r.obs)?;
-        let result = wiring_stage(rig, plan, &aligned_offsets, r.obs, &mut r.measured.wiring);
+        // Every corner's motors and encoder are watched (and the gyro when it can be read: the
+        // wiring map asks it): one silent already refuses arming, one falling silent disarms.
+        let heading = gyro.as_ref().is_some_and(|g| g.0.usable().is_some());
+        let result = arm_all(rig, heading, r.obs).and_then(|()| {
+            wiring_stage(rig, plan, &aligned_offsets, r.obs, &mut r.measured.wiring)
+        });
         motion::disarm(rig, r.obs);
         let dt = rig.now().saturating_sub(t0);
         match result {
@@ -761,6 +765,9 @@ pub fn check(
             }
             Err(e @ (RigError::Safety(_) | RigError::Stopped(_) | RigError::Bus(_))) => {
                 return Err(e);
+            }
+            Err(e @ RigError::Silent(_)) => {
+                r.push("wiring", CheckStatus::Fail, format!("not run: {e}"), dt);
             }
             Err(e) => r.push("wiring", CheckStatus::Fail, e.to_string(), dt),
         }
@@ -860,15 +867,55 @@ pub fn check(
             });
         }
     };
-    motion::arm(rig, r.obs)?;
-    let result = motion_tests(rig, &mut modules, plan, &mut r, gyro.as_ref());
+    // The gyro is watched too when it can be read: gyro_sign and drive_direction measure by it.
+    let heading = gyro.as_ref().is_some_and(|g| g.0.usable().is_some());
+    let result = motion::arm(rig, &modules, heading, r.obs)
+        .and_then(|()| motion_tests(rig, &mut modules, plan, &mut r, gyro.as_ref()));
     motion::disarm(rig, r.obs);
-    result?;
+    match result {
+        // A device that went silent says something about the robot: the checks it stopped
+        // fail with its name (exit 1), like any other finding.
+        Err(RigError::Silent(devices)) => {
+            let why = format!("not run: {}", RigError::Silent(devices));
+            for c in &later {
+                let dot = format!("{c}.");
+                if !r
+                    .checks
+                    .iter()
+                    .any(|x| x.name == *c || x.name.starts_with(&dot))
+                {
+                    r.push(c, CheckStatus::Fail, why.clone(), Duration::ZERO);
+                }
+            }
+        }
+        r => r?,
+    }
     Ok(CheckReport {
         schema: 1,
         checks: r.checks,
         measured: r.measured,
     })
+}
+
+/// Arms with every profile corner's devices watched (`heading`: the gyro too), as
+/// [`motion::arm`] does for the modules it seeds.
+fn arm_all(rig: &mut Rig<'_>, heading: bool, obs: &mut dyn Observer) -> Result<(), RigError> {
+    let profile = rig.profile;
+    let corners: Vec<&crate::profile::Corner> = profile.corners.iter().collect();
+    let silent = rig.watch(&corners, heading);
+    if !silent.is_empty() {
+        rig.unwatch();
+        return Err(RigError::Silent(silent));
+    }
+    if let Err(e) = rig.guard.arm() {
+        rig.unwatch();
+        return Err(e.into());
+    }
+    obs.event(&Event::Arm {
+        armed: true,
+        reason: String::new(),
+    });
+    Ok(())
 }
 
 /// The wiring map, the gyro's answer for every module whose spin motor and encoder disagree,

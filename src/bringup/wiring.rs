@@ -190,7 +190,7 @@ fn hold(
         .collect();
     let t0 = rig.now();
     while rig.now().saturating_sub(t0) < d {
-        rig.guard.heartbeat()?;
+        rig.heartbeat()?;
         rig.command_spark(active, kind, value)?;
         for &id in &others {
             rig.command_spark(id, SetpointKind::DutyCycle, 0.0)?;
@@ -433,7 +433,7 @@ pub fn which_is_inverted(
         let t0 = rig.now();
         let before = rig.heading();
         while rig.now().saturating_sub(t0) < Duration::from_millis(500) {
-            rig.guard.heartbeat()?;
+            rig.heartbeat()?;
             rig.command_spark(corner.spin_id, SetpointKind::Position, spin_target)?;
             rig.command_spark(corner.drive_id, SetpointKind::DutyCycle, drive_raw)?;
             rig.pump(CYCLE)?;
@@ -504,7 +504,7 @@ pub fn which_is_inverted(
 fn hold_spin(rig: &mut Rig<'_>, corner: &Corner, target: f64, d: Duration) -> Result<(), RigError> {
     let t0 = rig.now();
     while rig.now().saturating_sub(t0) < d {
-        rig.guard.heartbeat()?;
+        rig.heartbeat()?;
         rig.command_spark(corner.spin_id, SetpointKind::Position, target)?;
         rig.command_spark(corner.drive_id, SetpointKind::DutyCycle, 0.0)?;
         rig.pump(CYCLE)?;
