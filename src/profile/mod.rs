@@ -15,6 +15,8 @@ pub mod limits;
 pub mod model;
 mod parse;
 pub mod presets;
+pub mod talonfx;
+pub mod tuner;
 
 use std::path::{Path, PathBuf};
 
