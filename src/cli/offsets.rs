@@ -46,8 +46,13 @@ pub struct OffsetsArgs {
 
     #[command(flatten)]
     pub corners: CornerArgs,
+
+    /// Also write a self-contained HTML report of the offsets to FILE.
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<std::path::PathBuf>,
 }
 
+#[allow(clippy::too_many_lines)] // measure, write, report (text, JSON, HTML)
 pub fn run(args: &OffsetsArgs) -> Result<u8> {
     if args.write
         && super::common::choose_profile(args.bus.profile.as_deref(), args.bus.sim)?
@@ -90,6 +95,9 @@ pub fn run(args: &OffsetsArgs) -> Result<u8> {
         |obs| s.with_rig(|rig| offsets::offsets(rig, &opts, obs)),
         |_, _| {},
     )??;
+    if let Some(path) = &args.report {
+        super::report::write(path, &super::report::offsets_html(&s.profile, &report))?;
+    }
     let (written, device_written) = if args.write && report.errors.is_empty() {
         write(&mut s, args, &report)?
     } else {
