@@ -693,7 +693,7 @@ t_check_fix_round_trip() {
     cat "$json" "$json.err" "$json.2" "$json.2.err"
     [ $first -eq 1 ] || fail "check --fix exited $first with an inverted encoder, expected 1"
     flat=$(json_flat "$json")
-    echo "$flat" | grep -q '"detail":"inverted_encoder at front_left' ||
+    echo "$flat" | grep -q '"detail":"inverted_encoderatfront_left' ||
         fail "check did not name inverted_encoder at front_left"
     echo "$flat" | grep -q '"written":true' || fail "check --fix --yes wrote nothing"
     [ -f "$fixed.bak" ] || fail "check --fix left no $fixed.bak"
