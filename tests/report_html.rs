@@ -86,6 +86,45 @@ fn the_report_is_self_contained_and_holds_every_part() {
     // The probe table and the drive directions.
     assert!(html.contains("<table class=\"probe\">") && html.contains("front_left.spin"));
     assert!(html.contains("<h2>Drive direction</h2>"));
+    // Each step plot draws the final-error limit too.
+    assert_eq!(html.matches("<path class=\"final-limit\"").count(), 4);
+    // One drive-direction plot per corner: the drive encoder and the gyro's yaw (the simulated
+    // robot is on the floor with its navX), each with what the check requires, and the push's end.
+    assert_eq!(html.matches("<svg class=\"drive\"").count(), 4);
+    for class in [
+        "drive-encoder",
+        "yaw",
+        "drive-encoder-threshold",
+        "yaw-threshold",
+        "push-end",
+    ] {
+        assert_eq!(
+            html.matches(&format!("class=\"{class}\"")).count(),
+            4,
+            "{class}"
+        );
+    }
+    // Left corners must turn the robot clockwise, right ones counter-clockwise.
+    for (corner, turn) in [
+        ("front_left", "turns the robot clockwise"),
+        ("front_right", "turns the robot counter-clockwise"),
+        ("back_left", "turns the robot clockwise"),
+        ("back_right", "turns the robot counter-clockwise"),
+    ] {
+        let at = html
+            .find(&format!("<svg class=\"drive\" data-corner=\"{corner}\""))
+            .unwrap();
+        let svg = &html[at..at + html[at..].find("</svg>").unwrap()];
+        assert!(svg.contains(turn), "{corner}");
+        let series = svg
+            .split("class=\"yaw\" points=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        assert!(series.split(' ').count() > 10, "{corner}: {series}");
+    }
     // Balanced SVG elements.
     assert_eq!(html.matches("<svg").count(), html.matches("</svg>").count());
     let _ = std::fs::remove_dir_all(&dir);

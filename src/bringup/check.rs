@@ -140,6 +140,30 @@ pub struct Measured {
     pub probe: Option<probe::ProbeReport>,
     pub wiring: Option<wiring::WiringMap>,
     pub step: Option<step::StepReport>,
+    /// Each `drive_direction` push, sampled every cycle.
+    pub drive: Vec<DriveTrace>,
+}
+
+/// Smallest forward count of a drive encoder, rotations, for `drive_direction` to pass.
+pub const DRIVE_MIN_ROTATIONS: f64 = 0.05;
+/// Smallest yaw, degrees, that `drive_direction` reads as a turn (less: on blocks).
+pub const YAW_MIN_DEG: f64 = 0.5;
+
+/// One sample of a push: seconds since it started, the drive encoder's rotations since then,
+/// and the yaw since then (degrees; `None` without a usable heading).
+pub type DriveSample = (f64, Option<f64>, Option<f64>);
+
+/// One corner's `drive_direction` push as it happened, for the report.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct DriveTrace {
+    pub corner: String,
+    /// From the start of the push, through its coast at neutral.
+    pub samples: Vec<DriveSample>,
+    /// When the push ended (the drive went to neutral and the check read both sensors), s.
+    pub push_s: f64,
+    /// The sign of the yaw a forward push at this corner causes: −sign(y), WPILib's
+    /// counter-clockwise-positive frame (torque z = x·Fy − y·Fx).
+    pub expected_yaw_sign: f64,
 }
 
 impl CheckReport {
@@ -985,12 +1009,39 @@ fn motion_tests(
             let y = modules[i].corner.position.y_m;
             let before_drive = modules[i].drive;
             let before_heading = rig.heading();
+            let push_t0 = rig.now();
+            let mut trace = DriveTrace {
+                corner: modules[i].corner.name.clone(),
+                samples: Vec::new(),
+                push_s: 0.0,
+                expected_yaw_sign: -y.signum(),
+            };
+            let sample = |rig: &mut Rig<'_>, m: &Module<'_>, trace: &mut DriveTrace| {
+                trace.samples.push((
+                    rig.now().saturating_sub(push_t0).as_secs_f64(),
+                    m.drive.zip(before_drive).map(|(b, a)| b - a),
+                    rig.heading()
+                        .zip(before_heading)
+                        .map(|(b, a)| (b - a).to_degrees()),
+                ));
+            };
+            sample(rig, &modules[i], &mut trace);
             modules[i].drive_duty = plan.drive.duty;
-            hold(rig, modules, secs_or_zero(plan.drive.time_s))?;
+            let push = secs_or_zero(plan.drive.time_s);
+            while rig.now().saturating_sub(push_t0) < push {
+                motion::cycle(rig, modules)?;
+                sample(rig, &modules[i], &mut trace);
+            }
             modules[i].drive_duty = 0.0;
             let after_drive = modules[i].drive;
             let after_heading = rig.heading();
-            hold(rig, modules, Duration::from_millis(300))?;
+            trace.push_s = rig.now().saturating_sub(push_t0).as_secs_f64();
+            let coast_t0 = rig.now();
+            while rig.now().saturating_sub(coast_t0) < Duration::from_millis(300) {
+                motion::cycle(rig, modules)?;
+                sample(rig, &modules[i], &mut trace);
+            }
+            r.measured.drive.push(trace);
             let dt = rig.now().saturating_sub(t0);
             let counted = match (before_drive, after_drive) {
                 (Some(a), Some(b)) => Some(b - a),
@@ -1009,7 +1060,7 @@ fn motion_tests(
                     "no drive-motor position (STATUS_2) heard".to_string(),
                     String::new(),
                 )),
-                Some(c) if c <= 0.05 => problems.push((
+                Some(c) if c <= DRIVE_MIN_ROTATIONS => problems.push((
                     format!("the drive encoder counted {c:+.2} rotations for a forward command"),
                     "the motor is not turning forward (drive_inverted, wiring, or not enabled)"
                         .to_string(),
@@ -1019,7 +1070,7 @@ fn motion_tests(
             // A forward push at (x, y) turns the robot by −y (torque z = x·Fy − y·Fx).
             let expected = -y.signum();
             match yaw {
-                Some(w) if w.to_degrees().abs() >= 0.5 && w * expected < 0.0 => {
+                Some(w) if w.to_degrees().abs() >= YAW_MIN_DEG && w * expected < 0.0 => {
                     problems.push((
                         format!(
                             "the robot turned {:+.1}° ({}), the opposite of a forward push at \
@@ -1053,7 +1104,7 @@ fn motion_tests(
                         ),
                     });
                 }
-                Some(w) if w.to_degrees().abs() >= 0.5 => {
+                Some(w) if w.to_degrees().abs() >= YAW_MIN_DEG => {
                     notes.push(format!("gyro {:+.1}° as expected", w.to_degrees()));
                 }
                 Some(_) => notes.push(

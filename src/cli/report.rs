@@ -1,8 +1,9 @@
 //! `--report FILE.html`: one self-contained HTML page a person can look at (a mentor on a phone,
 //! a CI artifact). No network, no scripts: inline CSS and inline SVG only. It holds the verdict
 //! table with each fix, the probe table, each module's step response (target, absolute and
-//! relative angle against time, the settling band drawn), the wiring map as a drawing of the
-//! robot, and the drive-direction rows.
+//! relative angle against time, the settling band and the final-error limit drawn), the wiring
+//! map as a drawing of the robot, and each drive-direction push (drive encoder and gyro yaw
+//! against time, with what the check requires drawn) beside its row.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -10,7 +11,9 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use crate::bringup::check::{CheckReport, CheckStatus};
+use crate::bringup::check::{
+    CheckReport, CheckStatus, DRIVE_MIN_ROTATIONS, DriveTrace, YAW_MIN_DEG,
+};
 use crate::bringup::offsets::OffsetsReport;
 use crate::bringup::probe::ProbeReport;
 use crate::bringup::step::StepReport;
@@ -106,10 +109,12 @@ fn head(title: &str, summary: &str) -> String {
 }
 
 /// A step-response plot: target (dashed), absolute (blue) and relative (orange) angle against
-/// time, the settling band (±`band_deg` around the target) shaded.
+/// time, the settling band (±`band_deg` around the target) shaded and the final-error limit
+/// (±`final_deg`, the step test's largest final error against the absolute encoder) dotted.
 #[allow(clippy::many_single_char_names)] // plot geometry: width, height and the margins
+#[allow(clippy::too_many_lines)] // one series after another
 #[must_use]
-pub fn step_svg(corner: &str, samples: &[Sample], band_deg: f64) -> String {
+pub fn step_svg(corner: &str, samples: &[Sample], band_deg: f64, final_deg: f64) -> String {
     let (w, h, l, r, t, b) = (600.0, 260.0, 50.0, 10.0, 20.0, 30.0);
     let mut out = String::new();
     let _ = write!(
@@ -126,7 +131,8 @@ pub fn step_svg(corner: &str, samples: &[Sample], band_deg: f64) -> String {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
     for s in samples {
-        for v in [Some(s.1 - band_deg), Some(s.1 + band_deg), Some(s.2), s.3]
+        let wide = band_deg.max(final_deg);
+        for v in [Some(s.1 - wide), Some(s.1 + wide), Some(s.2), s.3]
             .into_iter()
             .flatten()
         {
@@ -179,6 +185,14 @@ pub fn step_svg(corner: &str, samples: &[Sample], band_deg: f64) -> String {
             .collect::<Vec<_>>()
             .join(" ")
     };
+    // The final-error limit: both edges in one path.
+    let _ = write!(
+        out,
+        "<path class=\"final-limit\" d=\"M{} M{}\" fill=\"none\" stroke=\"#7a3db8\" \
+         stroke-width=\"1\" stroke-dasharray=\"1 2\"/>",
+        line(&|s| Some(s.1 + final_deg)).replace(' ', " L"),
+        line(&|s| Some(s.1 - final_deg)).replace(' ', " L")
+    );
     let _ = write!(
         out,
         "<polyline class=\"target\" points=\"{}\" fill=\"none\" stroke=\"#333\" \
@@ -201,10 +215,141 @@ pub fn step_svg(corner: &str, samples: &[Sample], band_deg: f64) -> String {
     }
     let _ = write!(
         out,
-        "<text x=\"{}\" y=\"{}\" font-size=\"11\">dashed: target · blue: absolute encoder · \
-         orange: relative (spin motor) · green: ±{band_deg}° settling band</text></svg>",
+        "<text x=\"{}\" y=\"{}\" font-size=\"10\">dashed: target · blue: absolute · orange: \
+         relative (spin motor) · green: ±{band_deg}° settling · dotted: ±{final_deg}° final \
+         error</text></svg>",
         l,
         h - 8.0
+    );
+    out
+}
+
+/// One panel of [`drive_svg`]: `series` (time, value) against time in the box at `top`, with
+/// `limit` drawn as a dashed horizontal line (class `{class}-threshold`) and zero as a grey one.
+#[allow(clippy::many_single_char_names)] // plot geometry
+fn drive_panel(
+    out: &mut String,
+    (top, height): (f64, f64),
+    t_max: f64,
+    class: &str,
+    title: &str,
+    series: &[(f64, f64)],
+    limit: f64,
+) {
+    let (w, l, r) = (600.0, 50.0, 10.0);
+    let mut lo = series.iter().map(|p| p.1).fold(limit.min(0.0), f64::min);
+    let mut hi = series.iter().map(|p| p.1).fold(limit.max(0.0), f64::max);
+    let pad = ((hi - lo) * 0.1).max(1e-3);
+    hi += pad;
+    lo -= pad;
+    let x = |tv: f64| l + (tv / t_max) * (w - l - r);
+    let y = |v: f64| top + (hi - v) / (hi - lo) * height;
+    let _ = write!(
+        out,
+        "<rect x=\"{l}\" y=\"{top}\" width=\"{}\" height=\"{height}\" fill=\"none\" \
+         stroke=\"#999\"/><text x=\"{l}\" y=\"{:.1}\" font-size=\"12\">{}</text>\
+         <text x=\"4\" y=\"{:.1}\" font-size=\"11\">{hi:.2}</text>\
+         <text x=\"4\" y=\"{:.1}\" font-size=\"11\">{lo:.2}</text>\
+         <line class=\"zero\" x1=\"{l}\" x2=\"{}\" y1=\"{z:.1}\" y2=\"{z:.1}\" stroke=\"#ccc\"/>\
+         <line class=\"{class}-threshold\" x1=\"{l}\" x2=\"{}\" y1=\"{lim:.1}\" y2=\"{lim:.1}\" \
+         stroke=\"#2e7d32\" stroke-dasharray=\"5 3\"/>",
+        w - l - r,
+        top - 4.0,
+        esc(title),
+        top + 10.0,
+        top + height,
+        w - r,
+        w - r,
+        z = y(0.0),
+        lim = y(limit),
+    );
+    if series.is_empty() {
+        let _ = write!(
+            out,
+            "<text x=\"{}\" y=\"{:.1}\" font-size=\"12\">no usable heading: the yaw was not \
+             measured</text>",
+            l + 10.0,
+            top + height / 2.0
+        );
+        return;
+    }
+    let pts: Vec<String> = series
+        .iter()
+        .map(|p| format!("{:.1},{:.1}", x(p.0), y(p.1)))
+        .collect();
+    let _ = write!(
+        out,
+        "<polyline class=\"{class}\" points=\"{}\" fill=\"none\" stroke=\"#1f5fbf\" \
+         stroke-width=\"1.5\"/>",
+        pts.join(" ")
+    );
+}
+
+/// A drive-direction push at one corner: its drive encoder's count (rotations since the push
+/// began) against time with the smallest forward count the check requires, and below it the
+/// gyro's yaw (degrees) with the smallest yaw in the direction a forward push at this corner
+/// must turn the robot (WPILib's counter-clockwise-positive frame). A vertical line marks the end
+/// of the push, where the check reads both.
+#[must_use]
+pub fn drive_svg(trace: &DriveTrace) -> String {
+    let (w, h, l, r) = (600.0, 300.0, 50.0, 10.0);
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        "<svg class=\"drive\" data-corner=\"{c}\" viewBox=\"0 0 {w} {h}\" \
+         xmlns=\"http://www.w3.org/2000/svg\" role=\"img\" aria-label=\"drive direction {c}\">",
+        c = esc(&trace.corner)
+    );
+    if trace.samples.is_empty() {
+        out.push_str("<text x=\"20\" y=\"40\">no samples</text></svg>");
+        return out;
+    }
+    let t_max = trace.samples.last().map_or(1.0, |s| s.0).max(1e-3);
+    let encoder: Vec<(f64, f64)> = trace
+        .samples
+        .iter()
+        .filter_map(|s| s.1.map(|v| (s.0, v)))
+        .collect();
+    let yaw: Vec<(f64, f64)> = trace
+        .samples
+        .iter()
+        .filter_map(|s| s.2.map(|v| (s.0, v)))
+        .collect();
+    drive_panel(
+        &mut out,
+        (20.0, 100.0),
+        t_max,
+        "drive-encoder",
+        &format!("{}: drive encoder (rot) against time (s)", trace.corner),
+        &encoder,
+        DRIVE_MIN_ROTATIONS,
+    );
+    let turn = if trace.expected_yaw_sign > 0.0 {
+        "counter-clockwise"
+    } else {
+        "clockwise"
+    };
+    drive_panel(
+        &mut out,
+        (150.0, 100.0),
+        t_max,
+        "yaw",
+        &format!("gyro yaw (°): a forward push here turns the robot {turn}"),
+        &yaw,
+        trace.expected_yaw_sign * YAW_MIN_DEG,
+    );
+    let xe = l + (trace.push_s / t_max) * (w - l - r);
+    let _ = write!(
+        out,
+        "<line class=\"push-end\" x1=\"{xe:.1}\" x2=\"{xe:.1}\" y1=\"20\" y2=\"250\" \
+         stroke=\"#333\" stroke-dasharray=\"2 2\"/>\
+         <text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"end\">{t_max:.2} s</text>\
+         <text x=\"{l}\" y=\"{}\" font-size=\"10\">blue: measured · green: at least \
+         {DRIVE_MIN_ROTATIONS} rot forward; {YAW_MIN_DEG}° {turn} (on the floor) · dotted: push \
+         ends</text></svg>",
+        w - r,
+        h - 22.0,
+        h - 8.0,
     );
     out
 }
@@ -337,13 +482,15 @@ fn probe_table(p: &ProbeReport) -> String {
 }
 
 fn plots(step: Option<&StepReport>, traces: &BTreeMap<String, Vec<Sample>>) -> String {
-    let band = step.map_or(2.0, |s| s.thresholds.settle_band_deg);
+    let defaults = crate::bringup::step::Thresholds::default();
+    let th = step.map_or(&defaults, |s| &s.thresholds);
+    let (band, limit) = (th.settle_band_deg, th.final_error_deg);
     let mut out = String::from("<div class=\"plots\">");
     for (corner, samples) in traces {
         let _ = write!(
             out,
             "<div class=\"plot\">{}</div>",
-            step_svg(corner, samples, band)
+            step_svg(corner, samples, band, limit)
         );
     }
     out.push_str("</div>\n");
@@ -426,6 +573,13 @@ pub fn check_html(
             );
         }
         out.push_str("</table>\n");
+        if !report.measured.drive.is_empty() {
+            out.push_str("<div class=\"plots\">");
+            for t in &report.measured.drive {
+                let _ = write!(out, "<div class=\"plot\">{}</div>", drive_svg(t));
+            }
+            out.push_str("</div>\n");
+        }
     }
     out.push_str("</body></html>\n");
     out
@@ -512,7 +666,7 @@ mod tests {
                 )
             })
             .collect();
-        let svg = step_svg("front_left", &samples, 2.0);
+        let svg = step_svg("front_left", &samples, 2.0, 1.0);
         assert!(svg.starts_with("<svg class=\"step\" data-corner=\"front_left\""));
         for class in ["band", "target", "absolute", "relative"] {
             assert_eq!(
@@ -537,7 +691,122 @@ mod tests {
                 .all(|&(x, y)| (49.9..=590.1).contains(&x) && (19.9..=230.1).contains(&y))
         );
         assert!(svg.ends_with("</svg>"));
-        assert!(step_svg("x", &[], 2.0).contains("no samples"));
+        assert!(step_svg("x", &[], 2.0, 1.0).contains("no samples"));
+        // The final-error limit: one path, both edges, a point per sample each, 1° either side
+        // of the target (inside the 2° band).
+        assert_eq!(svg.matches("class=\"final-limit\"").count(), 1);
+        let d = svg.split("class=\"final-limit\" d=\"").nth(1).unwrap();
+        let d = d.split('"').next().unwrap();
+        let edges: Vec<Vec<f64>> = d
+            .split('M')
+            .skip(1)
+            .map(|e| {
+                e.split(" L")
+                    .map(|xy| xy.trim().split_once(',').unwrap().1.parse().unwrap())
+                    .collect()
+            })
+            .collect();
+        assert_eq!(edges.len(), 2);
+        assert!(edges.iter().all(|e| e.len() == samples.len()));
+        let band_top: f64 = svg
+            .split("class=\"band\" points=\"")
+            .nth(1)
+            .and_then(|p| p.split(' ').next())
+            .and_then(|xy| xy.split_once(','))
+            .map(|(_, y)| y.parse().unwrap())
+            .unwrap();
+        // SVG y grows downwards: band top (92°) < upper limit (91°) < lower limit (89°).
+        assert!(band_top < edges[0][0] && edges[0][0] < edges[1][0], "{d}");
+        // A limit wider than the band still fits in the box.
+        let wide = step_svg("front_left", &samples, 1.0, 5.0);
+        let d = wide.split("class=\"final-limit\" d=\"").nth(1).unwrap();
+        let ys: Vec<f64> = d.split('"').next().unwrap()[1..]
+            .split(['M', 'L'])
+            .map(|xy| xy.trim().split_once(',').unwrap().1.parse().unwrap())
+            .collect();
+        assert!(ys.iter().all(|y| (19.9..=230.1).contains(y)), "{ys:?}");
+    }
+
+    fn trace(yaw: bool, expected_yaw_sign: f64) -> DriveTrace {
+        DriveTrace {
+            corner: "front_left".into(),
+            samples: (0..40)
+                .map(|i| {
+                    let t = f64::from(i) * 0.02;
+                    let push = t.min(0.5);
+                    (t, Some(0.8 * push), yaw.then_some(-3.0 * push))
+                })
+                .collect(),
+            push_s: 0.5,
+            expected_yaw_sign,
+        }
+    }
+
+    /// The `y1` of every `<line>` of `class`.
+    fn lines_of(svg: &str, class: &str) -> Vec<f64> {
+        svg.split(&format!("<line class=\"{class}\""))
+            .skip(1)
+            .map(|l| {
+                l.split("y1=\"")
+                    .nth(1)
+                    .unwrap()
+                    .split('"')
+                    .next()
+                    .unwrap()
+                    .parse()
+                    .unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn drive_svg_draws_the_encoder_the_yaw_and_what_the_check_requires() {
+        // Front-left (y > 0): a forward push turns the robot clockwise (negative yaw).
+        let svg = drive_svg(&trace(true, -1.0));
+        assert!(svg.starts_with("<svg class=\"drive\" data-corner=\"front_left\""));
+        assert!(svg.ends_with("</svg>"));
+        for class in [
+            "drive-encoder",
+            "yaw",
+            "drive-encoder-threshold",
+            "yaw-threshold",
+        ] {
+            assert_eq!(
+                svg.matches(&format!("class=\"{class}\"")).count(),
+                1,
+                "{class}"
+            );
+        }
+        assert_eq!(svg.matches("class=\"push-end\"").count(), 1);
+        assert!(svg.contains("turns the robot clockwise"));
+        // Two zero lines; the encoder's threshold above its zero (more rotations), the yaw's
+        // below its zero (clockwise is negative).
+        let zeros = lines_of(&svg, "zero");
+        assert_eq!(zeros.len(), 2);
+        assert!(lines_of(&svg, "drive-encoder-threshold")[0] < zeros[0]);
+        assert!(lines_of(&svg, "yaw-threshold")[0] > zeros[1]);
+        // A right corner's threshold is on the counter-clockwise side.
+        let right = drive_svg(&trace(true, 1.0));
+        assert!(lines_of(&right, "yaw-threshold")[0] < lines_of(&right, "zero")[1]);
+        assert!(right.contains("counter-clockwise"));
+        // Every point inside the two panels (50..590 × 20..120 and 150..250).
+        let pts: Vec<(f64, f64)> = svg
+            .split("points=\"")
+            .skip(1)
+            .flat_map(|p| p.split('"').next().unwrap().split(' ').map(str::to_string))
+            .map(|xy| {
+                let (x, y) = xy.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect();
+        assert_eq!(pts.len(), 80);
+        assert!(pts.iter().all(|&(x, y)| (49.9..=590.1).contains(&x)
+            && ((19.9..=120.1).contains(&y) || (149.9..=250.1).contains(&y))));
+        // Without a usable heading: no yaw series, and it says so.
+        let blind = drive_svg(&trace(false, -1.0));
+        assert!(!blind.contains("class=\"yaw\""));
+        assert!(blind.contains("no usable heading"));
+        assert!(drive_svg(&DriveTrace::default()).contains("no samples"));
     }
 
     #[test]
