@@ -7,6 +7,23 @@
 //! the rotor sees (a swerve steering stage is light, a drive motor carries part of the robot).
 //! With the output neutral the rotor decays toward rest: quickly in brake mode (windings
 //! shorted), slowly in coast.
+//!
+//! # The motor's feedforward constants (its truth, for characterization)
+//!
+//! The model is a DC motor (resistance `R = V_nom / I_stall`, speed constant
+//! `Kv = ω_free / V_nom`, torque constant `Kt = 1 / Kv`) turning a load whose inertia, reflected
+//! to the rotor, is `J`, against Coulomb friction. Written as the voltage it takes (the form
+//! WPILib SysId fits, CHARACTERIZE.md §1.4: `V = kS·sgn(v) + kV·v + kA·a`, v and a of the rotor):
+//! * `kV = 1 / Kv` — V per rotor rotation per second: `60 · V_nom / free rpm`;
+//! * `kA = R · J · Kv · kV = τ · kV` — V per rotor rotation per second², where `τ = R·J·Kv²` is
+//!   the loaded time constant ([`NeoParams::time_constant_s`]; `J = J_mechanism / ratio²`
+//!   through the gearing: [`NeoParams::with_inertia`]);
+//! * `kS` — the friction torque as a voltage, `R · T_friction / Kt` ([`NeoParams::friction_v`]):
+//!   below it a rotor at rest does not start (stiction), and a turning one feels it against
+//!   its motion, driven or braking.
+//!
+//! [`NeoParams::feedforward`] gives the three; the tests below check the model has exactly
+//! them.
 
 /// Physical constants of a NEO and its load.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,8 +36,22 @@ pub struct NeoParams {
     pub stall_current: f64,
     /// Time constant of the loaded rotor under drive or brake, s.
     pub time_constant_s: f64,
-    /// Time constant of a coasting rotor (friction only), s.
+    /// Time constant of a coasting rotor (viscous losses only), s.
     pub coast_time_constant_s: f64,
+    /// Coulomb friction of rotor, gears and load, as the voltage that balances it (kS), V.
+    /// 0 unless a scenario's `[truth]` sets it.
+    pub friction_v: f64,
+}
+
+/// A motor's feedforward constants in rotor units (SysId's "Simple" model).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Feedforward {
+    /// V.
+    pub ks: f64,
+    /// V per rotor rotation per second.
+    pub kv: f64,
+    /// V per rotor rotation per second squared.
+    pub ka: f64,
 }
 
 impl NeoParams {
@@ -31,6 +62,7 @@ impl NeoParams {
         stall_current: 105.0,
         time_constant_s: 0.03,
         coast_time_constant_s: 0.2,
+        friction_v: 0.0,
     };
     /// A NEO driving a wheel on the floor (carries a quarter of the robot's inertia).
     pub const DRIVE: Self = Self {
@@ -39,6 +71,7 @@ impl NeoParams {
         stall_current: 105.0,
         time_constant_s: 0.25,
         coast_time_constant_s: 1.5,
+        friction_v: 0.0,
     };
 }
 
@@ -50,6 +83,59 @@ impl NeoParams {
             free_speed_rpm,
             stall_current,
             ..self
+        }
+    }
+
+    /// Winding resistance, Ω (`V_nom / I_stall`).
+    #[must_use]
+    pub fn resistance(&self) -> f64 {
+        self.nominal_voltage / self.stall_current
+    }
+
+    /// Speed constant, rad/s per V (`ω_free / V_nom`).
+    #[must_use]
+    pub fn kv_rad_per_s_per_v(&self) -> f64 {
+        self.free_speed_rpm / 60.0 * std::f64::consts::TAU / self.nominal_voltage
+    }
+
+    /// The inertia at the rotor this model's time constant stands for, kg·m² (`τ / (R·Kv²)`).
+    #[must_use]
+    pub fn rotor_inertia_kg_m2(&self) -> f64 {
+        let kv = self.kv_rad_per_s_per_v();
+        self.time_constant_s / (self.resistance() * kv * kv)
+    }
+
+    /// These dynamics turning a mechanism of inertia `mechanism_kg_m2` (at the output) through
+    /// `ratio` rotor rotations per output rotation: `τ = R · Kv² · J / ratio²`. The coast time
+    /// constant (viscous losses) scales with it.
+    #[must_use]
+    pub fn with_inertia(self, mechanism_kg_m2: f64, ratio: f64) -> Self {
+        let kv = self.kv_rad_per_s_per_v();
+        let tau = self.resistance() * kv * kv * mechanism_kg_m2 / (ratio * ratio);
+        Self {
+            time_constant_s: tau,
+            coast_time_constant_s: self.coast_time_constant_s * tau / self.time_constant_s,
+            ..self
+        }
+    }
+
+    /// These dynamics with Coulomb friction `volts` (kS).
+    #[must_use]
+    pub const fn with_friction(self, volts: f64) -> Self {
+        Self {
+            friction_v: volts,
+            ..self
+        }
+    }
+
+    /// kS, kV, kA of this motor and its load, rotor units (see the module documentation).
+    #[must_use]
+    pub fn feedforward(&self) -> Feedforward {
+        let kv = 60.0 * self.nominal_voltage / self.free_speed_rpm;
+        Feedforward {
+            ks: self.friction_v,
+            kv,
+            ka: self.time_constant_s * kv,
         }
     }
 }
@@ -82,15 +168,43 @@ impl Neo {
     pub fn step(&mut self, dt_s: f64, voltage: Option<f64>, brake: bool) {
         let p = self.params;
         let kv = p.free_speed_rpm / p.nominal_voltage; // rpm per volt
+        let v0 = self.velocity_rpm;
+        let drive = voltage.unwrap_or(0.0);
+        // Friction opposes the motion; a rotor at rest starts only when the drive exceeds it.
+        let dir = if v0 != 0.0 {
+            v0.signum()
+        } else if voltage.is_some() && drive.abs() > p.friction_v {
+            drive.signum()
+        } else {
+            0.0
+        };
         let (target, tau) = match voltage {
-            Some(v) => (v * kv, p.time_constant_s),
-            None if brake => (0.0, p.time_constant_s),
-            None => (0.0, p.coast_time_constant_s),
+            Some(v) => ((v - p.friction_v * dir) * kv, p.time_constant_s),
+            None if brake => (-p.friction_v * dir * kv, p.time_constant_s),
+            // Coasting: the viscous decay, plus friction's deceleration kS / kA.
+            None => (
+                -p.friction_v * dir * kv * p.coast_time_constant_s / p.time_constant_s,
+                p.coast_time_constant_s,
+            ),
         };
         // Exact solution of the first-order system over the step (stable for any dt).
         let alpha = 1.0 - (-dt_s / tau).exp();
-        let v0 = self.velocity_rpm;
-        let v1 = v0 + (target - v0) * alpha;
+        let mut v1 = v0 + (target - v0) * alpha;
+        if dir == 0.0 {
+            // At rest, held by friction.
+            v1 = 0.0;
+        } else if v1 * dir < 0.0 {
+            // It passed through zero within the step: on through it only if the drive beats
+            // friction the other way (then friction opposes the new direction), else it stops.
+            let through = voltage.is_some()
+                && drive.abs() > p.friction_v
+                && drive.signum() == v1.signum();
+            v1 = if through {
+                v0 + ((drive + p.friction_v * dir) * kv - v0) * alpha
+            } else {
+                0.0
+            };
+        }
         // Integrate position with the mean velocity over the step.
         self.position_rot += (v0 + v1) * 0.5 / 60.0 * dt_s;
         self.velocity_rpm = v1;
@@ -230,6 +344,56 @@ mod tests {
         let mut neo = Neo::new(NeoParams::DRIVE);
         neo.step(1e-6, Some(12.0), false);
         assert!((neo.current_a - 105.0).abs() < 0.1, "{}", neo.current_a);
+    }
+
+    /// The model has exactly the kS, kV, kA it reports (SysId's `V = kS·sgn(v) + kV·v + kA·a`,
+    /// CHARACTERIZE.md §1.4): steady speed `(V − kS)/kV`, initial acceleration `(V − kS)/kA`.
+    #[test]
+    fn the_model_has_exactly_its_reported_feedforward() {
+        let params = NeoParams::STEER.with_inertia(0.004, 12.8).with_friction(0.3);
+        let ff = params.feedforward();
+        assert!((ff.ks - 0.3).abs() < 1e-12);
+        assert!((ff.kv - 12.0 / (5676.0 / 60.0)).abs() < 1e-12);
+        let mut neo = Neo::new(params);
+        run(&mut neo, 3.0, Some(6.0), false);
+        let rps = neo.velocity_rpm / 60.0;
+        assert!((rps - (6.0 - 0.3) / ff.kv).abs() < 1e-6, "{rps}");
+        // From rest, the first microsecond's acceleration.
+        let mut neo = Neo::new(params);
+        let dt = 1e-6;
+        neo.step(dt, Some(6.0), false);
+        let a = neo.velocity_rpm / 60.0 / dt;
+        assert!(((a - (6.0 - 0.3) / ff.ka) / a).abs() < 1e-4, "{a}");
+        // Backwards, friction the other way.
+        let mut neo = Neo::new(params);
+        run(&mut neo, 3.0, Some(-4.0), false);
+        assert!((neo.velocity_rpm / 60.0 + (4.0 - 0.3) / ff.kv).abs() < 1e-6);
+    }
+
+    #[test]
+    fn friction_holds_a_rotor_at_rest_below_ks_and_stops_a_turning_one() {
+        let params = NeoParams::DRIVE.with_friction(0.5);
+        let mut neo = Neo::new(params);
+        run(&mut neo, 1.0, Some(0.45), false);
+        assert!(neo.velocity_rpm.abs() < 1e-12 && neo.position_rot.abs() < 1e-12);
+        run(&mut neo, 2.0, Some(1.0), false);
+        assert!(neo.velocity_rpm > 100.0);
+        // Neutral, coasting: friction brings it to a stop (without it, it only decays).
+        run(&mut neo, 10.0, None, false);
+        assert!(neo.velocity_rpm.abs() < 1e-12, "{}", neo.velocity_rpm);
+    }
+
+    #[test]
+    fn inertia_through_gearing_sets_the_time_constant() {
+        let p = NeoParams::STEER;
+        let j = p.rotor_inertia_kg_m2();
+        // τ = R·Kv²·J: the default time constant is this inertia.
+        let back = p.with_inertia(j * 4.0, 2.0);
+        assert!((back.time_constant_s - p.time_constant_s).abs() < 1e-12);
+        let heavier = p.with_inertia(j * 2.0, 1.0);
+        assert!((heavier.time_constant_s - 2.0 * p.time_constant_s).abs() < 1e-12);
+        assert!((heavier.feedforward().ka - 2.0 * p.feedforward().ka).abs() < 1e-12);
+        assert!(p.feedforward().ks == 0.0, "no friction unless a scenario sets it");
     }
 
     #[test]

@@ -216,6 +216,36 @@ pub struct SimRobot {
     events: Vec<SimEvent>,
 }
 
+/// A motor's dynamics under the scenario's `[truth]` (friction; inertia through the gearing).
+fn truth_params(
+    params: NeoParams,
+    steer: bool,
+    truth: &super::scenario::Truth,
+    spec: &SimSpec,
+) -> NeoParams {
+    let (friction, inertia, ratio) = if steer {
+        (
+            truth.steer_friction_v,
+            truth.steer_inertia_kg_m2,
+            spec.steer_ratio,
+        )
+    } else {
+        (
+            truth.drive_friction_v,
+            truth.drive_inertia_kg_m2,
+            spec.drive_ratio,
+        )
+    };
+    let mut p = params;
+    if let Some(j) = inertia {
+        p = p.with_inertia(j, ratio.abs());
+    }
+    if let Some(v) = friction {
+        p = p.with_friction(v);
+    }
+    p
+}
+
 fn fault_err(at: &str, message: impl Into<String>) -> SimError {
     SimError {
         at: at.to_string(),
@@ -227,7 +257,11 @@ impl SimRobot {
     /// Builds the robot described by `spec` with `scenario`'s offsets and faults, powered up at
     /// time `now`. Fails when a fault names a device or corner the robot does not have.
     #[allow(clippy::too_many_lines)] // one block per fault kind
-    pub fn new(spec: SimSpec, scenario: &Scenario, now: Duration) -> Result<Self, SimError> {
+    pub fn new(mut spec: SimSpec, scenario: &Scenario, now: Duration) -> Result<Self, SimError> {
+        // The wheels' true radius (worn tread) moves the robot; the profile's is only believed.
+        if let Some(r) = scenario.truth.wheel_radius_m {
+            spec.wheel_diameter_m = 2.0 * r;
+        }
         let seed = scenario.seed;
         let mut slots: Vec<SparkSlot> = Vec::new();
         let mut modules = Vec::new();
@@ -243,6 +277,7 @@ impl SimRobot {
                     let m = spec.drive_motor;
                     NeoParams::DRIVE.with_motor(m.free_speed_rpm, m.stall_current)
                 };
+                let params = truth_params(params, steer, &scenario.truth, &spec);
                 // Out of the box: REV's default column (P 0 = 0, Closed Loop Control Sensor =
                 // NONE, Idle Mode = COAST, 80 A, conversion factors 1). Whatever a team left
                 // behind comes from the scenario (`persisted_params`); the tool configures the
@@ -989,6 +1024,21 @@ impl SimRobot {
             speeds: self.speeds,
             modules,
         }
+    }
+
+    /// The true feedforward (kS, kV, kA; rotor units) of SPARK `id`'s motor and its load.
+    #[must_use]
+    pub fn motor_feedforward(&self, id: u8) -> Option<super::motor::Feedforward> {
+        self.slots
+            .iter()
+            .find(|s| s.present && s.spark.can_id() == id)
+            .map(|s| s.spark.motor.params.feedforward())
+    }
+
+    /// The wheels' true radius, m.
+    #[must_use]
+    pub fn wheel_radius_m(&self) -> f64 {
+        self.spec.wheel_diameter_m / 2.0
     }
 
     /// The true state of the module at `corner`.

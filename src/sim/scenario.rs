@@ -44,6 +44,20 @@
 //! robot, not of the robot: the in-process simulator applies them to the tool's end of the bus
 //! ([`super::link`]).
 //!
+//! A `[truth]` table sets the robot's physics where it differs from the built-in model
+//! ([`Truth`]): the true wheel radius (worn tread), and each spin and drive motor's Coulomb
+//! friction (kS, V) and the inertia it turns (which sets kA through the motor model and the
+//! gearing: [`super::motor`]). Left out, the model's defaults hold (no friction).
+//!
+//! ```toml
+//! [truth]
+//! wheel_radius_m = 0.0495
+//! steer_friction_v = 0.25
+//! steer_inertia_kg_m2 = 0.012
+//! drive_friction_v = 0.15
+//! drive_inertia_kg_m2 = 0.04
+//! ```
+//!
 //! Parsing is strict: an unknown key, kind, corner or device, or a key the kind does not take,
 //! is an error naming `file:line:column`.
 
@@ -175,9 +189,40 @@ pub struct Fault {
     pub target_at: String,
 }
 
+/// The `[truth]` table: physics that differ from the built-in model (each `None`: the model's).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Truth {
+    /// The wheels' true radius (what the floor sees), m; the profile's diameter is what the
+    /// tool believes.
+    pub wheel_radius_m: Option<f64>,
+    /// Coulomb friction of each spin motor and its module's steering, as a voltage (kS), V.
+    pub steer_friction_v: Option<f64>,
+    /// Inertia of a module about its steering axis, kg·m² (reflected to the spin motor through
+    /// the steering ratio).
+    pub steer_inertia_kg_m2: Option<f64>,
+    /// Coulomb friction of each drive motor and its wheel, as a voltage (kS), V.
+    pub drive_friction_v: Option<f64>,
+    /// Inertia each drive motor accelerates, at the wheel, kg·m² (its share of the robot's
+    /// mass times the wheel radius squared, plus the wheel's own), reflected through the drive
+    /// ratio.
+    pub drive_inertia_kg_m2: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawTruth {
+    wheel_radius_m: Option<Spanned<f64>>,
+    steer_friction_v: Option<Spanned<f64>>,
+    steer_inertia_kg_m2: Option<Spanned<f64>>,
+    drive_friction_v: Option<Spanned<f64>>,
+    drive_inertia_kg_m2: Option<Spanned<f64>>,
+}
+
 /// A parsed scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
+    /// The `[truth]` table.
+    pub truth: Truth,
     pub seed: u64,
     pub description: Option<String>,
     /// Corners with a written true offset, rotations in `[0, 1)`.
@@ -191,6 +236,7 @@ impl Default for Scenario {
     /// A healthy robot, seed 0.
     fn default() -> Self {
         Self {
+            truth: Truth::default(),
             seed: 0,
             description: None,
             true_offset_rotations: BTreeMap::new(),
@@ -217,6 +263,7 @@ struct RawScenario {
     true_offset_rotations: BTreeMap<Spanned<String>, Spanned<f64>>,
     #[serde(default)]
     fault: Vec<RawFault>,
+    truth: Option<RawTruth>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -329,7 +376,9 @@ impl Scenario {
             .iter()
             .map(|f| validate_fault(&ctx, f))
             .collect::<Result<_, _>>()?;
+        let truth = validate_truth(&ctx, raw.truth.as_ref())?;
         Ok(Self {
+            truth,
             seed,
             description: raw.description,
             true_offset_rotations: offsets,
@@ -337,6 +386,48 @@ impl Scenario {
             source: name.to_string(),
         })
     }
+}
+
+/// `[truth]`: every value finite and in a range a swerve robot can have (radius and inertias
+/// above 0, frictions from 0).
+fn validate_truth(ctx: &Ctx<'_>, raw: Option<&RawTruth>) -> Result<Truth, ScenarioError> {
+    let Some(raw) = raw else {
+        return Ok(Truth::default());
+    };
+    // (value, key, zero allowed, largest, unit)
+    let check = |v: &Option<Spanned<f64>>, key: &str, zero: bool, hi: f64, unit: &str| {
+        let Some(v) = v else { return Ok(None) };
+        let x = *v.get_ref();
+        let low_ok = if zero { x >= 0.0 } else { x > 0.0 };
+        if x.is_finite() && low_ok && x <= hi {
+            Ok(Some(x))
+        } else {
+            let from = if zero { "from 0" } else { "greater than 0 and" };
+            Err(ctx.err(
+                &v.span(),
+                format!("`{key}` = {x}: give a value {from} up to {hi} {unit}"),
+            ))
+        }
+    };
+    Ok(Truth {
+        wheel_radius_m: check(&raw.wheel_radius_m, "wheel_radius_m", false, 0.2, "m")?,
+        steer_friction_v: check(&raw.steer_friction_v, "steer_friction_v", true, 6.0, "V")?,
+        steer_inertia_kg_m2: check(
+            &raw.steer_inertia_kg_m2,
+            "steer_inertia_kg_m2",
+            false,
+            1.0,
+            "kg·m²",
+        )?,
+        drive_friction_v: check(&raw.drive_friction_v, "drive_friction_v", true, 6.0, "V")?,
+        drive_inertia_kg_m2: check(
+            &raw.drive_inertia_kg_m2,
+            "drive_inertia_kg_m2",
+            false,
+            1.0,
+            "kg·m²",
+        )?,
+    })
 }
 
 fn kind_name(k: RawKind) -> &'static str {
@@ -1029,5 +1120,33 @@ params = { closed_loop_control_sensor = 1 }
     fn empty_file_is_a_healthy_robot() {
         let s = Scenario::parse("e.toml", "").unwrap();
         assert!(s.faults.is_empty() && s.seed == 0);
+    }
+
+    #[test]
+    fn truth_table_parses_and_rejects_what_no_robot_has() {
+        let s = Scenario::parse(
+            "s.toml",
+            "[truth]\nwheel_radius_m = 0.0495\nsteer_friction_v = 0.25\n\
+             steer_inertia_kg_m2 = 0.012\ndrive_friction_v = 0\ndrive_inertia_kg_m2 = 0.04\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.truth,
+            Truth {
+                wheel_radius_m: Some(0.0495),
+                steer_friction_v: Some(0.25),
+                steer_inertia_kg_m2: Some(0.012),
+                drive_friction_v: Some(0.0),
+                drive_inertia_kg_m2: Some(0.04),
+            }
+        );
+        assert_eq!(Scenario::parse("e.toml", "").unwrap().truth, Truth::default());
+        assert_eq!(
+            err("[truth]\nwheel_radius_m = 0\n"),
+            "s.toml:2:18: `wheel_radius_m` = 0: give a value greater than 0 and up to 0.2 m"
+        );
+        assert!(err("[truth]\nsteer_friction_v = -0.1\n").starts_with("s.toml:2:20: "));
+        assert!(err("[truth]\nsteer_friction_v = nan\n").contains("steer_friction_v"));
+        assert!(err("[truth]\nwheel_radius = 0.05\n").starts_with("s.toml:2:1: "));
     }
 }
