@@ -1,4 +1,5 @@
-//! The pure swerve core: no I/O, no clock, no allocation.
+//! The pure swerve core: no I/O, no clock, no allocation (but for the characterization fits of
+//! [`sysid`], which work on whole logs).
 //!
 //! Units are SI and radians, in WPILib's frame: +x forward, +y left, counter-clockwise positive
 //! (the seed document's clockwise-from-+Y frame is mapped in [`seed`]). The math follows WPILib's
@@ -34,6 +35,7 @@ pub mod odometry;
 pub mod seed;
 pub mod spin;
 pub mod state;
+pub mod sysid;
 
 pub use constants::*;
 pub use geometry::{

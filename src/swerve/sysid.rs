@@ -1,0 +1,914 @@
+//! Characterization math: WPILib SysId's "Simple" feedforward fit, its preprocessing and data
+//! checks, position gains for a spin motor from the fit, and AdvantageKit's wheel-radius
+//! formula. No I/O and no clock (the procedure in `bringup::characterize` collects the data);
+//! unlike the rest of the core these functions allocate (they work on whole logs).
+//!
+//! Sources (`../shared/reference/CHARACTERIZE.md`, read from allwpilib v2026.2.2 and
+//! AdvantageKit `main`):
+//! * the model and regression, §1.4: `a = α·v + β·V + γ·sgn(v)` over the four tests stacked,
+//!   no intercept, ordinary least squares by Cholesky; `kS = −γ/β`, `kV = −α/β`, `kA = 1/β`;
+//! * preprocessing, §1.3: quasistatic points with `|V| ≤ 0` or `|v|` under the velocity
+//!   threshold (the smallest quasistatic noise floor: RMS of `v[i−4]` minus the 9-sample moving
+//!   average) are dropped; acceleration is the 3-point central difference of velocity over the
+//!   mean `dt` (samples with `0 < dt < 0.5 s`), end points get 0 and every `a == 0` point is
+//!   dropped; each dynamic test is trimmed to start at its peak acceleration and end when `|v|`
+//!   first passes 90 % of its top speed;
+//! * checks, §1.3: at least 2 samples per test, data left after trimming, gains with
+//!   `kS ≥ 0`, `kV ≥ 0`, `kA > 0`, and the excitation check SysId's GUI turns off
+//!   (`CheckOLSDataQuality`: for each eigenpair of `XᵀX`, `|λ · largest component| ≤ 10` means
+//!   that regressor was not excited); SysId's docs: an acceleration R² under 0.2 makes kA
+//!   "of dubious quality";
+//! * wheel radius, §2.1: `r = Σ|Δyaw| · drive-base radius / mean wheel rotation (rad)`, with
+//!   under one full turn refused (6328's "Not enough data").
+
+use core::f64::consts::TAU;
+
+/// One of SysId's four tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TestKind {
+    QuasistaticForward,
+    QuasistaticReverse,
+    DynamicForward,
+    DynamicReverse,
+}
+
+impl TestKind {
+    /// The four, in the order they run.
+    pub const ALL: [Self; 4] = [
+        Self::QuasistaticForward,
+        Self::QuasistaticReverse,
+        Self::DynamicForward,
+        Self::DynamicReverse,
+    ];
+
+    /// SysId's test-state string (`sysid-test-state-<mech>`; the exact lowercase names,
+    /// allwpilib #6188).
+    #[must_use]
+    pub const fn state_name(self) -> &'static str {
+        match self {
+            Self::QuasistaticForward => "quasistatic-forward",
+            Self::QuasistaticReverse => "quasistatic-reverse",
+            Self::DynamicForward => "dynamic-forward",
+            Self::DynamicReverse => "dynamic-reverse",
+        }
+    }
+
+    #[must_use]
+    pub const fn is_dynamic(self) -> bool {
+        matches!(self, Self::DynamicForward | Self::DynamicReverse)
+    }
+
+    /// +1 forward, −1 reverse.
+    #[must_use]
+    pub const fn sign(self) -> f64 {
+        match self {
+            Self::QuasistaticForward | Self::DynamicForward => 1.0,
+            _ => -1.0,
+        }
+    }
+
+    /// The voltage the test commands `t` seconds in: `±ramp·t` or `±step`.
+    #[must_use]
+    pub fn voltage(self, t: f64, ramp_v_per_s: f64, step_v: f64) -> f64 {
+        if self.is_dynamic() {
+            self.sign() * step_v
+        } else {
+            self.sign() * ramp_v_per_s * t
+        }
+    }
+}
+
+/// One logged sample: time (s), applied voltage (V), position and velocity in the mechanism's
+/// units (rotations and rotations per second here).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Sample {
+    pub t: f64,
+    pub voltage: f64,
+    pub position: f64,
+    pub velocity: f64,
+}
+
+/// One test's samples.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TestData {
+    pub kind: TestKind,
+    pub samples: Vec<Sample>,
+}
+
+/// A point the regression used (for plots and residuals).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Point {
+    pub kind: TestKind,
+    pub voltage: f64,
+    pub velocity: f64,
+    pub acceleration: f64,
+}
+
+/// The feedforward fit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Fit {
+    /// V.
+    pub ks: f64,
+    /// V per unit per second.
+    pub kv: f64,
+    /// V per unit per second squared.
+    pub ka: f64,
+    /// Adjusted R² of the acceleration fit.
+    pub r2: f64,
+    /// RMS residual of the acceleration fit, units/s².
+    pub rmse: f64,
+    /// Points used.
+    pub n: usize,
+    /// The quasistatic velocity threshold that was applied, units/s.
+    pub velocity_threshold: f64,
+    /// Data-quality warnings (each a sentence).
+    pub warnings: Vec<String>,
+    /// Whether the gains pass SysId's sanity checks (`kS ≥ 0`, `kV ≥ 0`, `kA > 0`) and the
+    /// excitation check.
+    pub valid: bool,
+    #[serde(skip)]
+    pub points: Vec<Point>,
+}
+
+/// Why no fit could be made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FitError {
+    #[error("{0}: fewer than 2 samples (SysId's InvalidDataError): did the test run?")]
+    TooFewSamples(&'static str),
+    #[error(
+        "no quasistatic data above the velocity threshold (SysId's NoQuasistaticDataError): the \
+         mechanism barely moved — check that the motor turns it and the ramp ran long enough"
+    )]
+    NoQuasistaticData,
+    #[error(
+        "no dynamic data left after trimming (SysId's NoDynamicDataError): the step did not \
+         accelerate the mechanism"
+    )]
+    NoDynamicData,
+    #[error(
+        "the data do not determine kS, kV and kA (the regression is singular): run all four tests"
+    )]
+    Singular,
+}
+
+/// Velocity by central difference of position (one-sided at the ends): position is what a
+/// SPARK reports without filtering, where its velocity is an 8-tap moving average of 32 ms
+/// samples (CHARACTERIZE.md §1.5, SysId's `kREVNEOBuiltIn` preset: 112 ms of delay).
+pub fn velocity_from_position(samples: &mut [Sample]) {
+    let n = samples.len();
+    if n < 2 {
+        return;
+    }
+    let pos: Vec<(f64, f64)> = samples.iter().map(|s| (s.t, s.position)).collect();
+    for (i, s) in samples.iter_mut().enumerate() {
+        let (a, b) = if i == 0 {
+            (0, 1)
+        } else if i == n - 1 {
+            (n - 2, n - 1)
+        } else {
+            (i - 1, i + 1)
+        };
+        let dt = pos[b].0 - pos[a].0;
+        s.velocity = if dt > 0.0 {
+            (pos[b].1 - pos[a].1) / dt
+        } else {
+            0.0
+        };
+    }
+}
+
+/// SysId's noise floor of a velocity series: RMS of `v[i−4] − mean(v[i−8..=i])`.
+#[must_use]
+pub fn noise_floor(v: &[f64]) -> f64 {
+    const WINDOW: usize = 9;
+    if v.len() < WINDOW {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for i in (WINDOW - 1)..v.len() {
+        let mean = v[i + 1 - WINDOW..=i].iter().sum::<f64>() / WINDOW as f64;
+        let d = v[i - WINDOW / 2] - mean;
+        sum += d * d;
+        n += 1;
+    }
+    (sum / n as f64).sqrt()
+}
+
+/// Accelerations by 3-point central difference over the mean `dt` of `samples` (those with
+/// `0 < dt < 0.5 s`); 0 at the ends (SysId then drops every point with `a == 0`).
+#[must_use]
+pub fn accelerations(samples: &[Sample]) -> Vec<f64> {
+    let n = samples.len();
+    let dts: Vec<f64> = samples
+        .windows(2)
+        .map(|w| w[1].t - w[0].t)
+        .filter(|&d| d > 0.0 && d < 0.5)
+        .collect();
+    let mut a = vec![0.0; n];
+    if dts.is_empty() || n < 3 {
+        return a;
+    }
+    let dt = dts.iter().sum::<f64>() / dts.len() as f64;
+    for i in 1..n - 1 {
+        a[i] = (samples[i + 1].velocity - samples[i - 1].velocity) / (2.0 * dt);
+    }
+    a
+}
+
+/// Fits kS, kV, kA to the tests (see the module documentation for every step).
+///
+/// # Errors
+/// As SysId: a test with fewer than 2 samples, nothing left of the quasistatic or dynamic data,
+/// or data that cannot determine the three gains.
+pub fn fit(tests: &[TestData]) -> Result<Fit, FitError> {
+    for t in tests {
+        if t.samples.len() < 2 {
+            return Err(FitError::TooFewSamples(t.kind.state_name()));
+        }
+    }
+    let threshold = tests
+        .iter()
+        .filter(|t| !t.kind.is_dynamic())
+        .map(|t| noise_floor(&t.samples.iter().map(|s| s.velocity).collect::<Vec<_>>()))
+        .fold(f64::INFINITY, f64::min);
+    let threshold = if threshold.is_finite() {
+        threshold
+    } else {
+        0.0
+    };
+    let mut points = Vec::new();
+    let mut qs_points = 0;
+    let mut dyn_points = 0;
+    for t in tests {
+        let acc = accelerations(&t.samples);
+        let mut keep: Vec<(Sample, f64)> = t.samples.iter().copied().zip(acc).collect();
+        if t.kind.is_dynamic() {
+            let sign = t.kind.sign();
+            let Some(peak) = keep
+                .iter()
+                .enumerate()
+                .max_by(|a, b| (a.1.1 * sign).total_cmp(&(b.1.1 * sign)))
+                .map(|(i, _)| i)
+            else {
+                continue;
+            };
+            let top = keep.iter().map(|p| p.0.velocity.abs()).fold(0.0, f64::max);
+            let end = keep
+                .iter()
+                .position(|p| p.0.velocity.abs() > 0.9 * top)
+                .unwrap_or(keep.len() - 1)
+                .max(peak);
+            keep = keep[peak..=end].to_vec();
+        } else {
+            keep.retain(|(s, _)| {
+                s.voltage.abs() > 0.0 && s.velocity.abs() >= threshold && s.velocity != 0.0
+            });
+        }
+        keep.retain(|(s, a)| *a != 0.0 && s.velocity != 0.0);
+        if t.kind.is_dynamic() {
+            dyn_points += keep.len();
+        } else {
+            qs_points += keep.len();
+        }
+        points.extend(keep.into_iter().map(|(s, a)| Point {
+            kind: t.kind,
+            voltage: s.voltage,
+            velocity: s.velocity,
+            acceleration: a,
+        }));
+    }
+    if tests.iter().any(|t| !t.kind.is_dynamic()) && qs_points == 0 {
+        return Err(FitError::NoQuasistaticData);
+    }
+    if tests.iter().any(|t| t.kind.is_dynamic()) && dyn_points == 0 {
+        return Err(FitError::NoDynamicData);
+    }
+    let row = |p: &Point| [p.velocity, p.voltage, p.velocity.signum()];
+    let mut xtx = [[0.0; 3]; 3];
+    let mut xty = [0.0; 3];
+    let mut yty = 0.0;
+    for p in &points {
+        let x = row(p);
+        for i in 0..3 {
+            for j in 0..3 {
+                xtx[i][j] += x[i] * x[j];
+            }
+            xty[i] += x[i] * p.acceleration;
+        }
+        yty += p.acceleration * p.acceleration;
+    }
+    let b = cholesky_solve(xtx, xty).ok_or(FitError::Singular)?;
+    let (alpha, beta, gamma) = (b[0], b[1], b[2]);
+    if beta == 0.0 {
+        return Err(FitError::Singular);
+    }
+    let n = points.len();
+    let sse: f64 = points
+        .iter()
+        .map(|p| {
+            let x = row(p);
+            let e = p.acceleration - (alpha * x[0] + beta * x[1] + gamma * x[2]);
+            e * e
+        })
+        .sum();
+    let dof = n.saturating_sub(3).max(1) as f64;
+    // Adjusted R², the total sum of squares uncentered (the model has no intercept).
+    let r2 = if yty > 0.0 {
+        1.0 - (sse / dof) / (yty / (n.max(2) - 1) as f64)
+    } else {
+        0.0
+    };
+    let (ks, kv, ka) = (-gamma / beta, -alpha / beta, 1.0 / beta);
+    let mut warnings = Vec::new();
+    let mut valid = true;
+    for (name, bad) in [("kS", ks < 0.0), ("kV", kv < 0.0), ("kA", ka <= 0.0)] {
+        if bad {
+            valid = false;
+            warnings.push(format!(
+                "{name} has the wrong sign (SysId marks it invalid): is the motor or its \
+                 encoder inverted, or did the mechanism bind?"
+            ));
+        }
+    }
+    for (j, lambda_coef) in excitation(xtx) {
+        if lambda_coef.abs() <= 10.0 {
+            valid = false;
+            warnings.push(match j {
+                0 => "kV is under-excited (SysId's data-quality check): the data need at \
+                      least 2 steady-state velocity events to separate kS from kV"
+                    .to_string(),
+                1 => "kA is under-excited (SysId's data-quality check): the data need at \
+                      least 1 acceleration event (a dynamic test)"
+                    .to_string(),
+                _ => "kS is under-excited (SysId's data-quality check): run both directions"
+                    .to_string(),
+            });
+        }
+    }
+    if r2 < 0.2 {
+        warnings.push(format!(
+            "acceleration R² {r2:.2} is under 0.2: kA is of dubious quality (SysId's docs)"
+        ));
+    }
+    Ok(Fit {
+        ks,
+        kv,
+        ka,
+        r2,
+        rmse: (sse / n.max(1) as f64).sqrt(),
+        n,
+        velocity_threshold: threshold,
+        warnings,
+        valid,
+        points,
+    })
+}
+
+/// Solves `A x = b` for a symmetric positive-definite 3×3 `A` by Cholesky (`LLᵀ`).
+fn cholesky_solve(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+    let mut l = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..=i {
+            let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+            if i == j {
+                let d = a[i][i] - s;
+                if d <= a[i][i].abs() * 1e-14 || d <= 0.0 {
+                    return None;
+                }
+                l[i][j] = d.sqrt();
+            } else {
+                l[i][j] = (a[i][j] - s) / l[j][j];
+            }
+        }
+    }
+    let mut y = [0.0; 3];
+    for i in 0..3 {
+        let s: f64 = (0..i).map(|k| l[i][k] * y[k]).sum();
+        y[i] = (b[i] - s) / l[i][i];
+    }
+    let mut x = [0.0; 3];
+    for i in (0..3).rev() {
+        let s: f64 = (i + 1..3).map(|k| l[k][i] * x[k]).sum();
+        x[i] = (y[i] - s) / l[i][i];
+    }
+    Some(x)
+}
+
+/// For each eigenpair of the symmetric `m` (Jacobi rotations): the index of the eigenvector's
+/// largest-magnitude component and `λ ·` that component (SysId's `CheckOLSDataQuality`).
+fn excitation(m: [[f64; 3]; 3]) -> Vec<(usize, f64)> {
+    let mut a = m;
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _ in 0..100 {
+        let (mut p, mut q, mut off) = (0, 1, 0.0);
+        for i in 0..3 {
+            for j in i + 1..3 {
+                if a[i][j].abs() > off {
+                    off = a[i][j].abs();
+                    p = i;
+                    q = j;
+                }
+            }
+        }
+        let scale = a[0][0].abs() + a[1][1].abs() + a[2][2].abs();
+        if off <= 1e-15 * scale.max(f64::MIN_POSITIVE) {
+            break;
+        }
+        let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+        let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+        let t = if theta == 0.0 { 1.0 } else { t };
+        let c = 1.0 / (t * t + 1.0).sqrt();
+        let s = t * c;
+        for k in 0..3 {
+            let akp = a[k][p];
+            let akq = a[k][q];
+            a[k][p] = c * akp - s * akq;
+            a[k][q] = s * akp + c * akq;
+        }
+        for k in 0..3 {
+            let apk = a[p][k];
+            let aqk = a[q][k];
+            a[p][k] = c * apk - s * aqk;
+            a[q][k] = s * apk + c * aqk;
+        }
+        for row in &mut v {
+            let vp = row[p];
+            let vq = row[q];
+            row[p] = c * vp - s * vq;
+            row[q] = s * vp + c * vq;
+        }
+    }
+    (0..3)
+        .map(|e| {
+            let j = (0..3)
+                .max_by(|&x, &y| v[x][e].abs().total_cmp(&v[y][e].abs()))
+                .unwrap_or(0);
+            (j, a[e][e] * v[j][e])
+        })
+        .collect()
+}
+
+/// What limits a motor's output, for predicting a closed loop with it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Drive {
+    /// Full output, V (the bus, or the voltage compensation).
+    pub full_v: f64,
+    /// The controller's current limit, A.
+    pub current_limit_a: f64,
+    /// Winding resistance, Ω (nominal voltage / stall current).
+    pub resistance_ohm: f64,
+    /// The controller's loop period, s (a SPARK: 1 ms).
+    pub period_s: f64,
+    /// Measurement-to-output delay assumed, s.
+    pub delay_s: f64,
+}
+
+/// A step response's figures, as `step` measures them.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Response {
+    pub rise_s: Option<f64>,
+    pub overshoot_pct: f64,
+    /// `None`: never settled within the band.
+    pub settling_s: Option<f64>,
+}
+
+/// The plant a fit describes (kS, kV, kA of the motor, rotor units).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Plant {
+    pub ks: f64,
+    pub kv: f64,
+    pub ka: f64,
+}
+
+/// Simulates the motor controller's position loop (`duty = kp·e + kd·ė`, clamped to ±1, the
+/// current limit capping the winding voltage, friction `kS` holding the rotor at rest) on
+/// `plant` for a step of `step` units, and measures it with a settling band of `band` units.
+#[must_use]
+pub fn position_step(
+    plant: Plant,
+    drive: Drive,
+    kp: f64,
+    kd: f64,
+    step: f64,
+    band: f64,
+    duration_s: f64,
+) -> Response {
+    let dt = drive.period_s;
+    let steps = (duration_s / dt).round() as usize;
+    let delay = (drive.delay_s / dt).round() as usize;
+    let tau = (plant.ka / plant.kv).max(1e-6);
+    let alpha = 1.0 - (-dt / tau).exp();
+    let headroom = drive.current_limit_a * drive.resistance_ohm;
+    let (mut x, mut v) = (0.0f64, 0.0f64);
+    let mut history = vec![0.0; delay + 1];
+    let mut prev_e: Option<f64> = None;
+    let mut trace = Vec::with_capacity(steps);
+    for k in 0..steps {
+        let measured = history[k % (delay + 1)];
+        let e = step - measured;
+        let de = prev_e.map_or(0.0, |p| (e - p) / dt);
+        prev_e = Some(e);
+        let duty = (kp * e + kd * de).clamp(-1.0, 1.0);
+        let back = plant.kv * v;
+        let volts = (duty * drive.full_v).clamp(back - headroom, back + headroom);
+        let dir = if v != 0.0 {
+            v.signum()
+        } else if volts.abs() > plant.ks {
+            volts.signum()
+        } else {
+            0.0
+        };
+        let target = (volts - plant.ks * dir) / plant.kv;
+        let mut v1 = v + (target - v) * alpha;
+        if dir == 0.0 || v1 * dir < 0.0 {
+            v1 = 0.0;
+        }
+        x += (v + v1) * 0.5 * dt;
+        v = v1;
+        history[k % (delay + 1)] = x;
+        trace.push(x);
+    }
+    let time = |i: usize| (i + 1) as f64 * dt;
+    let t10 = trace.iter().position(|&p| p >= 0.1 * step);
+    let t90 = trace.iter().position(|&p| p >= 0.9 * step);
+    let peak = trace.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let last_out = trace.iter().rposition(|&p| (step - p).abs() > band);
+    Response {
+        rise_s: t10.zip(t90).map(|(a, b)| time(b) - time(a)),
+        overshoot_pct: ((peak / step - 1.0) * 100.0).max(0.0),
+        settling_s: match last_out {
+            None => Some(0.0),
+            Some(i) if i + 1 < trace.len() => Some(time(i + 1)),
+            Some(_) => None,
+        },
+    }
+}
+
+/// Position gains chosen from a fit, and what they are predicted to do.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PositionGains {
+    /// Duty cycle per unit of error.
+    pub kp: f64,
+    /// Duty cycle per unit per second of error rate.
+    pub kd: f64,
+    /// Predicted worst settling time over the design steps, s.
+    pub predicted_settling_s: f64,
+    /// Predicted worst overshoot over the design steps, %.
+    pub predicted_overshoot_pct: f64,
+    /// How the gains were chosen, one sentence.
+    pub method: String,
+}
+
+/// Chooses position gains for `plant` by searching a grid of `kp` (log-spaced over
+/// `kp_range`) and `kd` for the shortest worst-case settling time over `steps` (units) with a
+/// `band`, subject to at most 5 % overshoot on the fitted plant and at most 10 % on a
+/// pessimistic one (kS and kA 30 % higher, the delay doubled) — the identified model's
+/// simulated step response, current limit and friction included, instead of a linear rule
+/// that the saturated, current-limited loop would not follow (CHARACTERIZE.md §3.2's
+/// candidates, LQR and SIMC, are both linear). `None` when no candidate meets the limits.
+#[must_use]
+pub fn choose_position_gains(
+    plant: Plant,
+    drive: Drive,
+    steps: &[f64],
+    band: f64,
+    kp_range: (f64, f64),
+    kd_max: f64,
+) -> Option<PositionGains> {
+    const KP_N: usize = 16;
+    const KD_N: usize = 11;
+    let pessimistic = (
+        Plant {
+            ks: plant.ks * 1.3,
+            ka: plant.ka * 1.3,
+            ..plant
+        },
+        Drive {
+            delay_s: drive.delay_s * 2.0,
+            ..drive
+        },
+    );
+    let mut best: Option<(f64, f64, f64, f64, f64)> = None;
+    for i in 0..KP_N {
+        let kp = kp_range.0 * (kp_range.1 / kp_range.0).powf(i as f64 / (KP_N - 1) as f64);
+        for j in 0..KD_N {
+            let kd = kd_max * j as f64 / (KD_N - 1) as f64;
+            let mut worst_settle: f64 = 0.0;
+            let mut worst_over: f64 = 0.0;
+            let mut ok = true;
+            for &s in steps {
+                let r = position_step(plant, drive, kp, kd, s, band, 1.5);
+                let p = position_step(pessimistic.0, pessimistic.1, kp, kd, s, band, 1.5);
+                match (r.settling_s, p.settling_s) {
+                    (Some(a), Some(_)) if r.overshoot_pct <= 5.0 && p.overshoot_pct <= 10.0 => {
+                        worst_settle = worst_settle.max(a);
+                        worst_over = worst_over.max(r.overshoot_pct);
+                    }
+                    _ => ok = false,
+                }
+            }
+            // Ties (within a loop period) go to the smaller gains.
+            if ok
+                && best.is_none_or(|b| worst_settle < b.0 - drive.period_s * 0.5)
+            {
+                best = Some((worst_settle, worst_over, kp, kd, 0.0));
+            }
+        }
+    }
+    best.map(|(settle, over, kp, kd, _)| PositionGains {
+        kp,
+        kd,
+        predicted_settling_s: settle,
+        predicted_overshoot_pct: over,
+        method: format!(
+            "grid search ({KP_N} kP × {KD_N} kD) on the fitted model's simulated step response \
+             (1 kHz loop, {:.0} ms delay, {:.0} A current limit, friction): shortest settling \
+             with ≤ 5 % overshoot, ≤ 10 % with kS and kA +30 % and twice the delay",
+            drive.delay_s * 1000.0,
+            drive.current_limit_a
+        ),
+    })
+}
+
+/// Velocity gain for a motor controller's velocity loop from a fit: SysId's velocity LQR
+/// (CHARACTERIZE.md §1.5: `A = −kV/kA`, `B = 1/kA`, discretized at the loop period, Bryson's
+/// rule `Q = 1/qv²`, `R = 1/r²`), the scalar discrete Riccati equation solved in closed form.
+/// Returns volts per unit per second; 0 when `kA` is too small (SysId: `Ka < 1e-7`).
+#[must_use]
+pub fn velocity_lqr_kp(plant: Plant, period_s: f64, max_error: f64, max_effort_v: f64) -> f64 {
+    if plant.ka < 1e-7 || plant.kv <= 0.0 {
+        return 0.0;
+    }
+    let a_c = -plant.kv / plant.ka;
+    let b_c = 1.0 / plant.ka;
+    let a = (a_c * period_s).exp();
+    let b = (a - 1.0) * b_c / a_c;
+    let q = 1.0 / (max_error * max_error);
+    let r = 1.0 / (max_effort_v * max_effort_v);
+    // P = a²P − a²b²P²/(r + b²P) + q  ⇔  b²P² + (r − a²r − q b²)P − q r = 0.
+    let qa = b * b;
+    let qb = r - a * a * r - q * b * b;
+    let qc = -q * r;
+    let p = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+    a * b * p / (r + b * b * p)
+}
+
+/// A wheel-radius result.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct WheelRadius {
+    /// Per module, m.
+    pub per_module_m: Vec<f64>,
+    /// From the mean wheel rotation (AdvantageKit's), m.
+    pub mean_m: f64,
+    /// The gyro's accumulated |Δyaw|, rad.
+    pub gyro_rad: f64,
+}
+
+/// Why no wheel radius.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WheelRadiusError {
+    #[error(
+        "the robot turned {0:.2} rad, under one full turn (2π): not enough data (6328's rule); \
+         run longer"
+    )]
+    UnderOneTurn(f64),
+    #[error("a wheel did not turn: check the drive motors")]
+    WheelStill,
+}
+
+/// AdvantageKit's wheel radius: `r = gyro · R_base / wheel`, per module and from the mean of
+/// the wheels' rotation (radians each).
+///
+/// # Errors
+/// Under one full turn of the robot, or a wheel that did not turn.
+pub fn wheel_radius(
+    gyro_rad: f64,
+    drive_base_radius_m: f64,
+    wheel_rad: &[f64],
+) -> Result<WheelRadius, WheelRadiusError> {
+    if gyro_rad.abs() < TAU {
+        return Err(WheelRadiusError::UnderOneTurn(gyro_rad.abs()));
+    }
+    if wheel_rad.is_empty() || wheel_rad.iter().any(|w| w.abs() < 1e-9) {
+        return Err(WheelRadiusError::WheelStill);
+    }
+    let mean = wheel_rad.iter().map(|w| w.abs()).sum::<f64>() / wheel_rad.len() as f64;
+    Ok(WheelRadius {
+        per_module_m: wheel_rad
+            .iter()
+            .map(|w| gyro_rad.abs() * drive_base_radius_m / w.abs())
+            .collect(),
+        mean_m: gyro_rad.abs() * drive_base_radius_m / mean,
+        gyro_rad: gyro_rad.abs(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Generates the four tests on an exact plant (the sim's model) at `dt`.
+    fn synthetic(p: Plant, dt: f64, ramp: f64, step: f64, secs: f64) -> Vec<TestData> {
+        TestKind::ALL
+            .iter()
+            .map(|&kind| {
+                let (mut x, mut v) = (0.0f64, 0.0f64);
+                let mut samples = Vec::new();
+                let sub = 100;
+                let h = dt / sub as f64;
+                let mut t = 0.0;
+                while t < secs {
+                    let volts = kind.voltage(t, ramp, step);
+                    samples.push(Sample {
+                        t,
+                        voltage: volts,
+                        position: x,
+                        velocity: 0.0,
+                    });
+                    for _ in 0..sub {
+                        let dir = if v != 0.0 {
+                            v.signum()
+                        } else if volts.abs() > p.ks {
+                            volts.signum()
+                        } else {
+                            0.0
+                        };
+                        let a = if dir == 0.0 {
+                            0.0
+                        } else {
+                            (volts - p.ks * dir - p.kv * v) / p.ka
+                        };
+                        let v1 = v + a * h;
+                        x += (v + v1) * 0.5 * h;
+                        v = if dir != 0.0 && v1 * dir < 0.0 { 0.0 } else { v1 };
+                    }
+                    t += dt;
+                }
+                velocity_from_position(&mut samples);
+                TestData { kind, samples }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fit_recovers_an_exact_plant() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.004,
+        };
+        let tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        let f = fit(&tests).unwrap();
+        assert!((f.ks - p.ks).abs() / p.ks < 0.03, "{f:?}");
+        assert!((f.kv - p.kv).abs() / p.kv < 0.03, "{f:?}");
+        assert!((f.ka - p.ka).abs() / p.ka < 0.10, "{f:?}");
+        assert!(f.r2 > 0.9, "{}", f.r2);
+        assert!(f.valid, "{:?}", f.warnings);
+    }
+
+    #[test]
+    fn quasistatic_alone_under_excites_ka_and_says_so() {
+        let p = Plant {
+            ks: 0.2,
+            kv: 0.12,
+            ka: 0.004,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        tests.retain(|t| !t.kind.is_dynamic());
+        match fit(&tests) {
+            Ok(f) => assert!(
+                !f.valid && f.warnings.iter().any(|w| w.contains("kA")),
+                "{f:?}"
+            ),
+            Err(e) => assert_eq!(e, FitError::Singular),
+        }
+    }
+
+    #[test]
+    fn a_test_that_never_moved_is_refused() {
+        let tests = vec![TestData {
+            kind: TestKind::QuasistaticForward,
+            samples: (0..50)
+                .map(|i| Sample {
+                    t: f64::from(i) * 0.01,
+                    voltage: 0.01 * f64::from(i),
+                    position: 0.0,
+                    velocity: 0.0,
+                })
+                .collect(),
+        }];
+        assert_eq!(fit(&tests), Err(FitError::NoQuasistaticData));
+        let one = vec![TestData {
+            kind: TestKind::DynamicForward,
+            samples: vec![],
+        }];
+        assert_eq!(
+            fit(&one),
+            Err(FitError::TooFewSamples("dynamic-forward"))
+        );
+    }
+
+    #[test]
+    fn noise_floor_of_a_line_is_zero_and_of_noise_is_not() {
+        let line: Vec<f64> = (0..40).map(f64::from).collect();
+        assert!(noise_floor(&line) < 1e-12);
+        let alt: Vec<f64> = (0..40).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        assert!(noise_floor(&alt) > 0.5);
+    }
+
+    #[test]
+    fn excitation_of_a_diagonal_matrix_is_its_diagonal() {
+        let e = excitation([[100.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, 0.0, 50.0]]);
+        let mut got: Vec<(usize, f64)> = e;
+        got.sort_by_key(|x| x.0);
+        assert_eq!(got[1].0, 1);
+        assert!((got[1].1 - 5.0).abs() < 1e-9);
+        assert!((got[0].1 - 100.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn cholesky_solves_and_refuses_singular() {
+        let a = [[4.0, 2.0, 0.0], [2.0, 3.0, 1.0], [0.0, 1.0, 2.0]];
+        let x = cholesky_solve(a, [2.0, 5.0, 3.0]).unwrap();
+        for i in 0..3 {
+            let r: f64 = (0..3).map(|j| a[i][j] * x[j]).sum();
+            assert!((r - [2.0, 5.0, 3.0][i]).abs() < 1e-12);
+        }
+        assert!(cholesky_solve([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [1.0; 3]).is_none());
+    }
+
+    fn neo_drive() -> Drive {
+        Drive {
+            full_v: 12.0,
+            current_limit_a: 20.0,
+            resistance_ohm: 12.0 / 105.0,
+            period_s: 0.001,
+            delay_s: 0.001,
+        }
+    }
+
+    #[test]
+    fn friction_leaves_a_small_p_gain_short_of_a_tight_band() {
+        let plant = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        // kS / (kP · 12 V) = 0.083 rotations of error, outside a 0.07-rotation band.
+        let r = position_step(plant, neo_drive(), 0.25, 0.0, 3.2, 0.07, 1.5);
+        assert_eq!(r.settling_s, None, "{r:?}");
+        let r = position_step(plant, neo_drive(), 0.6, 0.0, 3.2, 0.07, 1.5);
+        assert!(r.settling_s.is_some(), "{r:?}");
+    }
+
+    #[test]
+    fn chosen_gains_meet_their_own_limits() {
+        let plant = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let g = choose_position_gains(plant, neo_drive(), &[3.2, 1.07, 0.36], 0.071, (0.2, 2.0), 0.02)
+            .unwrap();
+        assert!(g.predicted_overshoot_pct <= 5.0);
+        for s in [3.2, 1.07, 0.36] {
+            let r = position_step(plant, neo_drive(), g.kp, g.kd, s, 0.071, 1.5);
+            assert!(r.overshoot_pct <= 5.0 && r.settling_s.is_some(), "{r:?}");
+        }
+    }
+
+    #[test]
+    fn velocity_lqr_is_positive_and_grows_with_tighter_tolerance() {
+        let p = Plant {
+            ks: 0.1,
+            kv: 0.12,
+            ka: 0.02,
+        };
+        let loose = velocity_lqr_kp(p, 0.001, 1.0, 7.0);
+        let tight = velocity_lqr_kp(p, 0.001, 0.1, 7.0);
+        assert!(loose > 0.0 && tight > loose, "{loose} {tight}");
+        assert_eq!(velocity_lqr_kp(Plant { ka: 0.0, ..p }, 0.001, 1.0, 7.0), 0.0);
+    }
+
+    /// AdvantageKit's formula (CHARACTERIZE.md §2.1) on exact numbers.
+    #[test]
+    fn wheel_radius_from_gyro_and_wheels() {
+        let base = 0.4;
+        // One and a half turns: each wheel rolls 3π·0.4 m; at r = 0.05 that is 3π·8 rad.
+        let turn = 3.0 * core::f64::consts::PI;
+        let wheel = turn * base / 0.05;
+        let r = wheel_radius(turn, base, &[wheel, wheel, wheel * 1.01, wheel]).unwrap();
+        assert!((r.per_module_m[0] - 0.05).abs() < 1e-12);
+        assert!(r.per_module_m[2] < 0.05);
+        assert!(matches!(
+            wheel_radius(6.0, base, &[1.0; 4]),
+            Err(WheelRadiusError::UnderOneTurn(_))
+        ));
+        assert_eq!(
+            wheel_radius(7.0, base, &[1.0, 0.0, 1.0, 1.0]),
+            Err(WheelRadiusError::WheelStill)
+        );
+    }
+}
