@@ -40,6 +40,7 @@
 //! heartbeat, refuses to arm when a roboRIO is on the bus.
 
 pub mod align;
+pub mod characterize;
 pub mod check;
 pub mod configure;
 pub mod doctor;

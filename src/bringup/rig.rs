@@ -543,6 +543,46 @@ impl<'a> Rig<'a> {
         self.command(&f)
     }
 
+    /// Commands a spin motor's voltage (software sense: positive turns the module
+    /// counter-clockwise). Armed only. For characterization: open loop, no position control.
+    pub fn command_spin_voltage(&mut self, corner: &Corner, volts: f64) -> Result<(), RigError> {
+        let sign = if corner.calibration.spin_inverted {
+            -1.0
+        } else {
+            1.0
+        };
+        let f = SparkMessage::setpoint(SetpointKind::Voltage, (sign * volts) as f32)
+            .encode(corner.spin_id)
+            .map_err(|e| RigError::Config(e.to_string()))?;
+        self.command(&f)
+    }
+
+    /// Commands a drive motor's voltage (software sense: positive rolls forward). Armed only.
+    pub fn command_drive_voltage(&mut self, corner: &Corner, volts: f64) -> Result<(), RigError> {
+        let sign = if corner.calibration.drive_inverted {
+            -1.0
+        } else {
+            1.0
+        };
+        let f = SparkMessage::setpoint(SetpointKind::Voltage, (sign * volts) as f32)
+            .encode(corner.drive_id)
+            .map_err(|e| RigError::Config(e.to_string()))?;
+        self.command(&f)
+    }
+
+    /// What a motor controller applies, software sense (`inverted`: the profile's
+    /// spin/drive inversion): voltage (applied output × bus voltage, what SysId logs),
+    /// current (A) and when it was reported.
+    #[must_use]
+    pub fn motor_output(&self, id: u8, inverted: bool) -> Option<(f64, f64, Duration)> {
+        let sign = if inverted { -1.0 } else { 1.0 };
+        self.telemetry
+            .sparks
+            .get(&id)
+            .and_then(|s| s.status0)
+            .map(|(s0, t)| (sign * s0.applied_output * s0.voltage, s0.current, t))
+    }
+
     /// Commands a drive motor's duty cycle (software sense: positive rolls forward). Armed only.
     pub fn command_drive_duty(&mut self, corner: &Corner, duty: f64) -> Result<(), RigError> {
         let sign = if corner.calibration.drive_inverted {
