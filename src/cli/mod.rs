@@ -6,6 +6,7 @@
 //! * 2 — usage, profile, or bus error: the procedure could not run.
 
 pub mod align;
+pub mod characterize;
 pub mod check;
 pub mod common;
 pub mod completions;
@@ -66,6 +67,7 @@ pub enum Command {
     Step(step::StepArgs),
     Align(align::AlignArgs),
     Check(check::CheckArgs),
+    Characterize(characterize::CharacterizeArgs),
     Gyro(gyro::GyroArgs),
     /// Drive the robot (live screen on a terminal, or headless from a script).
     #[command(long_about = drive::LONG_ABOUT)]
@@ -100,6 +102,7 @@ pub fn run() -> ExitCode {
         Command::Step(args) => step::run(args),
         Command::Align(args) => align::run(args),
         Command::Check(args) => check::run(args),
+        Command::Characterize(args) => characterize::run(args),
         Command::Gyro(args) => gyro::run(args),
         Command::Drive(args) => drive::run(args),
         Command::Dump(args) => return ExitCode::from(dump::run(args)),

@@ -294,7 +294,9 @@ impl From<EditError> for Failure {
     fn from(e: EditError) -> Self {
         let kind = match &e {
             EditError::Io { .. } => "io",
-            EditError::Invalid(_) | EditError::ResultInvalid(_) => "invalid_profile",
+            EditError::Invalid(_) | EditError::ResultInvalid(_) | EditError::NoSection(_) => {
+                "invalid_profile"
+            }
             EditError::UnknownCorner { .. } => "unknown_corner",
             EditError::UnknownModule { .. } => "unknown_module",
             EditError::AlreadyInstalled { .. } => "already_installed",

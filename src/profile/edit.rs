@@ -74,6 +74,8 @@ pub enum EditError {
     BadSpread(f64),
     #[error("timestamp {0} needs a date, a time and a UTC offset")]
     BadTimestamp(String),
+    #[error("the profile has no [{0}] section to record gains in")]
+    NoSection(String),
     /// The file on disk changed after it was read.
     #[error(
         "{} changed on disk since it was read (edited elsewhere?); nothing was written. \
@@ -410,6 +412,43 @@ impl ProfileEditor {
             corner,
             &[("offset_convention", Some(Value::from(convention.name())))],
         )
+    }
+
+    /// Sets gains in the `[spin]` or `[drive]` section (`section`), keeping every comment but
+    /// the changed lines' own, which become `note` (the record of where the value came from
+    /// and what it replaced: the profile has no robot-level history table). Values are
+    /// rounded to 6 significant digits.
+    pub fn set_motor_gains(
+        &mut self,
+        section: &str,
+        gains: &[(&str, f64)],
+        note: &str,
+    ) -> Result<(), EditError> {
+        let Some(t) = self
+            .doc
+            .get_mut(section)
+            .and_then(Item::as_table_like_mut)
+        else {
+            return Err(EditError::NoSection(section.to_string()));
+        };
+        let mut changes = Vec::new();
+        for (key, v) in gains {
+            let rounded: f64 = format!("{v:.6e}").parse().unwrap_or(*v);
+            let old = t
+                .get(key)
+                .and_then(Item::as_value)
+                .map(|o| o.to_string().trim().to_string());
+            let mut c = set_value(t, key, Value::from(rounded), format!("{section}.{key}"));
+            if let Some(Item::Value(val)) = t.get_mut(key) {
+                let was = old.map_or_else(String::new, |o| format!(", was {o}"));
+                val.decor_mut()
+                    .set_suffix(format!(" # {note}{was}"));
+            }
+            c.new = rounded.to_string();
+            changes.push(c);
+        }
+        self.changes.extend(changes);
+        Ok(())
     }
 
     fn set_module_values(

@@ -23,6 +23,9 @@
 
 use core::f64::consts::TAU;
 
+/// A fitted kS this close below 0 is taken as 0, V.
+pub const KS_ZERO_V: f64 = 0.01;
+
 /// One of SysId's four tests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -320,8 +323,16 @@ pub fn fit(tests: &[TestData]) -> Result<Fit, FitError> {
     } else {
         0.0
     };
-    let (ks, kv, ka) = (-gamma / beta, -alpha / beta, 1.0 / beta);
+    let (mut ks, kv, ka) = (-gamma / beta, -alpha / beta, 1.0 / beta);
     let mut warnings = Vec::new();
+    // A mechanism with (almost) no friction fits a kS a hair either side of 0: within
+    // KS_ZERO_V it is 0, not the wrong sign.
+    if (-KS_ZERO_V..0.0).contains(&ks) {
+        warnings.push(format!(
+            "kS {ks:.4} V is within {KS_ZERO_V} V of 0: taken as 0 (almost no friction)"
+        ));
+        ks = 0.0;
+    }
     let mut valid = true;
     for (name, bad) in [("kS", ks < 0.0), ("kV", kv < 0.0), ("kA", ka <= 0.0)] {
         if bad {

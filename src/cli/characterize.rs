@@ -1,0 +1,363 @@
+//! `swerve characterize`: feedforward, gains and wheel radius from the robot itself.
+
+// Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
+#![allow(clippy::doc_markdown)]
+
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+
+use super::common::{BusArgs, CornerArgs, Session, print_json, status};
+use crate::bringup::characterize::{self, Kind, Options, Report, WheelRadiusOptions};
+use crate::bringup::step::{self, StepOptions};
+use crate::bringup::Observer;
+
+/// Measure the robot: SysId-style feedforward (kS, kV, kA) and gains, or the wheel radius.
+///
+/// steer (the robot on blocks is fine): per module, WPILib SysId's four tests on the spin
+/// motor (quasistatic ramps forward and back, 1 V/s; dynamic steps forward and back, 7 V),
+/// drive motors at zero; SysId's fit per module and the mean, its data checks, and position
+/// gains for the spin motor's controller chosen on the fitted model. The step test then runs
+/// with the old gains and with the new ones, and both are reported.
+///
+/// drive (on the floor: --on-floor): the same tests on the drive motors (4 V step), modules
+/// held forward; kS and kA measured on blocks are not valid. wheel-radius (on the floor, on
+/// carpet: --on-floor): spins in place (AdvantageKit's ramp) for at least one full turn and
+/// reports the effective wheel radius per module and the mean.
+///
+/// THE ROBOT MOVES: pass --arm. Ctrl-C stops at once (neutral, heartbeat off). --write records
+/// the gains (or the wheel diameter) in the profile, keeping its comments; each changed line's
+/// comment says where the value came from and what it was.
+#[derive(Debug, Clone, Args)]
+#[command(
+    after_help = "Examples:\n  swerve characterize steer --sim --arm --json\n  swerve characterize steer --profile robot.toml --arm --write\n  swerve characterize drive --profile robot.toml --arm --on-floor\n  swerve characterize wheel-radius --profile robot.toml --arm --on-floor --write"
+)]
+pub struct CharacterizeArgs {
+    #[command(subcommand)]
+    pub what: What,
+}
+
+#[derive(Debug, Clone, Subcommand)]
+pub enum What {
+    /// Spin motors: kS, kV, kA and position gains (on blocks is fine).
+    Steer(FfArgs),
+    /// Drive motors: kS, kV, kA and velocity gains (on the floor).
+    Drive(FfArgs),
+    /// Effective wheel radius from the gyro while spinning in place (on the floor).
+    WheelRadius(WheelArgs),
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct Common {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// Allow the robot to move.
+    #[arg(long)]
+    pub arm: bool,
+    /// The robot is on the floor (needed by drive and wheel-radius).
+    #[arg(long)]
+    pub on_floor: bool,
+    /// Record the result in the profile file.
+    #[arg(long)]
+    pub write: bool,
+    /// Don't configure the motor controllers first (see swerve step --help).
+    #[arg(long)]
+    pub no_configure: bool,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct FfArgs {
+    #[command(flatten)]
+    pub common: Common,
+    #[command(flatten)]
+    pub corners: CornerArgs,
+    /// Quasistatic ramp rate, V/s (SysId: 1).
+    #[arg(long, value_name = "V/S", default_value_t = 1.0)]
+    pub ramp: f64,
+    /// Dynamic step, V [default: 7 for steer, 4 for drive].
+    #[arg(long, value_name = "V")]
+    pub step: Option<f64>,
+    /// Longest quasistatic test, seconds (SysId's timeout: 10).
+    #[arg(long, value_name = "SECS", default_value_t = 10.0)]
+    pub quasistatic_time: f64,
+    /// Longest dynamic test, seconds [default: 1.5 steer, 2.5 drive].
+    #[arg(long, value_name = "SECS")]
+    pub dynamic_time: Option<f64>,
+    /// Travel bound per test: module turns (steer, default 40) or metres (drive, default 4).
+    #[arg(long, value_name = "N")]
+    pub max_travel: Option<f64>,
+    /// Steer: skip the step test with the old and the new gains.
+    #[arg(long)]
+    pub no_validate: bool,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct WheelArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// Top rotation rate, rad/s (AdvantageKit: 0.25).
+    #[arg(long, value_name = "RAD/S", default_value_t = 0.25)]
+    pub max_rate: f64,
+    /// Rotation-rate ramp, rad/s² (AdvantageKit: 0.05).
+    #[arg(long, value_name = "RAD/S2", default_value_t = 0.05)]
+    pub ramp: f64,
+    /// Turns to measure (at least 1).
+    #[arg(long, value_name = "N", default_value_t = 1.25)]
+    pub turns: f64,
+}
+
+fn positive(name: &str, v: f64, max: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 && v <= max {
+        Ok(v)
+    } else {
+        bail!("{name} {v}: give a number greater than 0 and at most {max}")
+    }
+}
+
+pub fn run(args: &CharacterizeArgs) -> Result<u8> {
+    match &args.what {
+        What::Steer(a) => feedforward(Kind::Steer, a),
+        What::Drive(a) => feedforward(Kind::Drive, a),
+        What::WheelRadius(a) => wheel_radius(a),
+    }
+}
+
+fn check_common(kind: Kind, c: &Common) -> Result<()> {
+    if !c.arm {
+        bail!(
+            "characterize {} moves the robot: {}, stand clear, and pass --arm",
+            kind.name(),
+            if kind == Kind::Steer {
+                "put it on blocks"
+            } else {
+                "put it on the floor with room around it"
+            }
+        );
+    }
+    if kind != Kind::Steer && !c.on_floor {
+        bail!(
+            "characterize {} needs the robot on the floor: pass --on-floor (on blocks {})",
+            kind.name(),
+            if kind == Kind::Drive {
+                "the drive's kS and kA are not valid: WPILib, \"The robot drive can not be \
+                 accurately characterized while on blocks\""
+            } else {
+                "the chassis cannot turn, so the gyro has nothing to measure"
+            }
+        );
+    }
+    if c.write
+        && super::common::choose_profile(c.bus.profile.as_deref(), c.bus.sim)?
+            .path()
+            .is_none()
+    {
+        bail!(
+            "--write records into a profile file, and the built-in seed robot has none: pass \
+             --profile PATH"
+        );
+    }
+    Ok(())
+}
+
+fn feedforward(kind: Kind, a: &FfArgs) -> Result<u8> {
+    check_common(kind, &a.common)?;
+    let mut opts = Options::defaults(kind);
+    opts.corners = a.corners.corners();
+    opts.ramp_v_per_s = positive("--ramp", a.ramp, 6.0)?;
+    if let Some(s) = a.step {
+        opts.step_v = positive("--step", s, 12.0)?;
+    }
+    opts.quasistatic_time =
+        Duration::from_secs_f64(positive("--quasistatic-time", a.quasistatic_time, 30.0)?);
+    if let Some(d) = a.dynamic_time {
+        opts.dynamic_time = Duration::from_secs_f64(positive("--dynamic-time", d, 10.0)?);
+    }
+    if let Some(t) = a.max_travel {
+        opts.max_travel = positive("--max-travel", t, 1000.0)?;
+    }
+    opts.arm = a.common.arm;
+    opts.on_floor = a.common.on_floor;
+    opts.no_configure = a.common.no_configure;
+    let mut s = Session::open(&a.common.bus)?;
+    let mut progress = s.progress();
+    let obs: &mut dyn Observer = &mut progress;
+    let validate = kind == Kind::Steer && !a.no_validate;
+    let step_opts = StepOptions {
+        corners: opts.corners.clone(),
+        arm: true,
+        no_configure: opts.no_configure,
+        ..StepOptions::default()
+    };
+    let original = s.profile.clone();
+    let before = if validate {
+        Some(s.with_rig(|rig| step::step(rig, &step_opts, obs))?)
+    } else {
+        None
+    };
+    s.profile = characterize::sampling_profile(&original, kind);
+    let result = s.with_rig(|rig| characterize::feedforward(rig, kind, &opts, obs));
+    s.profile = original.clone();
+    let mut report = result?;
+    if let (Some(before), Some(g)) = (&before, report.gains.clone()) {
+        s.profile.spin.kp = g.kp;
+        s.profile.spin.kd = g.kd;
+        let after = s.with_rig(|rig| step::step(rig, &step_opts, obs));
+        s.profile = original.clone();
+        let after = after?;
+        report.validation = Some(characterize::validation(
+            characterize::step_figures(before, original.spin.kp, original.spin.kd),
+            characterize::step_figures(&after, g.kp, g.kd),
+        ));
+    }
+    let written = if a.common.write && report.ok() {
+        Some(write(&s, &report)?)
+    } else {
+        None
+    };
+    print_report(&s, &report, written.as_deref())?;
+    Ok(status(report.ok()))
+}
+
+fn wheel_radius(a: &WheelArgs) -> Result<u8> {
+    check_common(Kind::WheelRadius, &a.common)?;
+    let opts = WheelRadiusOptions {
+        max_rate: positive("--max-rate", a.max_rate, 3.0)?,
+        ramp: positive("--ramp", a.ramp, 3.0)?,
+        turns: {
+            let t = positive("--turns", a.turns, 20.0)?;
+            if t < 1.0 {
+                bail!("--turns {t}: at least one full turn (AdvantageKit's rule)");
+            }
+            t
+        },
+        arm: a.common.arm,
+        on_floor: a.common.on_floor,
+        no_configure: a.common.no_configure,
+        ..WheelRadiusOptions::default()
+    };
+    let mut s = Session::open(&a.common.bus)?;
+    let mut progress = s.progress();
+    let report = s.with_rig(|rig| characterize::wheel_radius(rig, &opts, &mut progress))?;
+    let written = if a.common.write && report.ok() {
+        Some(write(&s, &report)?)
+    } else {
+        None
+    };
+    print_report(&s, &report, written.as_deref())?;
+    Ok(status(report.ok()))
+}
+
+/// `--write`: the gains into [spin] or [drive], or the wheel diameter into [drivetrain].
+fn write(s: &Session, r: &Report) -> Result<String> {
+    let path = s
+        .profile_path
+        .clone()
+        .context("--write needs a profile file")?;
+    let at = crate::profile::edit::now_utc();
+    let mut ed = crate::profile::edit::ProfileEditor::open(&path)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let note = format!("swerve characterize {} {at}", r.kind.name());
+    match (r.kind, &r.gains, r.wheel_radius_m) {
+        (Kind::Steer, Some(g), _) => ed.set_motor_gains("spin", &[("kp", g.kp), ("kd", g.kd)], &note),
+        (Kind::Drive, Some(g), _) => ed.set_motor_gains("drive", &[("kp", g.kp), ("kv", g.kv)], &note),
+        (Kind::WheelRadius, _, Some(radius)) => {
+            ed.set_motor_gains("drivetrain", &[("wheel_diameter_m", 2.0 * radius)], &note)
+        }
+        _ => return Ok(String::new()),
+    }
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let changes: Vec<String> = ed.changes().iter().map(ToString::to_string).collect();
+    ed.save().map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(format!(
+        "wrote {}: {}",
+        super::common::display_path(&path),
+        changes.join("; ")
+    ))
+}
+
+fn print_report(s: &Session, r: &Report, written: Option<&str>) -> Result<()> {
+    if s.output.is_json() {
+        return print_json(r);
+    }
+    println!("characterize {} — {}", r.kind.name(), s.profile.robot.name);
+    if !r.modules.is_empty() {
+        println!("units: {}", r.units);
+        println!(
+            "  {:<12} {:>8} {:>9} {:>10} {:>6} {:>6}",
+            "CORNER", "KS", "KV", "KA", "R²", "POINTS"
+        );
+        for m in &r.modules {
+            println!(
+                "  {:<12} {:>8.4} {:>9.5} {:>10.6} {:>6.3} {:>6}{}",
+                m.corner,
+                m.ks,
+                m.kv,
+                m.ka,
+                m.r2,
+                m.points,
+                if m.valid { "" } else { "  INVALID" }
+            );
+            for w in &m.warnings {
+                println!("    warning: {w}");
+            }
+        }
+        if let Some(mean) = r.mean {
+            println!(
+                "  {:<12} {:>8.4} {:>9.5} {:>10.6}",
+                "mean", mean.ks, mean.kv, mean.ka
+            );
+        }
+    }
+    if let Some(g) = &r.gains {
+        println!(
+            "gains: kp {:.4}, kd {:.5}, kv {:.5} ({})",
+            g.kp, g.kd, g.kv, g.units
+        );
+        println!("  method: {}", g.method);
+    }
+    if let Some(v) = &r.validation {
+        let f = |x: Option<f64>, unit: &str, k: f64| {
+            x.map_or_else(|| "never".to_string(), |v| format!("{:.0}{unit}", v * k))
+        };
+        for (name, s) in [("before", v.before), ("after", v.after)] {
+            println!(
+                "step test {name:<6} (kp {:.3}, kd {:.4}): rise {}, overshoot {}, settling {}",
+                s.kp,
+                s.kd,
+                f(s.rise_s, " ms", 1000.0),
+                f(s.overshoot_pct, "%", 1.0),
+                f(s.settling_s, " ms", 1000.0)
+            );
+        }
+        println!(
+            "  {}",
+            if v.improved {
+                "the new gains settle at least as fast with at most 10% overshoot"
+            } else {
+                "the new gains are NOT better: keep the old ones"
+            }
+        );
+    }
+    if let Some(radius) = r.wheel_radius_m {
+        println!(
+            "wheel radius {:.5} m (diameter {:.5} m; profile {:.5} m) over {:.2} turns",
+            radius,
+            2.0 * radius,
+            s.profile.drivetrain.wheel_diameter_m,
+            r.gyro_turn_rad.unwrap_or(0.0) / std::f64::consts::TAU
+        );
+        for (c, m) in &r.wheel_radius_per_module_m {
+            println!("  {c:<12} {m:.5} m");
+        }
+    }
+    for w in &r.warnings {
+        println!("warning: {w}");
+    }
+    match written {
+        Some(w) if !w.is_empty() => println!("{w}"),
+        _ if !r.ok() => println!("not written: the result did not pass its checks"),
+        _ => println!("not written: run again with --write to record it"),
+    }
+    Ok(())
+}
