@@ -199,9 +199,57 @@ pub struct Report {
     pub gyro_turn_rad: Option<f64>,
     pub validation: Option<Validation>,
     pub warnings: Vec<String>,
+    /// When each test began, seconds from the first (for `--wpilog`).
+    #[serde(skip)]
+    pub test_start_s: Vec<f64>,
 }
 
 impl Report {
+    /// The tests as a WPILib DataLog with SysId's entry names (CHARACTERIZE.md §1.2:
+    /// `SysIdRoutineLog` writes `<field>-<motor>-<mechanism>` doubles and the test state to
+    /// `sysid-test-state-<mechanism>`, logged every sample and `none` when a test ends): here
+    /// `voltage-front_left-steer` (V), `position-…` (motor rotations), `velocity-…`
+    /// (rotations per second), with every signal sampled on one time base (SysId takes the
+    /// voltage samples as its time base: AdvantageScope #335).
+    #[must_use]
+    pub fn to_wpilog(&self) -> super::wpilog::DataLog {
+        use super::wpilog::{DataLog, micros};
+        let mech = self.kind.name();
+        let mut log = DataLog::new(&format!(
+            "swerve {} characterize {mech}",
+            env!("CARGO_PKG_VERSION")
+        ));
+        let state = format!("sysid-test-state-{mech}");
+        for (k, start) in self.test_start_s.iter().enumerate() {
+            let mut end = *start;
+            for (mi, m) in self.modules.iter().enumerate() {
+                let Some(test) = m.tests.get(k) else { continue };
+                for smp in &test.samples {
+                    let t = micros(start + smp.t);
+                    if mi == 0 {
+                        log.string(&state, "", t, test.kind.state_name());
+                    }
+                    log.double(&format!("voltage-{}-{mech}", m.corner), "volt", t, smp.voltage);
+                    log.double(
+                        &format!("position-{}-{mech}", m.corner),
+                        "rotation",
+                        t,
+                        smp.position,
+                    );
+                    log.double(
+                        &format!("velocity-{}-{mech}", m.corner),
+                        "rotation per second",
+                        t,
+                        smp.velocity,
+                    );
+                    end = end.max(start + smp.t);
+                }
+            }
+            log.string(&state, "", micros(end + 0.001), "none");
+        }
+        log
+    }
+
     /// Every module fitted validly and gains (or a radius) came out.
     #[must_use]
     pub fn ok(&self) -> bool {
@@ -481,7 +529,10 @@ pub fn feedforward(
     let mut all: Vec<Vec<TestData>> = vec![Vec::new(); modules.len()];
     let mut notes: Vec<Vec<String>> = vec![Vec::new(); modules.len()];
     let mut result = Ok(());
+    let mut test_start_s = Vec::new();
+    let session_t0 = rig.now();
     for test in TestKind::ALL {
+        test_start_s.push(rig.now().saturating_sub(session_t0).as_secs_f64());
         match run_test(rig, &mut modules, kind, test, opts, obs) {
             Ok(logs) => {
                 for (i, l) in logs.iter().enumerate() {
@@ -586,6 +637,7 @@ pub fn feedforward(
         gyro_turn_rad: None,
         validation: None,
         warnings,
+        test_start_s,
     })
 }
 
@@ -876,5 +928,6 @@ pub fn wheel_radius(
         gyro_turn_rad: turn,
         validation: None,
         warnings,
+        test_start_s: Vec::new(),
     })
 }

@@ -53,6 +53,7 @@ pub mod probe;
 pub mod rig;
 pub mod safety;
 pub mod step;
+pub mod wpilog;
 
 use std::fmt;
 use std::time::Duration;

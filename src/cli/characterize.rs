@@ -64,6 +64,10 @@ pub struct Common {
     /// Don't configure the motor controllers first (see swerve step --help).
     #[arg(long)]
     pub no_configure: bool,
+    /// Also write the test as a WPILib .wpilog (SysId's entry names: opens in SysId and
+    /// AdvantageScope).
+    #[arg(long, value_name = "FILE")]
+    pub wpilog: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -210,6 +214,9 @@ fn feedforward(kind: Kind, a: &FfArgs) -> Result<u8> {
             characterize::step_figures(&after, g.kp, g.kd),
         ));
     }
+    if let Some(path) = &a.common.wpilog {
+        write_file(path, report.to_wpilog().bytes())?;
+    }
     let written = if a.common.write && report.ok() {
         Some(write(&s, &report)?)
     } else {
@@ -217,6 +224,20 @@ fn feedforward(kind: Kind, a: &FfArgs) -> Result<u8> {
     };
     print_report(&s, &report, written.as_deref())?;
     Ok(status(report.ok()))
+}
+
+/// Writes `bytes` to `path` whole or not at all (a temporary file beside it, then a rename).
+fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    let name = path
+        .file_name()
+        .with_context(|| format!("{}: not a file name", path.display()))?;
+    let tmp = path.with_file_name(format!(".{}.tmp", name.to_string_lossy()));
+    std::fs::write(&tmp, bytes)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            anyhow::anyhow!("cannot write {}: {e}", path.display())
+        })
 }
 
 fn wheel_radius(a: &WheelArgs) -> Result<u8> {

@@ -1,0 +1,171 @@
+//! WPILib's DataLog file format (`.wpilog`), written in memory: the published specification,
+//! allwpilib `wpiutil/doc/datalog.adoc` (version 1.0, 0x0100):
+//! * header: `WPILOG`, the 16-bit version (little-endian 0x0100), a 32-bit length and an
+//!   extra UTF-8 header string;
+//! * records: a 1-byte bitfield of field lengths (entry ID 1–4 bytes in bits 0–1, payload size
+//!   1–4 bytes in bits 2–3, timestamp 1–8 bytes in bits 4–6), then the entry ID, the payload
+//!   size, the timestamp (integer microseconds) and the payload, all little-endian;
+//! * entry 0 carries control records: Start (type 0, the entry's ID, name, type string and
+//!   metadata, each string as a 32-bit length and UTF-8) before any record of that entry;
+//! * payloads by type: `double` 8-byte IEEE-754, `int64`, `boolean` one byte, `string` the UTF-8
+//!   bytes, `double[]` 8 bytes per element (the length is the payload's).
+//!
+//! Here, not in a face: procedures know what they measured and when; the faces only put the
+//! bytes in a file. No I/O.
+
+use std::collections::BTreeMap;
+
+/// An entry's ID.
+pub type EntryId = u32;
+
+/// A DataLog being built.
+#[derive(Debug, Clone)]
+pub struct DataLog {
+    bytes: Vec<u8>,
+    entries: BTreeMap<String, (EntryId, &'static str)>,
+    next: EntryId,
+}
+
+fn width(v: u64) -> usize {
+    let mut n = 1;
+    while n < 8 && v >> (8 * n) != 0 {
+        n += 1;
+    }
+    n
+}
+
+impl DataLog {
+    /// An empty log with `extra_header` (e.g. the tool's name and version).
+    #[must_use]
+    pub fn new(extra_header: &str) -> Self {
+        let mut bytes = Vec::with_capacity(1 << 16);
+        bytes.extend_from_slice(b"WPILOG");
+        bytes.extend_from_slice(&0x0100u16.to_le_bytes());
+        bytes.extend_from_slice(&(extra_header.len() as u32).to_le_bytes());
+        bytes.extend_from_slice(extra_header.as_bytes());
+        Self {
+            bytes,
+            entries: BTreeMap::new(),
+            next: 1,
+        }
+    }
+
+    fn record(&mut self, id: EntryId, timestamp_us: u64, payload: &[u8]) {
+        let id_len = width(u64::from(id)).min(4);
+        let size_len = width(payload.len() as u64).min(4);
+        let ts_len = width(timestamp_us);
+        let bits = (id_len - 1) | ((size_len - 1) << 2) | ((ts_len - 1) << 4);
+        self.bytes.push(bits as u8);
+        self.bytes.extend_from_slice(&id.to_le_bytes()[..id_len]);
+        self.bytes
+            .extend_from_slice(&(payload.len() as u32).to_le_bytes()[..size_len]);
+        self.bytes
+            .extend_from_slice(&timestamp_us.to_le_bytes()[..ts_len]);
+        self.bytes.extend_from_slice(payload);
+    }
+
+    /// The ID of entry `name` of `type_name`, started (a Start control record at
+    /// `timestamp_us`) on first use.
+    pub fn entry(
+        &mut self,
+        name: &str,
+        type_name: &'static str,
+        metadata: &str,
+        timestamp_us: u64,
+    ) -> EntryId {
+        if let Some((id, _)) = self.entries.get(name) {
+            return *id;
+        }
+        let id = self.next;
+        self.next += 1;
+        let mut p = vec![0u8];
+        p.extend_from_slice(&id.to_le_bytes());
+        for s in [name, type_name, metadata] {
+            p.extend_from_slice(&(s.len() as u32).to_le_bytes());
+            p.extend_from_slice(s.as_bytes());
+        }
+        self.record(0, timestamp_us, &p);
+        self.entries.insert(name.to_string(), (id, type_name));
+        id
+    }
+
+    /// Appends a `double`.
+    pub fn double(&mut self, name: &str, metadata: &str, timestamp_us: u64, v: f64) {
+        let id = self.entry(name, "double", metadata, timestamp_us);
+        self.record(id, timestamp_us, &v.to_le_bytes());
+    }
+
+    /// Appends a `double[]`.
+    pub fn doubles(&mut self, name: &str, metadata: &str, timestamp_us: u64, v: &[f64]) {
+        let id = self.entry(name, "double[]", metadata, timestamp_us);
+        let p: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        self.record(id, timestamp_us, &p);
+    }
+
+    /// Appends a `string`.
+    pub fn string(&mut self, name: &str, metadata: &str, timestamp_us: u64, v: &str) {
+        let id = self.entry(name, "string", metadata, timestamp_us);
+        self.record(id, timestamp_us, v.as_bytes());
+    }
+
+    /// Appends a `boolean`.
+    pub fn boolean(&mut self, name: &str, metadata: &str, timestamp_us: u64, v: bool) {
+        let id = self.entry(name, "boolean", metadata, timestamp_us);
+        self.record(id, timestamp_us, &[u8::from(v)]);
+    }
+
+    /// The file's bytes.
+    #[must_use]
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
+    }
+}
+
+/// Seconds to DataLog microseconds.
+#[must_use]
+pub fn micros(t_s: f64) -> u64 {
+    (t_s.max(0.0) * 1e6).round() as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The specification's own examples (datalog.adoc §Header, §Records, §Start).
+    #[test]
+    fn matches_the_specifications_examples() {
+        let log = DataLog::new("");
+        assert_eq!(
+            log.bytes(),
+            &[0x57, 0x50, 0x49, 0x4c, 0x4f, 0x47, 0x00, 0x01, 0, 0, 0, 0]
+        );
+        let mut log = DataLog::new("");
+        let id = log.entry("test", "int64", "", 1_000_000);
+        assert_eq!(id, 1);
+        let start = &log.bytes()[12..];
+        assert_eq!(
+            start,
+            &[
+                0x20, 0x00, 0x1a, 0x40, 0x42, 0x0f, 0x00, 1, 0, 0, 0, 4, 0, 0, 0, b't', b'e',
+                b's', b't', 5, 0, 0, 0, b'i', b'n', b't', b'6', b'4', 0, 0, 0, 0
+            ]
+        );
+        let n = log.bytes().len();
+        log.record(1, 1_000_000, &3i64.to_le_bytes());
+        assert_eq!(
+            &log.bytes()[n..],
+            &[0x20, 0x01, 0x08, 0x40, 0x42, 0x0f, 3, 0, 0, 0, 0, 0, 0, 0]
+        );
+    }
+
+    #[test]
+    fn an_entry_starts_once_and_wide_fields_widen() {
+        let mut log = DataLog::new("swerve");
+        log.double("a", "", 0, 1.0);
+        let n = log.bytes().len();
+        log.double("a", "", 5_000_000_000, 2.0);
+        // ID 1 byte, size 1 byte, timestamp 5e9 µs needs 5 bytes: bits 0b100_00_00.
+        assert_eq!(log.bytes()[n], 0x40);
+        assert_eq!(log.bytes().len() - n, 1 + 1 + 1 + 5 + 8);
+    }
+}

@@ -1,0 +1,131 @@
+//! `--wpilog` read back by WPILib's own reader: robotpy-wpiutil's `DataLogReader` (PyPI
+//! `robotpy-wpiutil`, WPILib 2026.2.2), run by `tests/wpilog/read.py`. The Python comes from
+//! `SWERVE_WPIUTIL_PYTHON` (`.ci/run` installs it) or a venv this test makes under the target
+//! directory; under `CI` a missing reader fails the test instead of skipping it.
+
+use std::path::{Path, PathBuf};
+use std::process::Command as Process;
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A Python with `wpiutil`, or why there is none.
+fn python() -> Result<PathBuf, String> {
+    let works = |py: &Path| {
+        Process::new(py)
+            .args(["-c", "import wpiutil.log"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if let Some(p) = std::env::var_os("SWERVE_WPIUTIL_PYTHON") {
+        let p = PathBuf::from(p);
+        return if works(&p) {
+            Ok(p)
+        } else {
+            Err(format!("SWERVE_WPIUTIL_PYTHON={} cannot import wpiutil", p.display()))
+        };
+    }
+    let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("venv-wpiutil");
+    let py = venv.join("bin/python");
+    if works(&py) {
+        return Ok(py);
+    }
+    let made = Process::new("python3")
+        .args(["-m", "venv"])
+        .arg(&venv)
+        .status()
+        .map_err(|e| format!("python3 -m venv: {e}"))?;
+    if !made.success() {
+        return Err("python3 -m venv failed (python3-venv missing?)".into());
+    }
+    let pip = Process::new(venv.join("bin/pip"))
+        .args([
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "robotpy-wpiutil==2026.2.2",
+        ])
+        .status()
+        .map_err(|e| format!("pip: {e}"))?;
+    if pip.success() && works(&py) {
+        Ok(py)
+    } else {
+        Err("pip install robotpy-wpiutil==2026.2.2 failed (offline?)".into())
+    }
+}
+
+#[test]
+fn characterize_wpilog_reads_back_in_wpilibs_reader_with_sysids_names() {
+    let py = match python() {
+        Ok(p) => p,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipped (not under CI): {why}");
+            return;
+        }
+        Err(why) => panic!("WPILib's DataLogReader is needed under CI: {why}"),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("steer.wpilog");
+    let out = Command::cargo_bin("swerve")
+        .unwrap()
+        .env_remove("SWERVE_PROFILE")
+        .env("SWERVE_QUIET", "1")
+        .args(["characterize", "steer", "--sim", "--arm", "--no-validate", "--json"])
+        .args(["--quasistatic-time", "4", "--scenario"])
+        .arg(root().join("tests/scenarios/truth.toml"))
+        .arg("--wpilog")
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let read = Process::new(&py)
+        .arg(root().join("tests/wpilog/read.py"))
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(read.status.success(), "{}", String::from_utf8_lossy(&read.stderr));
+    let got: Value = serde_json::from_slice(&read.stdout).unwrap();
+    assert_eq!(got["valid"], true, "{got}");
+    assert!(got["header"].as_str().unwrap().starts_with("swerve "));
+    let e = &got["entries"];
+    let state = &e["sysid-test-state-steer"];
+    assert_eq!(state["type"], "string");
+    assert_eq!(
+        state["runs"],
+        serde_json::json!([
+            "quasistatic-forward", "none", "quasistatic-reverse", "none",
+            "dynamic-forward", "none", "dynamic-reverse", "none"
+        ])
+    );
+    for c in ["front_left", "front_right", "back_left", "back_right"] {
+        let v = &e[format!("voltage-{c}-steer")];
+        let x = &e[format!("position-{c}-steer")];
+        let w = &e[format!("velocity-{c}-steer")];
+        for (entry, unit) in [(v, "volt"), (x, "rotation"), (w, "rotation per second")] {
+            assert_eq!(entry["type"], "double", "{c}: {entry}");
+            assert_eq!(entry["metadata"], unit);
+        }
+        // One time base: every signal has a sample at every time (SysId's assumption).
+        assert_eq!(v["n"], x["n"]);
+        assert_eq!(v["n"], w["n"]);
+        assert!(v["n"].as_u64().unwrap() > 1000);
+        // The 7 V dynamic steps, both ways, and no more.
+        let (vmin, vmax) = (v["min"].as_f64().unwrap(), v["max"].as_f64().unwrap());
+        assert!((vmax - 7.0).abs() < 0.05 && (vmin + 7.0).abs() < 0.05, "{vmin} {vmax}");
+        // Top speed (7 V − kS) / kV, the fit's own numbers.
+        let m = report["modules"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|m| m["corner"] == c)
+            .unwrap();
+        let top = (7.0 - m["ks"].as_f64().unwrap()) / m["kv"].as_f64().unwrap();
+        let wmax = w["max"].as_f64().unwrap();
+        assert!(((wmax - top) / top).abs() < 0.05, "{c}: {wmax} vs {top}");
+    }
+}
