@@ -53,17 +53,38 @@ fn steer_recovers_the_simulators_ks_kv_ka() {
     let sim = s.sim.lock();
     for (m, c) in r.modules.iter().zip(&p.corners) {
         let truth = sim.motor_feedforward(c.spin_id).unwrap();
-        eprintln!("{} fit {:.4} {:.4} {:.5} truth {:.4} {:.4} {:.5} r2 {:.3} {:?}", m.corner, m.ks, m.kv, m.ka, truth.ks, truth.kv, truth.ka, m.r2, m.warnings);
-        assert!(within(m.ks, truth.ks, 5.0), "{}: kS {} vs {}", m.corner, m.ks, truth.ks);
-        assert!(within(m.kv, truth.kv, 5.0), "{}: kV {} vs {}", m.corner, m.kv, truth.kv);
-        assert!(within(m.ka, truth.ka, 15.0), "{}: kA {} vs {}", m.corner, m.ka, truth.ka);
+        eprintln!(
+            "{} fit {:.4} {:.4} {:.5} truth {:.4} {:.4} {:.5} r2 {:.3} {:?}",
+            m.corner, m.ks, m.kv, m.ka, truth.ks, truth.kv, truth.ka, m.r2, m.warnings
+        );
+        assert!(
+            within(m.ks, truth.ks, 5.0),
+            "{}: kS {} vs {}",
+            m.corner,
+            m.ks,
+            truth.ks
+        );
+        assert!(
+            within(m.kv, truth.kv, 5.0),
+            "{}: kV {} vs {}",
+            m.corner,
+            m.kv,
+            truth.kv
+        );
+        assert!(
+            within(m.ka, truth.ka, 15.0),
+            "{}: kA {} vs {}",
+            m.corner,
+            m.ka,
+            truth.ka
+        );
         assert!(m.valid, "{:?}", m.warnings);
     }
     let g = r.gains.as_ref().unwrap();
     eprintln!("{g:?}");
 }
 
-/// The done-when: AdvantageKit's wheel-radius routine finds the scenario's 0.0495 m
+/// The done-when: `AdvantageKit`'s wheel-radius routine finds the scenario's 0.0495 m
 /// (the profile says 0.0508) within 0.5 %.
 #[test]
 fn wheel_radius_finds_the_worn_wheels() {
@@ -92,7 +113,9 @@ fn wheel_radius_finds_the_worn_wheels() {
     }
     let r = characterize::wheel_radius(&mut rig, &opts, &mut Quiet).unwrap();
     drop(rig);
-    let got = r.wheel_radius_m.unwrap_or_else(|| panic!("{:?}", r.warnings));
+    let got = r
+        .wheel_radius_m
+        .unwrap_or_else(|| panic!("{:?}", r.warnings));
     eprintln!("{r:?}");
     assert!(within(got, truth, 0.5), "{got} vs {truth}");
     assert!(r.gyro_turn_rad.unwrap() >= std::f64::consts::TAU);
@@ -120,15 +143,43 @@ fn drive_recovers_the_drive_motors_feedforward() {
     let sim = s.sim.lock();
     for (m, c) in r.modules.iter().zip(&p.corners) {
         let truth = sim.motor_feedforward(c.drive_id).unwrap();
-        eprintln!("{} fit {:.4} {:.4} {:.5} truth {:.4} {:.4} {:.5}", m.corner, m.ks, m.kv, m.ka, truth.ks, truth.kv, truth.ka);
-        assert!(within(m.ks, truth.ks, 10.0), "{}: kS {} vs {}", m.corner, m.ks, truth.ks);
-        assert!(within(m.kv, truth.kv, 5.0), "{}: kV {} vs {}", m.corner, m.kv, truth.kv);
-        assert!(within(m.ka, truth.ka, 15.0), "{}: kA {} vs {}", m.corner, m.ka, truth.ka);
+        eprintln!(
+            "{} fit {:.4} {:.4} {:.5} truth {:.4} {:.4} {:.5}",
+            m.corner, m.ks, m.kv, m.ka, truth.ks, truth.kv, truth.ka
+        );
+        assert!(
+            within(m.ks, truth.ks, 10.0),
+            "{}: kS {} vs {}",
+            m.corner,
+            m.ks,
+            truth.ks
+        );
+        assert!(
+            within(m.kv, truth.kv, 5.0),
+            "{}: kV {} vs {}",
+            m.corner,
+            m.kv,
+            truth.kv
+        );
+        assert!(
+            within(m.ka, truth.ka, 15.0),
+            "{}: kA {} vs {}",
+            m.corner,
+            m.ka,
+            truth.ka
+        );
     }
     let g = r.gains.as_ref().unwrap();
-    assert!(g.kp > 0.0 && (g.kv - r.mean.unwrap().kv / 12.0).abs() < 1e-12, "{g:?}");
+    assert!(
+        g.kp > 0.0 && (g.kv - r.mean.unwrap().kv / 12.0).abs() < 1e-12,
+        "{g:?}"
+    );
     for m in sim.truth().modules {
-        assert!(m.angle_rad.abs().to_degrees() < 3.0, "{:?} turned", m.corner);
+        assert!(
+            m.angle_rad.abs().to_degrees() < 3.0,
+            "{:?} turned",
+            m.corner
+        );
     }
 }
 
@@ -150,8 +201,13 @@ fn drive_and_wheel_radius_refuse_without_the_floor_and_nothing_moves_unarmed() {
     });
     assert!(e.to_string().contains("--on-floor"), "{e}");
     let e = with_rig(&p, &mut s, |rig| {
-        characterize::feedforward(rig, Kind::Steer, &Options::defaults(Kind::Steer), &mut Quiet)
-            .unwrap_err()
+        characterize::feedforward(
+            rig,
+            Kind::Steer,
+            &Options::defaults(Kind::Steer),
+            &mut Quiet,
+        )
+        .unwrap_err()
     });
     assert!(e.to_string().contains("--arm"), "{e}");
     let e = with_rig(&p, &mut s, |rig| {

@@ -26,7 +26,10 @@ fn json(out: &[u8]) -> Value {
 }
 
 fn truth_scenario() -> String {
-    root().join("tests/scenarios/truth.toml").display().to_string()
+    root()
+        .join("tests/scenarios/truth.toml")
+        .display()
+        .to_string()
 }
 
 /// The simulator's truth for the seed robot's spin motors under `truth.toml`, from the motor
@@ -47,7 +50,14 @@ fn pct(got: f64, want: f64) -> f64 {
 #[test]
 fn steer_sim_json_recovers_the_truth_and_its_gains_beat_the_seeds() {
     let out = swerve()
-        .args(["characterize", "steer", "--sim", "--arm", "--json", "--scenario"])
+        .args([
+            "characterize",
+            "steer",
+            "--sim",
+            "--arm",
+            "--json",
+            "--scenario",
+        ])
         .arg(truth_scenario())
         .output()
         .unwrap();
@@ -74,7 +84,10 @@ fn steer_sim_json_recovers_the_truth_and_its_gains_beat_the_seeds() {
     // short: it never settles in the 2° band; the new gains do.
     assert!(v["before"]["settling_s"].is_null(), "{v:#}");
     assert!(v["after"]["settling_s"].as_f64().unwrap() < 0.5, "{v:#}");
-    assert!(v["after"]["overshoot_pct"].as_f64().unwrap() <= 10.0, "{v:#}");
+    assert!(
+        v["after"]["overshoot_pct"].as_f64().unwrap() <= 10.0,
+        "{v:#}"
+    );
     assert_eq!(v["improved"], true);
 }
 
@@ -89,7 +102,10 @@ fn steer_gains_on_the_frictionless_default_sim_settle_faster_than_the_seeds() {
     let before = v["before"]["settling_s"].as_f64().unwrap();
     let after = v["after"]["settling_s"].as_f64().unwrap();
     assert!(after <= before, "{v:#}");
-    assert!(v["after"]["overshoot_pct"].as_f64().unwrap() <= 10.0, "{v:#}");
+    assert!(
+        v["after"]["overshoot_pct"].as_f64().unwrap() <= 10.0,
+        "{v:#}"
+    );
     assert_eq!(out.status.code(), Some(0), "{r:#}");
 }
 
@@ -97,8 +113,14 @@ fn steer_gains_on_the_frictionless_default_sim_settle_faster_than_the_seeds() {
 fn refusals_exit_2_and_say_why() {
     for (args, needle) in [
         (vec!["characterize", "steer", "--sim"], "--arm"),
-        (vec!["characterize", "drive", "--sim", "--arm"], "--on-floor"),
-        (vec!["characterize", "wheel-radius", "--sim", "--arm"], "--on-floor"),
+        (
+            vec!["characterize", "drive", "--sim", "--arm"],
+            "--on-floor",
+        ),
+        (
+            vec!["characterize", "wheel-radius", "--sim", "--arm"],
+            "--on-floor",
+        ),
         (
             vec!["characterize", "steer", "--sim", "--arm", "--write"],
             "--profile",
@@ -119,11 +141,17 @@ fn refusals_exit_2_and_say_why() {
 fn write_records_the_gains_keeping_comments() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("robot.toml");
-    let original =
-        std::fs::read_to_string(root().join("profiles/a05annex-mk4-2022.toml")).unwrap();
+    let original = std::fs::read_to_string(root().join("profiles/a05annex-mk4-2022.toml")).unwrap();
     std::fs::write(&path, &original).unwrap();
     let out = swerve()
-        .args(["characterize", "steer", "--sim", "--arm", "--write", "--scenario"])
+        .args([
+            "characterize",
+            "steer",
+            "--sim",
+            "--arm",
+            "--write",
+            "--scenario",
+        ])
         .arg(truth_scenario())
         .arg("--profile")
         .arg(&path)
@@ -140,5 +168,8 @@ fn write_records_the_gains_keeping_comments() {
     // Every other comment survives.
     assert!(text.contains("# \"brake\" | \"coast\" (template: kBrake)"));
     assert!(text.contains("# REV template's 1/free speed"));
-    assert_eq!(std::fs::read_to_string(dir.path().join("robot.toml.bak")).unwrap(), original);
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("robot.toml.bak")).unwrap(),
+        original
+    );
 }

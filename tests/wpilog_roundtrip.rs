@@ -1,4 +1,4 @@
-//! `--wpilog` read back by WPILib's own reader: robotpy-wpiutil's `DataLogReader` (PyPI
+//! `--wpilog` read back by WPILib's own reader: `robotpy-wpiutil`'s `DataLogReader` (`PyPI`
 //! `robotpy-wpiutil`, WPILib 2026.2.2), run by `tests/wpilog/read.py`. The Python comes from
 //! `SWERVE_WPIUTIL_PYTHON` (`.ci/run` installs it) or a venv this test makes under the target
 //! directory; under `CI` a missing reader fails the test instead of skipping it.
@@ -26,7 +26,10 @@ fn python() -> Result<PathBuf, String> {
         return if works(&p) {
             Ok(p)
         } else {
-            Err(format!("SWERVE_WPIUTIL_PYTHON={} cannot import wpiutil", p.display()))
+            Err(format!(
+                "SWERVE_WPIUTIL_PYTHON={} cannot import wpiutil",
+                p.display()
+            ))
         };
     }
     let venv = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("venv-wpiutil");
@@ -74,49 +77,81 @@ fn characterize_wpilog_reads_back_in_wpilibs_reader_with_sysids_names() {
         .unwrap()
         .env_remove("SWERVE_PROFILE")
         .env("SWERVE_QUIET", "1")
-        .args(["characterize", "steer", "--sim", "--arm", "--no-validate", "--json"])
+        .args([
+            "characterize",
+            "steer",
+            "--sim",
+            "--arm",
+            "--no-validate",
+            "--json",
+        ])
         .args(["--quasistatic-time", "4", "--scenario"])
         .arg(root().join("tests/scenarios/truth.toml"))
         .arg("--wpilog")
         .arg(&log)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     let read = Process::new(&py)
         .arg(root().join("tests/wpilog/read.py"))
         .arg(&log)
         .output()
         .unwrap();
-    assert!(read.status.success(), "{}", String::from_utf8_lossy(&read.stderr));
+    assert!(
+        read.status.success(),
+        "{}",
+        String::from_utf8_lossy(&read.stderr)
+    );
     let got: Value = serde_json::from_slice(&read.stdout).unwrap();
     assert_eq!(got["valid"], true, "{got}");
     assert!(got["header"].as_str().unwrap().starts_with("swerve "));
-    let e = &got["entries"];
-    let state = &e["sysid-test-state-steer"];
+    let entries = &got["entries"];
+    let state = &entries["sysid-test-state-steer"];
     assert_eq!(state["type"], "string");
     assert_eq!(
         state["runs"],
         serde_json::json!([
-            "quasistatic-forward", "none", "quasistatic-reverse", "none",
-            "dynamic-forward", "none", "dynamic-reverse", "none"
+            "quasistatic-forward",
+            "none",
+            "quasistatic-reverse",
+            "none",
+            "dynamic-forward",
+            "none",
+            "dynamic-reverse",
+            "none"
         ])
     );
     for c in ["front_left", "front_right", "back_left", "back_right"] {
-        let v = &e[format!("voltage-{c}-steer")];
-        let x = &e[format!("position-{c}-steer")];
-        let w = &e[format!("velocity-{c}-steer")];
-        for (entry, unit) in [(v, "volt"), (x, "rotation"), (w, "rotation per second")] {
+        let volts = &entries[format!("voltage-{c}-steer")];
+        let pos = &entries[format!("position-{c}-steer")];
+        let vel = &entries[format!("velocity-{c}-steer")];
+        for (entry, unit) in [
+            (volts, "volt"),
+            (pos, "rotation"),
+            (vel, "rotation per second"),
+        ] {
             assert_eq!(entry["type"], "double", "{c}: {entry}");
             assert_eq!(entry["metadata"], unit);
         }
         // One time base: every signal has a sample at every time (SysId's assumption).
-        assert_eq!(v["n"], x["n"]);
-        assert_eq!(v["n"], w["n"]);
-        assert!(v["n"].as_u64().unwrap() > 1000);
+        assert_eq!(volts["n"], pos["n"]);
+        assert_eq!(volts["n"], vel["n"]);
+        assert!(volts["n"].as_u64().unwrap() > 1000);
         // The 7 V dynamic steps, both ways, and no more.
-        let (vmin, vmax) = (v["min"].as_f64().unwrap(), v["max"].as_f64().unwrap());
-        assert!((vmax - 7.0).abs() < 0.05 && (vmin + 7.0).abs() < 0.05, "{vmin} {vmax}");
+        let (vmin, vmax) = (
+            volts["min"].as_f64().unwrap(),
+            volts["max"].as_f64().unwrap(),
+        );
+        assert!(
+            (vmax - 7.0).abs() < 0.05 && (vmin + 7.0).abs() < 0.05,
+            "{vmin} {vmax}"
+        );
         // Top speed (7 V − kS) / kV, the fit's own numbers.
         let m = report["modules"]
             .as_array()
@@ -125,7 +160,7 @@ fn characterize_wpilog_reads_back_in_wpilibs_reader_with_sysids_names() {
             .find(|m| m["corner"] == c)
             .unwrap();
         let top = (7.0 - m["ks"].as_f64().unwrap()) / m["kv"].as_f64().unwrap();
-        let wmax = w["max"].as_f64().unwrap();
+        let wmax = vel["max"].as_f64().unwrap();
         assert!(((wmax - top) / top).abs() < 0.05, "{c}: {wmax} vs {top}");
     }
 }

@@ -22,6 +22,9 @@
 //! applied output), an absolute encoder (seeding), a heading source. Nothing moves unarmed; the
 //! shared safety layer's stop flag, heartbeat and disarm apply as in every motion procedure.
 
+// Vendor and tool names (SysId, AdvantageKit, AdvantageScope) are quoted as prose.
+#![allow(clippy::doc_markdown)]
+
 use std::f64::consts::TAU;
 use std::time::Duration;
 
@@ -42,7 +45,7 @@ pub const CYCLE: Duration = Duration::from_millis(5);
 /// gives too few points in a 7 V step of a light steering stage).
 pub const SAMPLE_PERIOD_MS: u32 = 5;
 /// Rest between tests (neutral output), so each starts from rest.
-pub const REST: Duration = Duration::from_millis(1000);
+pub const REST: Duration = Duration::from_secs(1);
 
 /// What is characterized.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -229,7 +232,12 @@ impl Report {
                     if mi == 0 {
                         log.string(&state, "", t, test.kind.state_name());
                     }
-                    log.double(&format!("voltage-{}-{mech}", m.corner), "volt", t, smp.voltage);
+                    log.double(
+                        &format!("voltage-{}-{mech}", m.corner),
+                        "volt",
+                        t,
+                        smp.voltage,
+                    );
                     log.double(
                         &format!("position-{}-{mech}", m.corner),
                         "rotation",
@@ -334,7 +342,11 @@ fn motor_inverted(c: &Corner, kind: Kind) -> bool {
 }
 
 fn motor_id(c: &Corner, kind: Kind) -> u8 {
-    if kind == Kind::Steer { c.spin_id } else { c.drive_id }
+    if kind == Kind::Steer {
+        c.spin_id
+    } else {
+        c.drive_id
+    }
 }
 
 fn motor_position(rig: &Rig<'_>, c: &Corner, kind: Kind) -> Option<(f64, Duration)> {
@@ -357,6 +369,7 @@ fn stall(m: Motor) -> (f64, f64) {
 }
 
 /// One test on every module at once.
+#[allow(clippy::too_many_lines)] // command, sample, bound, rest: one loop
 fn run_test(
     rig: &mut Rig<'_>,
     modules: &mut [Module<'_>],
@@ -433,11 +446,9 @@ fn run_test(
                     log.last_volts_at = Some(at);
                     log.volts.push((t_of(at), v));
                     // A stalled mechanism: at the current limit and not moving, for 0.5 s.
-                    let moving = log
-                        .pos
-                        .len()
-                        .checked_sub(5)
-                        .is_some_and(|i| (log.pos[log.pos.len() - 1].1 - log.pos[i].1).abs() > 0.02);
+                    let moving = log.pos.len().checked_sub(5).is_some_and(|i| {
+                        (log.pos[log.pos.len() - 1].1 - log.pos[i].1).abs() > 0.02
+                    });
                     if amps >= 0.9 * limit_a && !moving {
                         log.stalled_for += 0.001 * 10.0;
                     } else {
@@ -491,6 +502,7 @@ fn run_test(
 ///
 /// # Errors
 /// Unarmed, drive without `on_floor`, a bus or safety stop.
+#[allow(clippy::too_many_lines)] // refuse, configure, seed, four tests, fit, gains
 pub fn feedforward(
     rig: &mut Rig<'_>,
     kind: Kind,
@@ -672,11 +684,15 @@ fn gains_for(profile: &Profile, kind: Kind, m: Mean) -> Option<Gains> {
         let ratio = profile.drivetrain.steer_ratio.abs();
         let band = super::step::Thresholds::default().settle_band_deg / 360.0 * ratio;
         // Design steps: the largest the seed's Step 3 commands (90°), and smaller ones.
-        let steps: Vec<f64> = [90.0, 30.0, 10.0].iter().map(|d| d / 360.0 * ratio).collect();
+        let steps: Vec<f64> = [90.0, 30.0, 10.0]
+            .iter()
+            .map(|d| d / 360.0 * ratio)
+            .collect();
         // kP from half the seed's to the community's top (≈ 2 duty per module radian,
         // CHARACTERIZE.md §3.1) in duty per motor rotation; kD up to a tenth of kP's top.
         let kp_top = 2.0 * TAU / ratio;
-        let g = sysid::choose_position_gains(plant, drive, &steps, band, (0.1, kp_top), kp_top * 0.02)?;
+        let g =
+            sysid::choose_position_gains(plant, drive, &steps, band, (0.1, kp_top), kp_top * 0.02)?;
         Some(Gains {
             kp: g.kp,
             kd: g.kd,
@@ -730,7 +746,10 @@ pub fn step_figures(r: &super::step::StepReport, kp: f64, kd: f64) -> StepFigure
         kp,
         kd,
         rise_s: (!rises.is_empty()).then(|| rises.iter().sum::<f64>() / rises.len() as f64),
-        overshoot_pct: steps.iter().filter_map(|s| s.overshoot_pct).reduce(f64::max),
+        overshoot_pct: steps
+            .iter()
+            .filter_map(|s| s.overshoot_pct)
+            .reduce(f64::max),
         settling_s: settling,
         passed: r.ok(),
     }
@@ -846,7 +865,11 @@ pub fn wheel_radius(
         rate = (rate + opts.ramp * dt).min(opts.max_rate);
         kin.to_module_states(ChassisSpeeds::new(0.0, 0.0, rate), &mut states);
         for (m, s) in modules.iter_mut().zip(&states) {
-            let cmd = m.spin.command(s.speed_mps, s.angle.radians(), SpinMode::SmallestAngleReversible);
+            let cmd = m.spin.command(
+                s.speed_mps,
+                s.angle.radians(),
+                SpinMode::SmallestAngleReversible,
+            );
             m.target_motor = cmd.spin_motor_rotations;
             m.drive_duty = (cmd.drive_speed_mps / max_speed).clamp(-1.0, 1.0);
         }

@@ -571,7 +571,7 @@ impl<'a> Rig<'a> {
     }
 
     /// What a motor controller applies, software sense (`inverted`: the profile's
-    /// spin/drive inversion): voltage (applied output × bus voltage, what SysId logs),
+    /// spin/drive inversion): voltage (applied output × bus voltage, what `SysId` logs),
     /// current (A) and when it was reported.
     #[must_use]
     pub fn motor_output(&self, id: u8, inverted: bool) -> Option<(f64, f64, Duration)> {

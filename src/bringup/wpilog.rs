@@ -13,6 +13,9 @@
 //! Here, not in a face: procedures know what they measured and when; the faces only put the
 //! bytes in a file. No I/O.
 
+// Vendor and tool names (SysId, AdvantageKit, AdvantageScope) are quoted as prose.
+#![allow(clippy::doc_markdown)]
+
 use std::collections::BTreeMap;
 
 /// An entry's ID.
@@ -146,8 +149,8 @@ mod tests {
         assert_eq!(
             start,
             &[
-                0x20, 0x00, 0x1a, 0x40, 0x42, 0x0f, 0x00, 1, 0, 0, 0, 4, 0, 0, 0, b't', b'e',
-                b's', b't', 5, 0, 0, 0, b'i', b'n', b't', b'6', b'4', 0, 0, 0, 0
+                0x20, 0x00, 0x1a, 0x40, 0x42, 0x0f, 0x00, 1, 0, 0, 0, 4, 0, 0, 0, b't', b'e', b's',
+                b't', 5, 0, 0, 0, b'i', b'n', b't', b'6', b'4', 0, 0, 0, 0
             ]
         );
         let n = log.bytes().len();

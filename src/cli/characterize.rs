@@ -9,9 +9,9 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 
 use super::common::{BusArgs, CornerArgs, Session, print_json, status};
+use crate::bringup::Observer;
 use crate::bringup::characterize::{self, Kind, Options, Report, WheelRadiusOptions};
 use crate::bringup::step::{self, StepOptions};
-use crate::bringup::Observer;
 
 /// Measure the robot: SysId-style feedforward (kS, kV, kA) and gains, or the wheel radius.
 ///
@@ -49,6 +49,7 @@ pub enum What {
 }
 
 #[derive(Debug, Clone, Args)]
+#[allow(clippy::struct_excessive_bools)] // one per flag
 pub struct Common {
     #[command(flatten)]
     pub bus: BusArgs,
@@ -276,12 +277,16 @@ fn write(s: &Session, r: &Report) -> Result<String> {
         .clone()
         .context("--write needs a profile file")?;
     let at = crate::profile::edit::now_utc();
-    let mut ed = crate::profile::edit::ProfileEditor::open(&path)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut ed =
+        crate::profile::edit::ProfileEditor::open(&path).map_err(|e| anyhow::anyhow!("{e}"))?;
     let note = format!("swerve characterize {} {at}", r.kind.name());
     match (r.kind, &r.gains, r.wheel_radius_m) {
-        (Kind::Steer, Some(g), _) => ed.set_motor_gains("spin", &[("kp", g.kp), ("kd", g.kd)], &note),
-        (Kind::Drive, Some(g), _) => ed.set_motor_gains("drive", &[("kp", g.kp), ("kv", g.kv)], &note),
+        (Kind::Steer, Some(g), _) => {
+            ed.set_motor_gains("spin", &[("kp", g.kp), ("kd", g.kd)], &note)
+        }
+        (Kind::Drive, Some(g), _) => {
+            ed.set_motor_gains("drive", &[("kp", g.kp), ("kv", g.kv)], &note)
+        }
         (Kind::WheelRadius, _, Some(radius)) => {
             ed.set_motor_gains("drivetrain", &[("wheel_diameter_m", 2.0 * radius)], &note)
         }

@@ -424,11 +424,7 @@ impl ProfileEditor {
         gains: &[(&str, f64)],
         note: &str,
     ) -> Result<(), EditError> {
-        let Some(t) = self
-            .doc
-            .get_mut(section)
-            .and_then(Item::as_table_like_mut)
-        else {
+        let Some(t) = self.doc.get_mut(section).and_then(Item::as_table_like_mut) else {
             return Err(EditError::NoSection(section.to_string()));
         };
         let mut changes = Vec::new();
@@ -441,8 +437,7 @@ impl ProfileEditor {
             let mut c = set_value(t, key, Value::from(rounded), format!("{section}.{key}"));
             if let Some(Item::Value(val)) = t.get_mut(key) {
                 let was = old.map_or_else(String::new, |o| format!(", was {o}"));
-                val.decor_mut()
-                    .set_suffix(format!(" # {note}{was}"));
+                val.decor_mut().set_suffix(format!(" # {note}{was}"));
             }
             c.new = rounded.to_string();
             changes.push(c);

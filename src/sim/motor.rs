@@ -196,9 +196,8 @@ impl Neo {
         } else if v1 * dir < 0.0 {
             // It passed through zero within the step: on through it only if the drive beats
             // friction the other way (then friction opposes the new direction), else it stops.
-            let through = voltage.is_some()
-                && drive.abs() > p.friction_v
-                && drive.signum() == v1.signum();
+            let through =
+                voltage.is_some() && drive.abs() > p.friction_v && drive.signum() == v1.signum();
             v1 = if through {
                 v0 + ((drive + p.friction_v * dir) * kv - v0) * alpha
             } else {
@@ -350,7 +349,9 @@ mod tests {
     /// CHARACTERIZE.md §1.4): steady speed `(V − kS)/kV`, initial acceleration `(V − kS)/kA`.
     #[test]
     fn the_model_has_exactly_its_reported_feedforward() {
-        let params = NeoParams::STEER.with_inertia(0.004, 12.8).with_friction(0.3);
+        let params = NeoParams::STEER
+            .with_inertia(0.004, 12.8)
+            .with_friction(0.3);
         let ff = params.feedforward();
         assert!((ff.ks - 0.3).abs() < 1e-12);
         assert!((ff.kv - 12.0 / (5676.0 / 60.0)).abs() < 1e-12);
@@ -393,7 +394,10 @@ mod tests {
         let heavier = p.with_inertia(j * 2.0, 1.0);
         assert!((heavier.time_constant_s - 2.0 * p.time_constant_s).abs() < 1e-12);
         assert!((heavier.feedforward().ka - 2.0 * p.feedforward().ka).abs() < 1e-12);
-        assert!(p.feedforward().ks == 0.0, "no friction unless a scenario sets it");
+        assert!(
+            p.feedforward().ks == 0.0,
+            "no friction unless a scenario sets it"
+        );
     }
 
     #[test]

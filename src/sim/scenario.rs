@@ -1140,7 +1140,10 @@ params = { closed_loop_control_sensor = 1 }
                 drive_inertia_kg_m2: Some(0.04),
             }
         );
-        assert_eq!(Scenario::parse("e.toml", "").unwrap().truth, Truth::default());
+        assert_eq!(
+            Scenario::parse("e.toml", "").unwrap().truth,
+            Truth::default()
+        );
         assert_eq!(
             err("[truth]\nwheel_radius_m = 0\n"),
             "s.toml:2:18: `wheel_radius_m` = 0: give a value greater than 0 and up to 0.2 m"

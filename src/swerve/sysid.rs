@@ -21,6 +21,11 @@
 //! * wheel radius, §2.1: `r = Σ|Δyaw| · drive-base radius / mean wheel rotation (rad)`, with
 //!   under one full turn refused (6328's "Not enough data").
 
+// Vendor and tool names (SysId, AdvantageKit, AdvantageScope) are quoted as prose.
+#![allow(clippy::doc_markdown)]
+// The linear algebra keeps the textbook's names (A, b, L, x, λ, P, Q, R).
+#![allow(clippy::many_single_char_names)]
+
 use core::f64::consts::TAU;
 
 /// A fitted kS this close below 0 is taken as 0, V.
@@ -225,6 +230,7 @@ pub fn accelerations(samples: &[Sample]) -> Vec<f64> {
 /// # Errors
 /// As SysId: a test with fewer than 2 samples, nothing left of the quasistatic or dynamic data,
 /// or data that cannot determine the three gains.
+#[allow(clippy::too_many_lines)] // SysId's pipeline, one step after another
 pub fn fit(tests: &[TestData]) -> Result<Fit, FitError> {
     for t in tests {
         if t.samples.len() < 2 {
@@ -378,6 +384,7 @@ pub fn fit(tests: &[TestData]) -> Result<Fit, FitError> {
 }
 
 /// Solves `A x = b` for a symmetric positive-definite 3×3 `A` by Cholesky (`LLᵀ`).
+#[allow(clippy::needless_range_loop)] // index arithmetic on a 3×3 matrix
 fn cholesky_solve(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
     let mut l = [[0.0; 3]; 3];
     for i in 0..3 {
@@ -409,6 +416,7 @@ fn cholesky_solve(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
 
 /// For each eigenpair of the symmetric `m` (Jacobi rotations): the index of the eigenvector's
 /// largest-magnitude component and `λ ·` that component (SysId's `CheckOLSDataQuality`).
+#[allow(clippy::needless_range_loop)] // index arithmetic on a 3×3 matrix
 fn excitation(m: [[f64; 3]; 3]) -> Vec<(usize, f64)> {
     let mut a = m;
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -621,9 +629,7 @@ pub fn choose_position_gains(
                 }
             }
             // Ties (within a loop period) go to the smaller gains.
-            if ok
-                && best.is_none_or(|b| worst_settle < b.0 - drive.period_s * 0.5)
-            {
+            if ok && best.is_none_or(|b| worst_settle < b.0 - drive.period_s * 0.5) {
                 best = Some((worst_settle, worst_over, kp, kd, 0.0));
             }
         }
@@ -728,7 +734,7 @@ mod tests {
                 let (mut x, mut v) = (0.0f64, 0.0f64);
                 let mut samples = Vec::new();
                 let sub = 100;
-                let h = dt / sub as f64;
+                let h = dt / f64::from(sub);
                 let mut t = 0.0;
                 while t < secs {
                     let volts = kind.voltage(t, ramp, step);
@@ -753,7 +759,11 @@ mod tests {
                         };
                         let v1 = v + a * h;
                         x += (v + v1) * 0.5 * h;
-                        v = if dir != 0.0 && v1 * dir < 0.0 { 0.0 } else { v1 };
+                        v = if dir != 0.0 && v1 * dir < 0.0 {
+                            0.0
+                        } else {
+                            v1
+                        };
                     }
                     t += dt;
                 }
@@ -815,17 +825,16 @@ mod tests {
             kind: TestKind::DynamicForward,
             samples: vec![],
         }];
-        assert_eq!(
-            fit(&one),
-            Err(FitError::TooFewSamples("dynamic-forward"))
-        );
+        assert_eq!(fit(&one), Err(FitError::TooFewSamples("dynamic-forward")));
     }
 
     #[test]
     fn noise_floor_of_a_line_is_zero_and_of_noise_is_not() {
         let line: Vec<f64> = (0..40).map(f64::from).collect();
         assert!(noise_floor(&line) < 1e-12);
-        let alt: Vec<f64> = (0..40).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let alt: Vec<f64> = (0..40)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         assert!(noise_floor(&alt) > 0.5);
     }
 
@@ -847,7 +856,13 @@ mod tests {
             let r: f64 = (0..3).map(|j| a[i][j] * x[j]).sum();
             assert!((r - [2.0, 5.0, 3.0][i]).abs() < 1e-12);
         }
-        assert!(cholesky_solve([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [1.0; 3]).is_none());
+        assert!(
+            cholesky_solve(
+                [[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                [1.0; 3]
+            )
+            .is_none()
+        );
     }
 
     fn neo_drive() -> Drive {
@@ -881,8 +896,15 @@ mod tests {
             kv: 0.1268,
             ka: 0.0033,
         };
-        let g = choose_position_gains(plant, neo_drive(), &[3.2, 1.07, 0.36], 0.071, (0.2, 2.0), 0.02)
-            .unwrap();
+        let g = choose_position_gains(
+            plant,
+            neo_drive(),
+            &[3.2, 1.07, 0.36],
+            0.071,
+            (0.2, 2.0),
+            0.02,
+        )
+        .unwrap();
         assert!(g.predicted_overshoot_pct <= 5.0);
         for s in [3.2, 1.07, 0.36] {
             let r = position_step(plant, neo_drive(), g.kp, g.kd, s, 0.071, 1.5);
@@ -900,7 +922,7 @@ mod tests {
         let loose = velocity_lqr_kp(p, 0.001, 1.0, 7.0);
         let tight = velocity_lqr_kp(p, 0.001, 0.1, 7.0);
         assert!(loose > 0.0 && tight > loose, "{loose} {tight}");
-        assert_eq!(velocity_lqr_kp(Plant { ka: 0.0, ..p }, 0.001, 1.0, 7.0), 0.0);
+        assert!(velocity_lqr_kp(Plant { ka: 0.0, ..p }, 0.001, 1.0, 7.0).abs() < f64::MIN_POSITIVE);
     }
 
     /// AdvantageKit's formula (CHARACTERIZE.md §2.1) on exact numbers.
