@@ -164,3 +164,67 @@ fn characterize_wpilog_reads_back_in_wpilibs_reader_with_sysids_names() {
         assert!(((wmax - top) / top).abs() < 0.05, "{c}: {wmax} vs {top}");
     }
 }
+
+/// `step --wpilog`: per-corner angles and setpoints and AdvantageScope's swerve-state arrays.
+#[test]
+fn step_wpilog_reads_back_with_module_states() {
+    let py = match python() {
+        Ok(p) => p,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipped (not under CI): {why}");
+            return;
+        }
+        Err(why) => panic!("WPILib's DataLogReader is needed under CI: {why}"),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("step.wpilog");
+    let out = Command::cargo_bin("swerve")
+        .unwrap()
+        .env_remove("SWERVE_PROFILE")
+        .env("SWERVE_QUIET", "1")
+        .args(["step", "--sim", "--arm", "--sequence", "0,90", "--wpilog"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = Process::new(&py)
+        .arg(root().join("tests/wpilog/read.py"))
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(
+        read.status.success(),
+        "{}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let got: Value = serde_json::from_slice(&read.stdout).unwrap();
+    let entries = &got["entries"];
+    let measured = &entries["Swerve/ModuleStates/Measured"];
+    let setpoint = &entries["Swerve/ModuleStates/Setpoint"];
+    assert_eq!(measured["type"], "double[]");
+    assert_eq!(setpoint["type"], "double[]");
+    // Two 1 s steps at 10 ms: about 200 cycles.
+    let n = measured["n"].as_u64().unwrap();
+    assert!((180..=220).contains(&n), "{n}");
+    let last_m = measured["last"][1].as_array().unwrap();
+    let last_s = setpoint["last"][1].as_array().unwrap();
+    assert_eq!(last_m.len(), 8);
+    for i in (0..8).step_by(2) {
+        let (m, s) = (last_m[i].as_f64().unwrap(), last_s[i].as_f64().unwrap());
+        let err = (m - s).rem_euclid(std::f64::consts::TAU);
+        let err = err.min(std::f64::consts::TAU - err);
+        assert!(err.to_degrees() < 2.0, "module {}: {m} vs {s}", i / 2);
+        assert!(last_m[i + 1].as_f64().unwrap().abs() < 1e-12);
+    }
+    for c in ["front_left", "front_right", "back_left", "back_right"] {
+        let a = &entries[format!("Swerve/{c}/AngleRad")];
+        assert_eq!(a["type"], "double");
+        assert_eq!(a["metadata"], "rad");
+        assert_eq!(a["n"], measured["n"]);
+    }
+}

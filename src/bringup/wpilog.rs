@@ -130,6 +130,124 @@ pub fn micros(t_s: f64) -> u64 {
     (t_s.max(0.0) * 1e6).round() as u64
 }
 
+/// The corner order of AdvantageScope's swerve arrays (front left, front right, back left,
+/// back right).
+pub const ADVANTAGESCOPE_ORDER: [&str; 4] =
+    ["front_left", "front_right", "back_left", "back_right"];
+
+/// Records a motion procedure's samples (`step`'s [`super::Event::StepSample`]) as a DataLog,
+/// under names AdvantageScope reads: per corner `Swerve/<corner>/AngleRad` (absolute encoder),
+/// `Swerve/<corner>/RelativeAngleRad` (spin motor) and `Swerve/<corner>/SetpointRad`, and the
+/// legacy swerve-state arrays `Swerve/ModuleStates/Measured` and `Swerve/ModuleStates/Setpoint`
+/// (`double[]`: angle in radians and speed in m/s per module, front left, front right, back
+/// left, back right — the wheels do not roll in `step`, so the speeds are 0).
+#[derive(Debug, Clone)]
+pub struct MotionLog {
+    log: DataLog,
+    /// Seconds added to each sample's time (a step's time starts at 0 again).
+    offset_s: f64,
+    last_t: f64,
+    cycle: BTreeMap<String, (f64, f64)>,
+    cycle_t: Option<f64>,
+}
+
+impl MotionLog {
+    #[must_use]
+    pub fn new(what: &str) -> Self {
+        Self {
+            log: DataLog::new(&format!("swerve {} {what}", env!("CARGO_PKG_VERSION"))),
+            offset_s: 0.0,
+            last_t: 0.0,
+            cycle: BTreeMap::new(),
+            cycle_t: None,
+        }
+    }
+
+    fn flush(&mut self) {
+        let Some(t) = self.cycle_t else { return };
+        let us = micros(t);
+        let mut measured = Vec::new();
+        let mut setpoint = Vec::new();
+        for c in ADVANTAGESCOPE_ORDER {
+            if let Some(&(m, s)) = self.cycle.get(c) {
+                measured.extend([m, 0.0]);
+                setpoint.extend([s, 0.0]);
+            }
+        }
+        if !measured.is_empty() {
+            self.log
+                .doubles("Swerve/ModuleStates/Measured", "", us, &measured);
+            self.log
+                .doubles("Swerve/ModuleStates/Setpoint", "", us, &setpoint);
+        }
+        self.cycle.clear();
+        self.cycle_t = None;
+    }
+
+    /// Takes in one event.
+    pub fn event(&mut self, e: &super::Event<'_>) {
+        let super::Event::StepSample {
+            corner,
+            t,
+            target_rad,
+            absolute_rad,
+            relative_rad,
+        } = e
+        else {
+            return;
+        };
+        let mut ts = t.as_secs_f64();
+        if ts + self.offset_s < self.last_t - 1e-9 {
+            self.offset_s = self.last_t + 0.01;
+        }
+        ts += self.offset_s;
+        if self.cycle_t.is_some_and(|c| (c - ts).abs() > 1e-9) || self.cycle.contains_key(*corner) {
+            self.flush();
+        }
+        self.last_t = ts;
+        self.cycle_t = Some(ts);
+        self.cycle
+            .insert((*corner).to_string(), (*absolute_rad, *target_rad));
+        let us = micros(ts);
+        self.log.double(
+            &format!("Swerve/{corner}/AngleRad"),
+            "rad",
+            us,
+            *absolute_rad,
+        );
+        self.log.double(
+            &format!("Swerve/{corner}/SetpointRad"),
+            "rad",
+            us,
+            *target_rad,
+        );
+        if let Some(r) = relative_rad {
+            self.log
+                .double(&format!("Swerve/{corner}/RelativeAngleRad"), "rad", us, *r);
+        }
+    }
+
+    /// The finished log.
+    #[must_use]
+    pub fn finish(mut self) -> DataLog {
+        self.flush();
+        self.log
+    }
+}
+
+/// Passes every event to `inner` and records it in `log`.
+pub struct Tee<'a> {
+    pub inner: &'a mut dyn super::Observer,
+    pub log: &'a mut MotionLog,
+}
+
+impl super::Observer for Tee<'_> {
+    fn event(&mut self, e: &super::Event<'_>) {
+        self.log.event(e);
+        self.inner.event(e);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -228,7 +228,7 @@ fn feedforward(kind: Kind, a: &FfArgs) -> Result<u8> {
 }
 
 /// Writes `bytes` to `path` whole or not at all (a temporary file beside it, then a rename).
-fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     let name = path
         .file_name()
         .with_context(|| format!("{}: not a file name", path.display()))?;

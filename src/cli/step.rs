@@ -60,6 +60,10 @@ pub struct StepArgs {
     /// Allow the wheels to move.
     #[arg(long)]
     pub arm: bool,
+    /// Also write the step responses as a WPILib .wpilog (AdvantageScope: per-corner angles
+    /// and setpoints, Swerve/ModuleStates arrays).
+    #[arg(long, value_name = "FILE")]
+    pub wpilog: Option<std::path::PathBuf>,
     /// Don't configure the motor controllers first: for a team whose robot code manages their
     /// configuration. The robot then moves on whatever the controllers hold (see swerve
     /// configure --dry-run), and the report says so.
@@ -109,6 +113,7 @@ pub fn run(args: &StepArgs) -> Result<u8> {
         no_configure: args.no_configure,
     };
     let interactive = s.output.interactive();
+    let mut motion_log = crate::bringup::wpilog::MotionLog::new("step");
     let title = format!("swerve step — {}", s.profile.robot.name);
     // The live response plot on a terminal (its Ctrl-C, Space, Esc and q set the session's stop
     // flag: raw mode makes Ctrl-C a key, not SIGINT); progress lines otherwise.
@@ -117,9 +122,18 @@ pub fn run(args: &StepArgs) -> Result<u8> {
         crate::tui::procedures::Procedure::Step,
         &title,
         &mut progress,
-        |obs| s.with_rig(|rig| step::step(rig, &opts, obs)),
+        |obs| {
+            let mut tee = crate::bringup::wpilog::Tee {
+                inner: obs,
+                log: &mut motion_log,
+            };
+            s.with_rig(|rig| step::step(rig, &opts, &mut tee))
+        },
         |_, _| {},
     )??;
+    if let Some(path) = &args.wpilog {
+        super::characterize::write_file(path, motion_log.finish().bytes())?;
+    }
     if s.output.is_json() {
         print_json(&report)?;
     } else {
