@@ -226,3 +226,39 @@ fn drive_and_wheel_radius_refuse_without_the_floor_and_nothing_moves_unarmed() {
         assert!(m.speed_mps.abs() < 1e-9 && m.distance_m.abs() < 1e-9);
     }
 }
+
+/// A jammed module (friction beyond what the 20 A current limit can beat): each test ends
+/// after 0.5 s at the limit without moving, and the fit says there is no data.
+#[test]
+fn a_jammed_module_ends_its_tests_and_gets_no_fit() {
+    let p = seed_profile();
+    let sc = Scenario::parse("jammed.toml", "[truth]\nsteer_friction_v = 6.0\n").unwrap();
+    let mut s = sim::in_process(sim_spec(&p).unwrap(), &sc).unwrap();
+    let sp = characterize::sampling_profile(&p, Kind::Steer);
+    let opts = Options {
+        arm: true,
+        ..Options::defaults(Kind::Steer)
+    };
+    let t0 = s.clock.now();
+    let r = with_rig(&sp, &mut s, |rig| {
+        characterize::feedforward(rig, Kind::Steer, &opts, &mut Quiet).unwrap()
+    });
+    // Four tests cut short (the quasistatic ramp needs ~2.3 V to reach the limit) plus rests,
+    // far under the 23 s they would take.
+    assert!(s.clock.now() - t0 < std::time::Duration::from_secs(16));
+    assert!(!r.ok());
+    for m in &r.modules {
+        assert!(!m.valid);
+        assert!(
+            m.warnings.iter().any(|w| w.contains("stalled")),
+            "{:?}",
+            m.warnings
+        );
+        assert!(
+            m.warnings.iter().any(|w| w.contains("no quasistatic data")),
+            "{:?}",
+            m.warnings
+        );
+    }
+    assert!(r.gains.is_none());
+}

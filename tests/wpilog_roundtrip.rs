@@ -165,7 +165,7 @@ fn characterize_wpilog_reads_back_in_wpilibs_reader_with_sysids_names() {
     }
 }
 
-/// `step --wpilog`: per-corner angles and setpoints and AdvantageScope's swerve-state arrays.
+/// `step --wpilog`: per-corner angles and setpoints and `AdvantageScope`'s swerve-state arrays.
 #[test]
 fn step_wpilog_reads_back_with_module_states() {
     let py = match python() {

@@ -443,6 +443,9 @@ fn run_test(
                     && at > t0
                     && log.last_volts_at != Some(at)
                 {
+                    let since = log
+                        .last_volts_at
+                        .map_or(0.0, |p| at.saturating_sub(p).as_secs_f64());
                     log.last_volts_at = Some(at);
                     log.volts.push((t_of(at), v));
                     // A stalled mechanism: at the current limit and not moving, for 0.5 s.
@@ -450,7 +453,7 @@ fn run_test(
                         (log.pos[log.pos.len() - 1].1 - log.pos[i].1).abs() > 0.02
                     });
                     if amps >= 0.9 * limit_a && !moving {
-                        log.stalled_for += 0.001 * 10.0;
+                        log.stalled_for += since;
                     } else {
                         log.stalled_for = 0.0;
                     }
