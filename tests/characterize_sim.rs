@@ -245,7 +245,7 @@ fn a_jammed_module_ends_its_tests_and_gets_no_fit() {
     });
     // Four tests cut short (the quasistatic ramp needs ~2.3 V to reach the limit) plus rests,
     // far under the 23 s they would take.
-    assert!(s.clock.now() - t0 < std::time::Duration::from_secs(16));
+    assert!(s.clock.now().saturating_sub(t0) < std::time::Duration::from_secs(16));
     assert!(!r.ok());
     for m in &r.modules {
         assert!(!m.valid);
