@@ -126,6 +126,18 @@ fn refusals_exit_2_and_say_why() {
             "--profile",
         ),
         (
+            vec![
+                "characterize",
+                "wheel-radius",
+                "--sim",
+                "--arm",
+                "--on-floor",
+                "--wpilog",
+                "x.wpilog",
+            ],
+            "--wpilog",
+        ),
+        (
             vec!["characterize", "steer", "--sim", "--arm", "--ramp=-1"],
             "--ramp",
         ),

@@ -192,7 +192,8 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             "roborio_present",
             "slipping_magnet",
             "stale_offsets",
-            "swapped_corners"
+            "swapped_corners",
+            "truth"
         ]
     );
 }

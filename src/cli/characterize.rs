@@ -243,6 +243,9 @@ pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
 
 fn wheel_radius(a: &WheelArgs) -> Result<u8> {
     check_common(Kind::WheelRadius, &a.common)?;
+    if a.common.wpilog.is_some() {
+        bail!("--wpilog: wheel-radius does not write a .wpilog yet (steer and drive do)");
+    }
     let opts = WheelRadiusOptions {
         max_rate: positive("--max-rate", a.max_rate, 3.0)?,
         ramp: positive("--ramp", a.ramp, 3.0)?,
