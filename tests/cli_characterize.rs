@@ -185,3 +185,37 @@ fn write_records_the_gains_keeping_comments() {
         original
     );
 }
+
+#[test]
+fn report_plots_every_module_inline() {
+    let dir = tempfile::tempdir().unwrap();
+    let html = dir.path().join("steer.html");
+    let out = swerve()
+        .args(["characterize", "steer", "--sim", "--arm", "--no-validate"])
+        .args(["--quasistatic-time", "4", "--report"])
+        .arg(&html)
+        .arg("--scenario")
+        .arg(truth_scenario())
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&html).unwrap();
+    assert!(text.starts_with("<!DOCTYPE html>") && text.trim_end().ends_with("</html>"));
+    // Three plots per module: velocity against voltage, acceleration, residuals.
+    assert_eq!(text.matches("<svg ").count(), 12);
+    assert_eq!(text.matches("</svg>").count(), 12);
+    for c in ["front_left", "front_right", "back_left", "back_right"] {
+        assert!(text.contains(&format!("<h2>{c}</h2>")), "{c}");
+    }
+    assert!(text.contains("velocity against voltage") && text.contains("residuals"));
+    assert!(!text.contains("NaN") && !text.contains("inf"));
+    assert!(
+        !text.contains("http://") || text.matches("http://").count() == 12,
+        "no external links but the SVG namespace"
+    );
+}

@@ -69,6 +69,10 @@ pub struct Common {
     /// AdvantageScope).
     #[arg(long, value_name = "FILE")]
     pub wpilog: Option<std::path::PathBuf>,
+    /// Also write an HTML report: per module, velocity against voltage, measured against
+    /// fitted acceleration, and the residuals, with the fit (inline SVG, no network).
+    #[arg(long, value_name = "FILE.html")]
+    pub report: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -218,6 +222,9 @@ fn feedforward(kind: Kind, a: &FfArgs) -> Result<u8> {
     if let Some(path) = &a.common.wpilog {
         write_file(path, report.to_wpilog().bytes())?;
     }
+    if let Some(path) = &a.common.report {
+        write_file(path, html_report(&s.profile.robot.name, &report).as_bytes())?;
+    }
     let written = if a.common.write && report.ok() {
         Some(write(&s, &report)?)
     } else {
@@ -243,8 +250,8 @@ pub fn write_file(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
 
 fn wheel_radius(a: &WheelArgs) -> Result<u8> {
     check_common(Kind::WheelRadius, &a.common)?;
-    if a.common.wpilog.is_some() {
-        bail!("--wpilog: wheel-radius does not write a .wpilog yet (steer and drive do)");
+    if a.common.wpilog.is_some() || a.common.report.is_some() {
+        bail!("--wpilog and --report: wheel-radius does not write them yet (steer and drive do)");
     }
     let opts = WheelRadiusOptions {
         max_rate: positive("--max-rate", a.max_rate, 3.0)?,
@@ -389,4 +396,227 @@ fn print_report(s: &Session, r: &Report, written: Option<&str>) -> Result<()> {
         _ => println!("not written: run again with --write to record it"),
     }
     Ok(())
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// One scatter plot as inline SVG: `points` (colour, x, y), an optional line, axis labels.
+#[allow(clippy::many_single_char_names)] // w, h, m: the plot's width, height, margin
+fn svg_plot(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    points: &[(&str, f64, f64)],
+    line: &[(f64, f64)],
+) -> String {
+    use std::fmt::Write as _;
+    let (w, h, m) = (420.0, 300.0, 48.0);
+    let finite = |v: f64| v.is_finite();
+    let xs = points
+        .iter()
+        .map(|p| p.1)
+        .chain(line.iter().map(|p| p.0))
+        .filter(|v| finite(*v));
+    let ys = points
+        .iter()
+        .map(|p| p.2)
+        .chain(line.iter().map(|p| p.1))
+        .filter(|v| finite(*v));
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+        (a.0.min(v), a.1.max(v))
+    });
+    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+        (a.0.min(v), a.1.max(v))
+    });
+    let (x0, x1) = if x0 < x1 { (x0, x1) } else { (-1.0, 1.0) };
+    let (y0, y1) = if y0 < y1 { (y0, y1) } else { (-1.0, 1.0) };
+    let px = |x: f64| m + (x - x0) / (x1 - x0) * (w - 1.5 * m);
+    let py = |y: f64| h - m - (y - y0) / (y1 - y0) * (h - 1.5 * m);
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" \
+         viewBox=\"0 0 {w} {h}\"><rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\
+         <text x=\"{}\" y=\"16\" font-size=\"13\" text-anchor=\"middle\">{}</text>",
+        w / 2.0,
+        esc(title)
+    );
+    let _ = write!(
+        s,
+        "<line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\
+         <line x1=\"{m}\" y1=\"{}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\
+         <text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\">{}</text>\
+         <text x=\"12\" y=\"{}\" font-size=\"11\" transform=\"rotate(-90 12 {})\" \
+         text-anchor=\"middle\">{}</text>\
+         <text x=\"{m}\" y=\"{}\" font-size=\"10\">{x0:.3}</text>\
+         <text x=\"{}\" y=\"{}\" font-size=\"10\" text-anchor=\"end\">{x1:.3}</text>\
+         <text x=\"{}\" y=\"{}\" font-size=\"10\" text-anchor=\"end\">{y0:.3}</text>\
+         <text x=\"{}\" y=\"{}\" font-size=\"10\" text-anchor=\"end\">{y1:.3}</text>",
+        h - m,
+        w - m / 2.0,
+        h - m,
+        h - m,
+        m / 2.0,
+        w / 2.0,
+        h - 12.0,
+        esc(xlabel),
+        h / 2.0,
+        h / 2.0,
+        esc(ylabel),
+        h - m + 14.0,
+        w - m / 2.0,
+        h - m + 14.0,
+        m - 4.0,
+        h - m,
+        m - 4.0,
+        m / 2.0 + 8.0,
+    );
+    for (c, x, y) in points {
+        if finite(*x) && finite(*y) {
+            let _ = write!(
+                s,
+                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.6\" fill=\"{c}\"/>",
+                px(*x),
+                py(*y)
+            );
+        }
+    }
+    if line.len() > 1 {
+        let d: Vec<String> = line
+            .iter()
+            .filter(|p| finite(p.0) && finite(p.1))
+            .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
+            .collect();
+        let _ = write!(
+            s,
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.2\"/>",
+            d.join(" ")
+        );
+    }
+    s.push_str("</svg>");
+    s
+}
+
+/// The `--report` page: the fit per module with three plots (SysId's diagnostics: velocity
+/// against voltage, acceleration, residuals).
+#[allow(clippy::too_many_lines)] // a table and three plots per module
+fn html_report(robot: &str, r: &Report) -> String {
+    use crate::swerve::sysid::TestKind;
+    use std::fmt::Write as _;
+    let colour = |k: TestKind| match k {
+        TestKind::QuasistaticForward => "#1f77b4",
+        TestKind::QuasistaticReverse => "#17becf",
+        TestKind::DynamicForward => "#d62728",
+        TestKind::DynamicReverse => "#ff7f0e",
+    };
+    let mut h = format!(
+        "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>swerve characterize {k} \
+         — {robot}</title><style>body{{font-family:sans-serif;margin:1em}}td,th{{padding:2px \
+         8px;text-align:right}}</style></head><body><h1>characterize {k} — {robot}</h1>\
+         <p>Units: {units}. Blue: quasistatic (forward, reverse), red/orange: dynamic; black: \
+         the fit.</p>",
+        k = r.kind.name(),
+        robot = esc(robot),
+        units = esc(r.units)
+    );
+    h.push_str("<table><tr><th>corner</th><th>kS</th><th>kV</th><th>kA</th><th>R²</th><th>points</th><th>warnings</th></tr>");
+    for m in &r.modules {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{:.4}</td><td>{:.5}</td><td>{:.6}</td><td>{:.3}</td><td>{}</td><td>{}</td></tr>",
+            esc(&m.corner),
+            m.ks,
+            m.kv,
+            m.ka,
+            m.r2,
+            m.points,
+            esc(&m.warnings.join("; "))
+        );
+    }
+    h.push_str("</table>");
+    if let Some(g) = &r.gains {
+        let _ = write!(
+            h,
+            "<p>Gains: kp {:.4}, kd {:.5}, kv {:.5} ({}). {}</p>",
+            g.kp,
+            g.kd,
+            g.kv,
+            esc(g.units),
+            esc(&g.method)
+        );
+    }
+    for m in &r.modules {
+        let Some(fit) = &m.fit else { continue };
+        let _ = write!(h, "<h2>{}</h2>", esc(&m.corner));
+        // Every dynamic point (there are few), a sample of the quasistatic ones.
+        let qs_n = fit.points.iter().filter(|p| !p.kind.is_dynamic()).count();
+        let every = (qs_n / 600).max(1);
+        let pts: Vec<_> = fit
+            .points
+            .iter()
+            .filter(|p| p.kind.is_dynamic())
+            .chain(
+                fit.points
+                    .iter()
+                    .filter(|p| !p.kind.is_dynamic())
+                    .step_by(every),
+            )
+            .collect();
+        let predicted = |p: &crate::swerve::sysid::Point| {
+            (p.voltage - m.ks * p.velocity.signum() - m.kv * p.velocity) / m.ka
+        };
+        let qs: Vec<(&str, f64, f64)> = pts
+            .iter()
+            .filter(|p| !p.kind.is_dynamic())
+            .map(|p| (colour(p.kind), p.voltage, p.velocity))
+            .collect();
+        let vmax = qs.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+        let line: Vec<(f64, f64)> = (0..=40)
+            .map(|i| -vmax + 2.0 * vmax * f64::from(i) / 40.0)
+            .map(|v| {
+                let s = if v.abs() > m.ks {
+                    (v.abs() - m.ks) / m.kv * v.signum()
+                } else {
+                    0.0
+                };
+                (v, s)
+            })
+            .collect();
+        h.push_str(&svg_plot(
+            "quasistatic: velocity against voltage",
+            "voltage (V)",
+            "velocity (rot/s)",
+            &qs,
+            &line,
+        ));
+        let acc: Vec<(&str, f64, f64)> = pts
+            .iter()
+            .map(|p| (colour(p.kind), predicted(p), p.acceleration))
+            .collect();
+        let amax = acc.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+        h.push_str(&svg_plot(
+            "acceleration: measured against the fit's",
+            "fitted (rot/s²)",
+            "measured (rot/s²)",
+            &acc,
+            &[(-amax, -amax), (amax, amax)],
+        ));
+        let res: Vec<(&str, f64, f64)> = pts
+            .iter()
+            .map(|p| (colour(p.kind), p.velocity, p.acceleration - predicted(p)))
+            .collect();
+        let vx = res.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
+        h.push_str(&svg_plot(
+            "residuals: measured − fitted acceleration",
+            "velocity (rot/s)",
+            "residual (rot/s²)",
+            &res,
+            &[(-vx, 0.0), (vx, 0.0)],
+        ));
+    }
+    h.push_str("</body></html>\n");
+    h
 }
