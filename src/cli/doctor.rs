@@ -7,6 +7,7 @@
 // Doc comments here are clap's --help text, read by people in a terminal: no Markdown.
 #![allow(clippy::doc_markdown)]
 
+use crate::input::{self, limits};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -60,11 +61,11 @@ const STATE_FILE: &str = "doctor-counters.json";
 )]
 pub struct DoctorArgs {
     /// The robot profile (TOML) [default: ./swerve.toml]. The profile used is named on stderr.
-    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH")]
+    #[arg(long, env = "SWERVE_PROFILE", value_name = "PATH", value_parser = super::common::profile_path)]
     pub profile: Option<PathBuf>,
 
     /// The CAN interface to check [default: the profile's bus.interface, else can0].
-    #[arg(short = 'i', long, env = "SWERVE_IFACE", value_name = "IFACE")]
+    #[arg(short = 'i', long, env = "SWERVE_IFACE", value_name = "IFACE", value_parser = super::common::iface_name)]
     pub iface: Option<String>,
 
     /// Print one JSON document on stdout instead of text.
@@ -76,7 +77,7 @@ pub struct DoctorArgs {
     pub fix: bool,
 
     /// Seconds to listen passively on the bus.
-    #[arg(long, value_name = "SECS", default_value_t = 1.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 1.0, value_parser = input::flag(&limits::DOCTOR_LISTEN_S))]
     pub listen: f64,
 
     /// The navX's serial port, e.g. /dev/ttyACM0 or its /dev/serial/by-id/ name (checked when
@@ -116,15 +117,8 @@ struct Output<'a> {
 }
 
 pub fn run(args: &DoctorArgs) -> Result<u8> {
-    if !(args.listen.is_finite() && args.listen > 0.0 && args.listen <= 60.0) {
-        bail!(
-            "--listen {}: give a number of seconds in (0, 60]",
-            args.listen
-        );
-    }
     if let Some(path) = &args.replay {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
+        let text = crate::input::file::read_text(path, &crate::input::file::JSON)?;
         let inputs: Inputs = serde_json::from_str(&text)
             .map_err(|e| anyhow!("{}:{}:{}: {e}", path.display(), e.line(), e.column()))?;
         let report = doctor::diagnose(&inputs);
@@ -140,7 +134,9 @@ pub fn run(args: &DoctorArgs) -> Result<u8> {
     } else {
         ProgressLines::new()
     };
-    let listen = Duration::from_secs_f64(args.listen);
+    let listen = limits::DOCTOR_LISTEN_S
+        .duration(args.listen)
+        .map_err(|e| anyhow!("--listen: {e}"))?;
     let path = profile_path(args);
     eprintln!(
         "profile: {}{}",
@@ -534,7 +530,9 @@ pub(crate) fn state_dir() -> Option<PathBuf> {
 
 fn read_state() -> BTreeMap<String, Counters> {
     state_dir()
-        .and_then(|d| std::fs::read_to_string(d.join(STATE_FILE)).ok())
+        .and_then(|d| {
+            crate::input::file::read_text(&d.join(STATE_FILE), &crate::input::file::JSON).ok()
+        })
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default()
 }
