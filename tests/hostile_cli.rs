@@ -85,6 +85,14 @@ fn every_numeric_flag_refuses_hostile_values() {
         (&["sim", "-i", "vcan0"], "--duration"),
         (&["kinematics"], "--vx"),
         (&["kinematics"], "--discretize"),
+        (&["characterize", "steer", "--sim", "--arm"], "--ramp"),
+        (&["characterize", "steer", "--sim", "--arm"], "--step"),
+        (
+            &["characterize", "steer", "--sim", "--arm"],
+            "--quasistatic-time",
+        ),
+        (&["characterize", "steer", "--sim", "--arm"], "--max-travel"),
+        (&["characterize", "wheel-radius", "--sim"], "--turns"),
     ];
     for (cmd, flag) in flags {
         for v in HOSTILE.iter().copied().chain([long.as_str()]) {

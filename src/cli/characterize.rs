@@ -12,6 +12,7 @@ use super::common::{BusArgs, CornerArgs, Session, print_json, status};
 use crate::bringup::Observer;
 use crate::bringup::characterize::{self, Kind, Options, Report, WheelRadiusOptions};
 use crate::bringup::step::{self, StepOptions};
+use crate::input::{self, limits};
 
 /// Measure the robot: SysId-style feedforward (kS, kV, kA) and gains, or the wheel radius.
 ///
@@ -82,19 +83,19 @@ pub struct FfArgs {
     #[command(flatten)]
     pub corners: CornerArgs,
     /// Quasistatic ramp rate, V/s (SysId: 1).
-    #[arg(long, value_name = "V/S", default_value_t = 1.0)]
+    #[arg(long, value_name = "V/S", default_value_t = 1.0, value_parser = input::flag(&limits::CHAR_RAMP_V_S))]
     pub ramp: f64,
     /// Dynamic step, V [default: 7 for steer, 4 for drive].
-    #[arg(long, value_name = "V")]
+    #[arg(long, value_name = "V", value_parser = input::flag(&limits::CHAR_STEP_V))]
     pub step: Option<f64>,
     /// Longest quasistatic test, seconds (SysId's timeout: 10).
-    #[arg(long, value_name = "SECS", default_value_t = 10.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 10.0, value_parser = input::flag(&limits::CHAR_QUASISTATIC_S))]
     pub quasistatic_time: f64,
     /// Longest dynamic test, seconds [default: 1.5 steer, 2.5 drive].
-    #[arg(long, value_name = "SECS")]
+    #[arg(long, value_name = "SECS", value_parser = input::flag(&limits::CHAR_DYNAMIC_S))]
     pub dynamic_time: Option<f64>,
     /// Travel bound per test: module turns (steer, default 40) or metres (drive, default 4).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = input::flag(&limits::CHAR_MAX_TRAVEL))]
     pub max_travel: Option<f64>,
     /// Steer: skip the step test with the old and the new gains.
     #[arg(long)]
@@ -106,22 +107,14 @@ pub struct WheelArgs {
     #[command(flatten)]
     pub common: Common,
     /// Top rotation rate, rad/s (AdvantageKit: 0.25).
-    #[arg(long, value_name = "RAD/S", default_value_t = 0.25)]
+    #[arg(long, value_name = "RAD/S", default_value_t = 0.25, value_parser = input::flag(&limits::CHAR_SPIN_RATE_RADPS))]
     pub max_rate: f64,
     /// Rotation-rate ramp, rad/s² (AdvantageKit: 0.05).
-    #[arg(long, value_name = "RAD/S2", default_value_t = 0.05)]
+    #[arg(long, value_name = "RAD/S2", default_value_t = 0.05, value_parser = input::flag(&limits::CHAR_SPIN_RAMP))]
     pub ramp: f64,
     /// Turns to measure (at least 1).
-    #[arg(long, value_name = "N", default_value_t = 1.25)]
+    #[arg(long, value_name = "N", default_value_t = 1.25, value_parser = input::flag(&limits::CHAR_TURNS))]
     pub turns: f64,
-}
-
-fn positive(name: &str, v: f64, max: f64) -> Result<f64> {
-    if v.is_finite() && v > 0.0 && v <= max {
-        Ok(v)
-    } else {
-        bail!("{name} {v}: give a number greater than 0 and at most {max}")
-    }
 }
 
 pub fn run(args: &CharacterizeArgs) -> Result<u8> {
@@ -173,17 +166,21 @@ fn feedforward(kind: Kind, a: &FfArgs) -> Result<u8> {
     check_common(kind, &a.common)?;
     let mut opts = Options::defaults(kind);
     opts.corners = a.corners.corners();
-    opts.ramp_v_per_s = positive("--ramp", a.ramp, 6.0)?;
+    let flag =
+        |name: &str, r: Result<Duration, String>| r.map_err(|e| anyhow::anyhow!("{name}: {e}"));
+    opts.ramp_v_per_s = a.ramp;
     if let Some(s) = a.step {
-        opts.step_v = positive("--step", s, 12.0)?;
+        opts.step_v = s;
     }
-    opts.quasistatic_time =
-        Duration::from_secs_f64(positive("--quasistatic-time", a.quasistatic_time, 30.0)?);
+    opts.quasistatic_time = flag(
+        "--quasistatic-time",
+        limits::CHAR_QUASISTATIC_S.duration(a.quasistatic_time),
+    )?;
     if let Some(d) = a.dynamic_time {
-        opts.dynamic_time = Duration::from_secs_f64(positive("--dynamic-time", d, 10.0)?);
+        opts.dynamic_time = flag("--dynamic-time", limits::CHAR_DYNAMIC_S.duration(d))?;
     }
     if let Some(t) = a.max_travel {
-        opts.max_travel = positive("--max-travel", t, 1000.0)?;
+        opts.max_travel = t;
     }
     opts.arm = a.common.arm;
     opts.on_floor = a.common.on_floor;
@@ -254,15 +251,9 @@ fn wheel_radius(a: &WheelArgs) -> Result<u8> {
         bail!("--wpilog and --report: wheel-radius does not write them yet (steer and drive do)");
     }
     let opts = WheelRadiusOptions {
-        max_rate: positive("--max-rate", a.max_rate, 3.0)?,
-        ramp: positive("--ramp", a.ramp, 3.0)?,
-        turns: {
-            let t = positive("--turns", a.turns, 20.0)?;
-            if t < 1.0 {
-                bail!("--turns {t}: at least one full turn (AdvantageKit's rule)");
-            }
-            t
-        },
+        max_rate: a.max_rate,
+        ramp: a.ramp,
+        turns: a.turns,
         arm: a.common.arm,
         on_floor: a.common.on_floor,
         no_configure: a.common.no_configure,

@@ -100,7 +100,53 @@ pub const GYRO_TOLERANCE_DEG: Limit = Limit::above("the tolerance", 0.0, 90.0, "
 pub const NAVX_RATE_HZ: Limit =
     Limit::count("the navX rate", 4, 200, "Hz").given_as(&["gyro --navx-rate"]);
 
+// --- characterize ---------------------------------------------------------------------------
+
+/// The quasistatic ramp (`SysId`: 1 V/s).
+pub const CHAR_RAMP_V_S: Limit =
+    Limit::above("the ramp rate", 0.0, 6.0, "V/s").given_as(&["characterize --ramp"]);
+
+/// The dynamic step (`SysId`: 7 V; never more than the battery).
+pub const CHAR_STEP_V: Limit =
+    Limit::above("the step voltage", 0.0, 12.0, "V").given_as(&["characterize --step"]);
+
+/// How long a quasistatic test may run (`SysId`'s timeout: 10 s).
+pub const CHAR_QUASISTATIC_S: Limit =
+    Limit::above("the test time", 0.0, 30.0, "s").given_as(&["characterize --quasistatic-time"]);
+
+/// How long a dynamic test may run.
+pub const CHAR_DYNAMIC_S: Limit =
+    Limit::above("the test time", 0.0, 10.0, "s").given_as(&["characterize --dynamic-time"]);
+
+/// The travel bound of a test: module turns (steer) or metres (drive).
+pub const CHAR_MAX_TRAVEL: Limit =
+    Limit::above("the travel bound", 0.0, 1000.0, "").given_as(&["characterize --max-travel"]);
+
+/// The wheel-radius spin's top rate (`AdvantageKit`: 0.25 rad/s).
+pub const CHAR_SPIN_RATE_RADPS: Limit = Limit::above("the rotation rate", 0.0, 3.0, "rad/s")
+    .given_as(&["characterize wheel-radius --max-rate"]);
+
+/// The wheel-radius spin's ramp (`AdvantageKit`: 0.05 rad/s²).
+pub const CHAR_SPIN_RAMP: Limit =
+    Limit::above("the ramp", 0.0, 3.0, "rad/s²").given_as(&["characterize wheel-radius --ramp"]);
+
+/// Turns to measure (at least one: 6328's rule).
+pub const CHAR_TURNS: Limit =
+    Limit::closed("the turns", 1.0, 20.0, "").given_as(&["characterize wheel-radius --turns"]);
+
 // --- scenario -------------------------------------------------------------------------------
+
+/// The wheels' true radius.
+pub const SCENARIO_WHEEL_RADIUS_M: Limit =
+    Limit::above("the wheel radius", 0.0, 0.2, "m").given_as(&["scenario [truth] wheel_radius_m"]);
+
+/// A motor's friction as a voltage (kS).
+pub const SCENARIO_FRICTION_V: Limit = Limit::closed("the friction", 0.0, 6.0, "V")
+    .given_as(&["scenario [truth] steer_friction_v, drive_friction_v"]);
+
+/// An inertia a motor turns.
+pub const SCENARIO_INERTIA_KG_M2: Limit = Limit::above("the inertia", 0.0, 1.0, "kg·m²")
+    .given_as(&["scenario [truth] steer_inertia_kg_m2, drive_inertia_kg_m2"]);
 
 /// A written true offset (folded into `[0, 1)`).
 pub const SCENARIO_OFFSET_ROT: Limit = Limit::closed("a true offset", -1.0, 1.0, "rotations")
@@ -170,11 +216,22 @@ pub const ALL: &[&Limit] = &[
     &GYRO_TURN_DEG,
     &GYRO_TOLERANCE_DEG,
     &NAVX_RATE_HZ,
+    &CHAR_RAMP_V_S,
+    &CHAR_STEP_V,
+    &CHAR_QUASISTATIC_S,
+    &CHAR_DYNAMIC_S,
+    &CHAR_MAX_TRAVEL,
+    &CHAR_SPIN_RATE_RADPS,
+    &CHAR_SPIN_RAMP,
+    &CHAR_TURNS,
     &SCENARIO_OFFSET_ROT,
     &SCENARIO_SIGMA_DEG,
     &SCENARIO_DRIFT_DEG_S,
     &SCENARIO_MS,
     &SCENARIO_FRACTION,
+    &SCENARIO_WHEEL_RADIUS_M,
+    &SCENARIO_FRICTION_V,
+    &SCENARIO_INERTIA_KG_M2,
     &KIN_SPEED_MPS,
     &KIN_MAX_SPEED_MPS,
     &KIN_OMEGA_RADPS,

@@ -392,44 +392,40 @@ impl Scenario {
     }
 }
 
-/// `[truth]`: every value finite and in a range a swerve robot can have (radius and inertias
-/// above 0, frictions from 0).
+/// `[truth]`: every value finite and in its range (`input::limits`: radius and inertias above
+/// 0, frictions from 0).
 fn validate_truth(ctx: &Ctx<'_>, raw: Option<&RawTruth>) -> Result<Truth, ScenarioError> {
     let Some(raw) = raw else {
         return Ok(Truth::default());
     };
-    // (value, key, zero allowed, largest, unit)
-    let check = |v: &Option<Spanned<f64>>, key: &str, zero: bool, hi: f64, unit: &str| {
-        let Some(v) = v else { return Ok(None) };
-        let x = *v.get_ref();
-        let low_ok = if zero { x >= 0.0 } else { x > 0.0 };
-        if x.is_finite() && low_ok && x <= hi {
-            Ok(Some(x))
-        } else {
-            let from = if zero { "from 0" } else { "greater than 0 and" };
-            Err(ctx.err(
-                &v.span(),
-                format!("`{key}` = {x}: give a value {from} up to {hi} {unit}"),
-            ))
-        }
+    let check = |v: &Option<Spanned<f64>>, key: &str, limit: &Limit| {
+        v.as_ref().map(|v| ctx.ranged(v, key, limit)).transpose()
     };
     Ok(Truth {
-        wheel_radius_m: check(&raw.wheel_radius_m, "wheel_radius_m", false, 0.2, "m")?,
-        steer_friction_v: check(&raw.steer_friction_v, "steer_friction_v", true, 6.0, "V")?,
+        wheel_radius_m: check(
+            &raw.wheel_radius_m,
+            "wheel_radius_m",
+            &limits::SCENARIO_WHEEL_RADIUS_M,
+        )?,
+        steer_friction_v: check(
+            &raw.steer_friction_v,
+            "steer_friction_v",
+            &limits::SCENARIO_FRICTION_V,
+        )?,
         steer_inertia_kg_m2: check(
             &raw.steer_inertia_kg_m2,
             "steer_inertia_kg_m2",
-            false,
-            1.0,
-            "kg·m²",
+            &limits::SCENARIO_INERTIA_KG_M2,
         )?,
-        drive_friction_v: check(&raw.drive_friction_v, "drive_friction_v", true, 6.0, "V")?,
+        drive_friction_v: check(
+            &raw.drive_friction_v,
+            "drive_friction_v",
+            &limits::SCENARIO_FRICTION_V,
+        )?,
         drive_inertia_kg_m2: check(
             &raw.drive_inertia_kg_m2,
             "drive_inertia_kg_m2",
-            false,
-            1.0,
-            "kg·m²",
+            &limits::SCENARIO_INERTIA_KG_M2,
         )?,
     })
 }
@@ -1143,7 +1139,7 @@ params = { closed_loop_control_sensor = 1 }
         );
         assert_eq!(
             err("[truth]\nwheel_radius_m = 0\n"),
-            "s.toml:2:18: `wheel_radius_m` = 0: give a value greater than 0 and up to 0.2 m"
+            "s.toml:2:18: `wheel_radius_m`: 0 must be greater than 0: the wheel radius is (0, 0.2] m"
         );
         assert!(err("[truth]\nsteer_friction_v = -0.1\n").starts_with("s.toml:2:20: "));
         assert!(err("[truth]\nsteer_friction_v = nan\n").contains("steer_friction_v"));
