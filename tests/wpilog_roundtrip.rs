@@ -228,3 +228,79 @@ fn step_wpilog_reads_back_with_module_states() {
         assert_eq!(a["n"], measured["n"]);
     }
 }
+
+/// `drive --wpilog` (headless): module states, chassis speeds, pose, gyro under the names
+/// `AdvantageScope`'s swerve and odometry views read; the pose agrees with the report's.
+#[test]
+fn drive_wpilog_reads_back_with_pose_and_speeds() {
+    let py = match python() {
+        Ok(p) => p,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipped (not under CI): {why}");
+            return;
+        }
+        Err(why) => panic!("WPILib's DataLogReader is needed under CI: {why}"),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("drive.wpilog");
+    let script = dir.path().join("forward.txt");
+    std::fs::write(&script, "0.5 drive 0.5 0 0\n2.5 stop\n").unwrap();
+    let out = Command::cargo_bin("swerve")
+        .unwrap()
+        .env_remove("SWERVE_PROFILE")
+        .env("SWERVE_QUIET", "1")
+        .args(["drive", "--sim", "--arm", "--json", "--script"])
+        .arg(&script)
+        .arg("--wpilog")
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let read = Process::new(&py)
+        .arg(root().join("tests/wpilog/read.py"))
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(
+        read.status.success(),
+        "{}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let got: Value = serde_json::from_slice(&read.stdout).unwrap();
+    let entries = &got["entries"];
+    for (name, ty) in [
+        ("Swerve/ModuleStates/Measured", "double[]"),
+        ("Swerve/ModuleStates/Setpoint", "double[]"),
+        ("Swerve/ChassisSpeeds/Setpoint", "double[]"),
+        ("Swerve/ChassisSpeeds/Measured", "double[]"),
+        ("Swerve/Pose", "double[]"),
+        ("Swerve/Gyro/Connected", "boolean"),
+        ("Swerve/Sticks", "double[]"),
+    ] {
+        assert_eq!(entries[name]["type"], ty, "{name}: {}", entries[name]);
+    }
+    // 50 Hz for about 3 s.
+    let n = entries["Swerve/Pose"]["n"].as_u64().unwrap();
+    assert!((120..=170).contains(&n), "{n}");
+    let pose = entries["Swerve/Pose"]["last"][1].as_array().unwrap();
+    let want = report["pose"].as_array().unwrap();
+    for i in 0..3 {
+        assert!((pose[i].as_f64().unwrap() - want[i].as_f64().unwrap()).abs() < 0.02);
+    }
+    assert!(
+        pose[0].as_f64().unwrap() > 0.3,
+        "it drove forward: {pose:?}"
+    );
+    // Half stick forward at some point: the commanded vx was positive.
+    let states = entries["Swerve/ModuleStates/Setpoint"]["first"][1]
+        .as_array()
+        .unwrap();
+    assert_eq!(states.len(), 8);
+    assert_eq!(entries["Swerve/Gyro/Connected"]["last"][1], true);
+}

@@ -227,6 +227,38 @@ impl MotionLog {
         }
     }
 
+    /// Takes in one period of the drive loop: `Swerve/ModuleStates/Measured` and `…/Setpoint`
+    /// (angle, speed per module), `Swerve/ChassisSpeeds/Setpoint` and `…/Measured` (vx, vy m/s,
+    /// ω rad/s, robot frame), `Swerve/Pose` (x, y m, θ rad: AdvantageScope's legacy Pose2d
+    /// array), `Swerve/Gyro/Connected` and `Swerve/Sticks` (forward, left, rotate).
+    pub fn drive(&mut self, s: &super::drive::DriveSnapshot) {
+        let us = micros(s.t_s);
+        let mut measured = Vec::new();
+        let mut setpoint = Vec::new();
+        for c in ADVANTAGESCOPE_ORDER {
+            if let Some(m) = s.modules.iter().find(|m| m.corner == c) {
+                measured.extend([
+                    m.angle_rad.unwrap_or(f64::NAN),
+                    m.speed_mps.unwrap_or(f64::NAN),
+                ]);
+                setpoint.extend([m.cmd_angle_rad, m.cmd_speed_mps]);
+            }
+        }
+        self.log
+            .doubles("Swerve/ModuleStates/Measured", "", us, &measured);
+        self.log
+            .doubles("Swerve/ModuleStates/Setpoint", "", us, &setpoint);
+        self.log
+            .doubles("Swerve/ChassisSpeeds/Setpoint", "", us, &s.chassis);
+        if let Some(m) = s.measured {
+            self.log
+                .doubles("Swerve/ChassisSpeeds/Measured", "", us, &m);
+        }
+        self.log.doubles("Swerve/Pose", "", us, &s.pose);
+        self.log.boolean("Swerve/Gyro/Connected", "", us, s.gyro);
+        self.log.doubles("Swerve/Sticks", "", us, &s.sticks);
+    }
+
     /// The finished log.
     #[must_use]
     pub fn finish(mut self) -> DataLog {

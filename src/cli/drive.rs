@@ -108,6 +108,10 @@ pub struct DriveArgs {
     /// configure --dry-run), and the report says so.
     #[arg(long)]
     pub no_configure: bool,
+    /// Headless (--script, --arm, --duration): also write the session as a WPILib .wpilog for
+    /// AdvantageScope (module states, chassis speeds, pose, gyro, sticks every period).
+    #[arg(long, value_name = "FILE")]
+    pub wpilog: Option<std::path::PathBuf>,
 }
 
 /// Runs `swerve drive`.
@@ -179,7 +183,12 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
         );
         script = script.without_arm();
     }
-    headless_run(session, cfg, script, args.arm)
+    if args.wpilog.is_some() && terminal && !headless {
+        bail!(
+            "--wpilog: the live screen does not log yet; drive headless (--script or --duration)"
+        );
+    }
+    headless_run(session, cfg, script, args.arm, args.wpilog.as_deref())
 }
 
 fn pose3(sim: Option<&SimHandle>) -> Option<[f64; 3]> {
@@ -266,7 +275,14 @@ fn finish(report: &DriveReport, truth: Option<[f64; 3]>, json: bool, wanted_arm:
     }
 }
 
-fn headless_run(session: Session, cfg: DriveConfig, mut script: Script, arm: bool) -> Result<u8> {
+fn headless_run(
+    session: Session,
+    cfg: DriveConfig,
+    mut script: Script,
+    arm: bool,
+    wpilog: Option<&std::path::Path>,
+) -> Result<u8> {
+    let mut log = crate::bringup::wpilog::MotionLog::new("drive");
     let mut progress = session.progress();
     let Session {
         profile,
@@ -288,9 +304,16 @@ fn headless_run(session: Session, cfg: DriveConfig, mut script: Script, arm: boo
             heading.as_deref_mut(),
         );
         let mut dl = DriveLoop::new(&profile, cfg).map_err(|e| anyhow!("{e}"))?;
-        dl.run(&mut rig, &mut script, &mut progress, &mut |_| {})
-            .map_err(|e| anyhow!("{e}"))?
+        dl.run(&mut rig, &mut script, &mut progress, &mut |snap| {
+            if wpilog.is_some() {
+                log.drive(snap);
+            }
+        })
+        .map_err(|e| anyhow!("{e}"))?
     };
+    if let Some(path) = wpilog {
+        super::characterize::write_file(path, log.finish().bytes())?;
+    }
     Ok(finish(&report, pose3(sim.as_ref()), output.is_json(), arm))
 }
 

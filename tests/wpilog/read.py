@@ -29,6 +29,8 @@ for rec in reader:
         v = rec.getString()
     elif ty == "double[]":
         v = list(rec.getDoubleArray())
+    elif ty == "boolean":
+        v = rec.getBoolean()
     else:
         v = None
     o = out[name]
