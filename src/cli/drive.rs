@@ -108,8 +108,8 @@ pub struct DriveArgs {
     /// configure --dry-run), and the report says so.
     #[arg(long)]
     pub no_configure: bool,
-    /// Headless (--script, --arm, --duration): also write the session as a WPILib .wpilog for
-    /// AdvantageScope (module states, chassis speeds, pose, gyro, sticks every period).
+    /// Headless (--script, --arm, --duration): also write the session as a WPILib .wpilog
+    /// (module states, chassis speeds, pose, gyro, sticks every period).
     #[arg(long, value_name = "FILE")]
     pub wpilog: Option<std::path::PathBuf>,
 }
