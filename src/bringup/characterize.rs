@@ -420,7 +420,7 @@ fn run_test(
             break;
         }
         let volts = test.voltage(elapsed.as_secs_f64(), opts.ramp_v_per_s, opts.step_v);
-        rig.guard.heartbeat()?;
+        rig.heartbeat()?;
         for (m, log) in modules.iter().zip(&logs) {
             let v = if log.done.is_some() { 0.0 } else { volts };
             if kind == Kind::Steer {
@@ -484,7 +484,7 @@ fn run_test(
     // Rest: neutral until the next test.
     let rest_end = rig.now() + REST;
     while rig.now() < rest_end {
-        rig.guard.heartbeat()?;
+        rig.heartbeat()?;
         for m in modules.iter() {
             if kind == Kind::Steer {
                 rig.command_spin_voltage(m.corner, 0.0)?;
@@ -540,7 +540,7 @@ pub fn feedforward(
             m.command(0.0, SpinMode::SmallestAngle);
         }
     }
-    motion::arm(rig, obs)?;
+    motion::arm(rig, &modules, false, obs)?;
     let mut all: Vec<Vec<TestData>> = vec![Vec::new(); modules.len()];
     let mut notes: Vec<Vec<String>> = vec![Vec::new(); modules.len()];
     let mut result = Ok(());
@@ -844,7 +844,7 @@ pub fn wheel_radius(
     let radii: Vec<f64> = positions.iter().map(|p| p.x.hypot(p.y)).collect();
     let per_rot = TAU / profile.drivetrain.drive_ratio.abs();
     let max_speed = profile.robot.max_speed_mps.max(0.1);
-    motion::arm(rig, obs)?;
+    motion::arm(rig, &modules, true, obs)?;
     obs.event(&Event::Phase {
         name: "characterize",
         detail: format!(
