@@ -357,15 +357,10 @@ fn motor_position(rig: &Rig<'_>, c: &Corner, kind: Kind) -> Option<(f64, Duratio
     }
 }
 
-/// Nominal voltage and stall current of a motor model (datasheets: NEO 12 V / 105 A, NEO 550
-/// 100 A, Vortex 211 A, Kraken/Falcon 257 A), for its winding resistance.
+/// Nominal voltage and stall current of a motor model, for its winding resistance (the
+/// profile's datasheet figures at 12 V: [`Motor::stall`]).
 fn stall(m: Motor) -> (f64, f64) {
-    match m {
-        Motor::Neo550 => (12.0, 100.0),
-        Motor::NeoVortex => (12.0, 211.0),
-        Motor::Neo => (12.0, 105.0),
-        _ => (12.0, 257.0),
-    }
+    (12.0, m.stall().1)
 }
 
 /// One test on every module at once.

@@ -185,7 +185,7 @@ fn feedforward(kind: Kind, a: &FfArgs) -> Result<u8> {
     opts.arm = a.common.arm;
     opts.on_floor = a.common.on_floor;
     opts.no_configure = a.common.no_configure;
-    let mut s = Session::open(&a.common.bus)?;
+    let mut s = Session::open_moving(&a.common.bus, &format!("characterize {}", kind.name()))?;
     let mut progress = s.progress();
     let obs: &mut dyn Observer = &mut progress;
     let validate = kind == Kind::Steer && !a.no_validate;
@@ -259,7 +259,7 @@ fn wheel_radius(a: &WheelArgs) -> Result<u8> {
         no_configure: a.common.no_configure,
         ..WheelRadiusOptions::default()
     };
-    let mut s = Session::open(&a.common.bus)?;
+    let mut s = Session::open_moving(&a.common.bus, "characterize wheel-radius")?;
     let mut progress = s.progress();
     let report = s.with_rig(|rig| characterize::wheel_radius(rig, &opts, &mut progress))?;
     let written = if a.common.write && report.ok() {
