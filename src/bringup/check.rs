@@ -902,20 +902,7 @@ pub fn check(
 fn arm_all(rig: &mut Rig<'_>, heading: bool, obs: &mut dyn Observer) -> Result<(), RigError> {
     let profile = rig.profile;
     let corners: Vec<&crate::profile::Corner> = profile.corners.iter().collect();
-    let silent = rig.watch(&corners, heading);
-    if !silent.is_empty() {
-        rig.unwatch();
-        return Err(RigError::Silent(silent));
-    }
-    if let Err(e) = rig.guard.arm() {
-        rig.unwatch();
-        return Err(e.into());
-    }
-    obs.event(&Event::Arm {
-        armed: true,
-        reason: String::new(),
-    });
-    Ok(())
+    motion::arm_corners(rig, &corners, heading, obs)
 }
 
 /// The wiring map, the gyro's answer for every module whose spin motor and encoder disagree,

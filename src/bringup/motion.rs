@@ -129,7 +129,18 @@ pub fn arm(
     obs: &mut dyn Observer,
 ) -> Result<(), RigError> {
     let corners: Vec<&Corner> = modules.iter().map(|m| m.corner).collect();
-    let silent = rig.watch(&corners, heading);
+    arm_corners(rig, &corners, heading, obs)
+}
+
+/// [`arm`] for `corners` (whether or not they are seeded modules): every device they depend on
+/// is watched (`heading`: the gyro too) before the guard arms; one already silent refuses.
+pub fn arm_corners(
+    rig: &mut Rig<'_>,
+    corners: &[&Corner],
+    heading: bool,
+    obs: &mut dyn Observer,
+) -> Result<(), RigError> {
+    let silent = rig.watch(corners, heading);
     if !silent.is_empty() {
         rig.unwatch();
         return Err(RigError::Silent(silent));
