@@ -202,6 +202,7 @@ fn every_shipped_scenario_parses_and_builds_on_both_robots() {
             "swapped_corners",
             "swapped_encoders",
             "swapped_ids",
+            "truth",
             "wrong_steer_ratio"
         ]
     );

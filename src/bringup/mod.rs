@@ -40,6 +40,7 @@
 //! heartbeat, refuses to arm when a roboRIO is on the bus.
 
 pub mod align;
+pub mod characterize;
 pub mod check;
 pub mod configure;
 pub mod diagnosis;
@@ -54,6 +55,7 @@ pub mod rig;
 pub mod safety;
 pub mod step;
 pub mod wiring;
+pub mod wpilog;
 
 use std::fmt;
 use std::time::Duration;

@@ -9,6 +9,7 @@
 //! A `--record` log that could not be written in full raises 0 to 1 (and says how much was lost).
 
 pub mod align;
+pub mod characterize;
 pub mod check;
 pub mod common;
 pub mod completions;
@@ -95,6 +96,7 @@ pub enum Command {
     Step(step::StepArgs),
     Align(align::AlignArgs),
     Check(check::CheckArgs),
+    Characterize(characterize::CharacterizeArgs),
     Gyro(gyro::GyroArgs),
     /// Drive the robot (live screen on a terminal, or headless from a script).
     #[command(long_about = drive::LONG_ABOUT)]
@@ -157,6 +159,7 @@ fn run_inner() -> ExitCode {
         Command::Step(args) => step::run(args),
         Command::Align(args) => align::run(args),
         Command::Check(args) => check::run(args),
+        Command::Characterize(args) => characterize::run(args),
         Command::Gyro(args) => gyro::run(args),
         Command::Drive(args) => drive::run(args),
         Command::Dump(args) => return ExitCode::from(dump::run(args)),

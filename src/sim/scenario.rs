@@ -49,6 +49,20 @@
 //! robot, not of the robot: the in-process simulator applies them to the tool's end of the bus
 //! ([`super::link`]).
 //!
+//! A `[truth]` table sets the robot's physics where it differs from the built-in model
+//! ([`Truth`]): the true wheel radius (worn tread), and each spin and drive motor's Coulomb
+//! friction (kS, V) and the inertia it turns (which sets kA through the motor model and the
+//! gearing: [`super::motor`]). Left out, the model's defaults hold (no friction).
+//!
+//! ```toml
+//! [truth]
+//! wheel_radius_m = 0.0495
+//! steer_friction_v = 0.25
+//! steer_inertia_kg_m2 = 0.012
+//! drive_friction_v = 0.15
+//! drive_inertia_kg_m2 = 0.04
+//! ```
+//!
 //! `[wiring.CORNER]` pins the IDs physically at a corner (`drive_id`, `spin_id`, `encoder_id`,
 //! any subset), whatever the profile says: the robot as built, so that editing the profile can
 //! fix a miswired one. The shorthand swaps (`swapped_corners`, `swapped_ids`,
@@ -212,9 +226,40 @@ pub struct Fault {
     pub target_at: String,
 }
 
+/// The `[truth]` table: physics that differ from the built-in model (each `None`: the model's).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Truth {
+    /// The wheels' true radius (what the floor sees), m; the profile's diameter is what the
+    /// tool believes.
+    pub wheel_radius_m: Option<f64>,
+    /// Coulomb friction of each spin motor and its module's steering, as a voltage (kS), V.
+    pub steer_friction_v: Option<f64>,
+    /// Inertia of a module about its steering axis, kg·m² (reflected to the spin motor through
+    /// the steering ratio).
+    pub steer_inertia_kg_m2: Option<f64>,
+    /// Coulomb friction of each drive motor and its wheel, as a voltage (kS), V.
+    pub drive_friction_v: Option<f64>,
+    /// Inertia each drive motor accelerates, at the wheel, kg·m² (its share of the robot's
+    /// mass times the wheel radius squared, plus the wheel's own), reflected through the drive
+    /// ratio.
+    pub drive_inertia_kg_m2: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawTruth {
+    wheel_radius_m: Option<Spanned<f64>>,
+    steer_friction_v: Option<Spanned<f64>>,
+    steer_inertia_kg_m2: Option<Spanned<f64>>,
+    drive_friction_v: Option<Spanned<f64>>,
+    drive_inertia_kg_m2: Option<Spanned<f64>>,
+}
+
 /// A parsed scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
+    /// The `[truth]` table.
+    pub truth: Truth,
     pub seed: u64,
     pub description: Option<String>,
     /// Corners with a written true offset, rotations in `[0, 1)`.
@@ -230,6 +275,7 @@ impl Default for Scenario {
     /// A healthy robot, seed 0.
     fn default() -> Self {
         Self {
+            truth: Truth::default(),
             seed: 0,
             description: None,
             true_offset_rotations: BTreeMap::new(),
@@ -259,6 +305,7 @@ struct RawScenario {
     wiring: BTreeMap<Spanned<String>, RawWiring>,
     #[serde(default)]
     fault: Vec<RawFault>,
+    truth: Option<RawTruth>,
 }
 
 #[allow(clippy::struct_field_names)] // the scenario's keys
@@ -428,7 +475,9 @@ impl Scenario {
             .iter()
             .map(|f| validate_fault(&ctx, f))
             .collect::<Result<_, _>>()?;
+        let truth = validate_truth(&ctx, raw.truth.as_ref())?;
         Ok(Self {
+            truth,
             seed,
             description: raw.description,
             true_offset_rotations: offsets,
@@ -437,6 +486,44 @@ impl Scenario {
             source: name.to_string(),
         })
     }
+}
+
+/// `[truth]`: every value finite and in its range (`input::limits`: radius and inertias above
+/// 0, frictions from 0).
+fn validate_truth(ctx: &Ctx<'_>, raw: Option<&RawTruth>) -> Result<Truth, ScenarioError> {
+    let Some(raw) = raw else {
+        return Ok(Truth::default());
+    };
+    let check = |v: &Option<Spanned<f64>>, key: &str, limit: &Limit| {
+        v.as_ref().map(|v| ctx.ranged(v, key, limit)).transpose()
+    };
+    Ok(Truth {
+        wheel_radius_m: check(
+            &raw.wheel_radius_m,
+            "wheel_radius_m",
+            &limits::SCENARIO_WHEEL_RADIUS_M,
+        )?,
+        steer_friction_v: check(
+            &raw.steer_friction_v,
+            "steer_friction_v",
+            &limits::SCENARIO_FRICTION_V,
+        )?,
+        steer_inertia_kg_m2: check(
+            &raw.steer_inertia_kg_m2,
+            "steer_inertia_kg_m2",
+            &limits::SCENARIO_INERTIA_KG_M2,
+        )?,
+        drive_friction_v: check(
+            &raw.drive_friction_v,
+            "drive_friction_v",
+            &limits::SCENARIO_FRICTION_V,
+        )?,
+        drive_inertia_kg_m2: check(
+            &raw.drive_inertia_kg_m2,
+            "drive_inertia_kg_m2",
+            &limits::SCENARIO_INERTIA_KG_M2,
+        )?,
+    })
 }
 
 fn kind_name(k: RawKind) -> &'static str {
@@ -1215,5 +1302,36 @@ params = { closed_loop_control_sensor = 1 }
     fn empty_file_is_a_healthy_robot() {
         let s = Scenario::parse("e.toml", "").unwrap();
         assert!(s.faults.is_empty() && s.seed == 0);
+    }
+
+    #[test]
+    fn truth_table_parses_and_rejects_what_no_robot_has() {
+        let s = Scenario::parse(
+            "s.toml",
+            "[truth]\nwheel_radius_m = 0.0495\nsteer_friction_v = 0.25\n\
+             steer_inertia_kg_m2 = 0.012\ndrive_friction_v = 0\ndrive_inertia_kg_m2 = 0.04\n",
+        )
+        .unwrap();
+        assert_eq!(
+            s.truth,
+            Truth {
+                wheel_radius_m: Some(0.0495),
+                steer_friction_v: Some(0.25),
+                steer_inertia_kg_m2: Some(0.012),
+                drive_friction_v: Some(0.0),
+                drive_inertia_kg_m2: Some(0.04),
+            }
+        );
+        assert_eq!(
+            Scenario::parse("e.toml", "").unwrap().truth,
+            Truth::default()
+        );
+        assert_eq!(
+            err("[truth]\nwheel_radius_m = 0\n"),
+            "s.toml:2:18: `wheel_radius_m`: 0 must be greater than 0: the wheel radius is (0, 0.2] m"
+        );
+        assert!(err("[truth]\nsteer_friction_v = -0.1\n").starts_with("s.toml:2:20: "));
+        assert!(err("[truth]\nsteer_friction_v = nan\n").contains("steer_friction_v"));
+        assert!(err("[truth]\nwheel_radius = 0.05\n").starts_with("s.toml:2:1: "));
     }
 }
