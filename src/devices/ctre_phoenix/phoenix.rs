@@ -58,6 +58,13 @@ use super::{
     MagnetHealth, SensorDirection, check_id, model,
 };
 
+/// A time in seconds reported by the runtime, as a [`Duration`]: a negative, NaN or infinite
+/// value (never expected, but a value from outside is not trusted) is read as zero rather than
+/// panicking in the conversion.
+fn runtime_secs(s: f64) -> Duration {
+    Duration::try_from_secs_f64(s).unwrap_or_default()
+}
+
 /// The environment variable that points at the Phoenix 6 runtime (a directory or a file).
 pub const ENV_LIB: &str = "SWERVE_PHOENIX_LIB";
 
@@ -602,7 +609,7 @@ impl Runtime {
 
     fn now(&self) -> Duration {
         // SAFETY: no arguments; returns the runtime's monotonic clock in seconds.
-        Duration::from_secs_f64(unsafe { (self.current_time)() }.max(0.0))
+        runtime_secs(unsafe { (self.current_time)() })
     }
 }
 
@@ -1167,7 +1174,7 @@ impl CancoderBackend for PhoenixBackend {
             absolute_position_rotations: position.value,
             velocity_rps: velocity.value,
             magnet_health: MagnetHealth::from_ctre(health.value.round() as i64),
-            timestamp: Duration::from_secs_f64(position.sw_timestamp_s.max(0.0)),
+            timestamp: runtime_secs(position.sw_timestamp_s),
         })
     }
 
@@ -1262,7 +1269,7 @@ impl Pigeon2Backend for PhoenixBackend {
         Ok(Pigeon2Reading {
             yaw_deg: yaw.value,
             yaw_rate_dps: rate.value,
-            timestamp: Duration::from_secs_f64(yaw.sw_timestamp_s.max(0.0)),
+            timestamp: runtime_secs(yaw.sw_timestamp_s),
         })
     }
 
@@ -1685,7 +1692,7 @@ impl TalonFxBackend for PhoenixBackend {
             device_enabled: dev_en.value != 0.0,
             robot_enabled: robot_en.value != 0.0,
             control_mode: mode.value as i32,
-            timestamp: Duration::from_secs_f64(pos.sw_timestamp_s.max(0.0)),
+            timestamp: runtime_secs(pos.sw_timestamp_s),
         })
     }
 
@@ -1812,6 +1819,14 @@ impl TalonFxSimInputs for PhoenixBackend {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn runtime_times_that_are_not_finite_or_are_negative_read_as_zero_instead_of_panicking() {
+        assert_eq!(runtime_secs(1.5), Duration::from_millis(1500));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.0, 1e300] {
+            assert_eq!(runtime_secs(bad), Duration::ZERO, "{bad}");
+        }
+    }
 
     fn search(
         env: Option<&Path>,
