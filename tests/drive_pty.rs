@@ -414,3 +414,87 @@ fn panics_with_the_live_screen_up() {
     let _term = swerve_bringup::tui::Term::enter().expect("a terminal");
     panic!("deliberate panic with the live screen up");
 }
+
+/// A `.wpilog`'s entries by name: (type, payloads in order). A small reader of the DataLog
+/// format (allwpilib `wpiutil/doc/datalog.adoc`); `tests/wpilog_roundtrip.rs` checks the same
+/// writer against WPILib's own reader.
+fn wpilog_entries(bytes: &[u8]) -> std::collections::BTreeMap<String, (String, Vec<Vec<u8>>)> {
+    assert_eq!(&bytes[..6], b"WPILOG");
+    let le = |b: &[u8]| b.iter().rev().fold(0u64, |a, &x| (a << 8) | u64::from(x));
+    let extra = le(&bytes[8..12]) as usize;
+    let mut at = 12 + extra;
+    let mut names = std::collections::BTreeMap::new();
+    let mut out = std::collections::BTreeMap::new();
+    while at < bytes.len() {
+        let bits = bytes[at] as usize;
+        let (il, sl, tl) = ((bits & 3) + 1, ((bits >> 2) & 3) + 1, ((bits >> 4) & 7) + 1);
+        at += 1;
+        let id = le(&bytes[at..at + il]);
+        let size = le(&bytes[at + il..at + il + sl]) as usize;
+        at += il + sl + tl;
+        let p = &bytes[at..at + size];
+        at += size;
+        if id == 0 {
+            if p[0] == 0 {
+                let entry = le(&p[1..5]);
+                let mut q = 5;
+                let mut s = Vec::new();
+                for _ in 0..2 {
+                    let n = le(&p[q..q + 4]) as usize;
+                    s.push(String::from_utf8(p[q + 4..q + 4 + n].to_vec()).unwrap());
+                    q += 4 + n;
+                }
+                names.insert(entry, s[0].clone());
+                out.insert(s[0].clone(), (s[1].clone(), Vec::new()));
+            }
+        } else {
+            out.get_mut(&names[&id]).unwrap().1.push(p.to_vec());
+        }
+    }
+    out
+}
+
+/// `--wpilog` from the live screen: the session is recorded as the headless one is, and the
+/// file is written when the screen closes.
+#[test]
+fn the_live_screen_writes_its_wpilog() {
+    if !have_script() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("live.wpilog");
+    let mut pty = Pty::drive(&format!("--wpilog {}", log.display()));
+    pty.wait_started();
+    pty.arm();
+    pty.drive_forward(0.3);
+    pty.send(b"\x1b");
+    let out = pty.finish();
+    assert!(out.contains("EXIT=0"), "exit status 0: {out}");
+    let entries = wpilog_entries(&std::fs::read(&log).unwrap());
+    for (name, ty) in [
+        ("Swerve/ModuleStates/Measured", "double[]"),
+        ("Swerve/ModuleStates/Setpoint", "double[]"),
+        ("Swerve/ChassisSpeeds/Setpoint", "double[]"),
+        ("Swerve/Pose", "double[]"),
+        ("Swerve/Gyro/Connected", "boolean"),
+        ("Swerve/Sticks", "double[]"),
+    ] {
+        assert_eq!(entries[name].0, ty, "{name}");
+    }
+    let poses = &entries["Swerve/Pose"].1;
+    assert!(poses.len() > 10, "{} poses", poses.len());
+    let last = poses.last().unwrap();
+    assert_eq!(last.len(), 24);
+    let x = f64::from_le_bytes(last[..8].try_into().unwrap());
+    assert!(
+        x > 0.3,
+        "the log's last pose is past where the screen showed it: {x}"
+    );
+    // The sticks pushed forward at some period.
+    assert!(
+        entries["Swerve/Sticks"]
+            .1
+            .iter()
+            .any(|p| f64::from_le_bytes(p[..8].try_into().unwrap()) > 0.1)
+    );
+}

@@ -304,3 +304,112 @@ fn drive_wpilog_reads_back_with_pose_and_speeds() {
     assert_eq!(states.len(), 8);
     assert_eq!(entries["Swerve/Gyro/Connected"]["last"][1], true);
 }
+
+/// `check --sim --arm --wpilog`: module states and setpoints through the step and motion checks,
+/// the gyro, and each check's verdict as a string entry matching the `--json` report.
+#[test]
+fn check_wpilog_reads_back_with_states_gyro_and_verdicts() {
+    let py = match python() {
+        Ok(p) => p,
+        Err(why) if std::env::var_os("CI").is_none() => {
+            eprintln!("skipped (not under CI): {why}");
+            return;
+        }
+        Err(why) => panic!("WPILib's DataLogReader is needed under CI: {why}"),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("check.wpilog");
+    let out = Command::cargo_bin("swerve")
+        .unwrap()
+        .env_remove("SWERVE_PROFILE")
+        .env("SWERVE_QUIET", "1")
+        .args(["check", "--sim", "--arm", "--json", "--wpilog"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let read = Process::new(&py)
+        .arg(root().join("tests/wpilog/read.py"))
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(
+        read.status.success(),
+        "{}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let got: Value = serde_json::from_slice(&read.stdout).unwrap();
+    assert_eq!(got["valid"], true);
+    assert!(got["header"].as_str().unwrap().ends_with(" check"));
+    let entries = &got["entries"];
+    for (name, ty, unit) in [
+        ("Swerve/ModuleStates/Measured", "double[]", ""),
+        ("Swerve/ModuleStates/Setpoint", "double[]", ""),
+        ("Swerve/Gyro/Connected", "boolean", ""),
+        ("Swerve/Gyro/YawRad", "double", "rad"),
+    ] {
+        assert_eq!(entries[name]["type"], ty, "{name}: {}", entries[name]);
+        assert_eq!(entries[name]["metadata"], unit, "{name}");
+    }
+    // Every verdict, as the report has it.
+    let checks = report["checks"].as_array().unwrap();
+    assert!(checks.len() >= 10, "{report}");
+    for c in checks {
+        let name = c["name"].as_str().unwrap();
+        let e = &entries[format!("Check/{name}")];
+        assert_eq!(e["type"], "string", "{name}: {e}");
+        assert_eq!(e["n"], 1, "{name}");
+        let want = format!(
+            "{}: {}",
+            c["status"].as_str().unwrap(),
+            c["detail"].as_str().unwrap()
+        );
+        assert_eq!(e["last"][1], want.as_str(), "{name}");
+    }
+    // The step samples and the motion checks' cycles (drive direction, module order, gyro
+    // sign: several seconds at 10 ms).
+    let measured = &entries["Swerve/ModuleStates/Measured"];
+    let setpoint = &entries["Swerve/ModuleStates/Setpoint"];
+    assert_eq!(measured["n"], setpoint["n"]);
+    assert!(measured["n"].as_u64().unwrap() > 800, "{measured}");
+    assert!(entries["Swerve/Gyro/YawRad"]["n"].as_u64().unwrap() > 300);
+    // The drive checks roll each wheel forward at a small duty: each module's commanded speed
+    // is positive somewhere, and the speed its encoder measured reaches most of it (never
+    // more than an unloaded motor's).
+    let m_max = measured["elem_max"].as_array().unwrap();
+    let s_max = setpoint["elem_max"].as_array().unwrap();
+    assert_eq!(m_max.len(), 8);
+    for i in (1..8).step_by(2) {
+        let (m, s) = (m_max[i].as_f64().unwrap(), s_max[i].as_f64().unwrap());
+        assert!(s > 0.05, "module {}: setpoint speed {s}", i / 2);
+        assert!(m > 0.5 * s && m <= 1.05 * s, "module {}: {m} vs {s}", i / 2);
+    }
+    // The last cycle is gyro_sign's spin, settled: every wheel on its commanded angle.
+    let (last_m, last_s) = (
+        measured["last"][1].as_array().unwrap(),
+        setpoint["last"][1].as_array().unwrap(),
+    );
+    for i in (0..8).step_by(2) {
+        let (m, s) = (last_m[i].as_f64().unwrap(), last_s[i].as_f64().unwrap());
+        let err = (m - s).rem_euclid(std::f64::consts::TAU);
+        let err = err.min(std::f64::consts::TAU - err);
+        assert!(err.to_degrees() < 2.0, "module {}: {m} vs {s}", i / 2);
+    }
+    // gyro_sign turned the robot counter-clockwise: the heading grew by what the check read.
+    let gyro = checks.iter().find(|c| c["name"] == "gyro_sign").unwrap();
+    assert_eq!(gyro["status"], "pass");
+    let yaw = &entries["Swerve/Gyro/YawRad"];
+    let rise = yaw["last"][1].as_f64().unwrap() - yaw["min"].as_f64().unwrap();
+    assert!(rise.to_degrees() > 10.0, "{yaw}");
+    assert_eq!(entries["Swerve/Gyro/Connected"]["last"][1], true);
+    for c in ["front_left", "front_right", "back_left", "back_right"] {
+        let a = &entries[format!("Swerve/{c}/AngleRad")];
+        assert_eq!(a["n"], measured["n"], "{c}");
+    }
+}

@@ -54,7 +54,7 @@ use super::probe::{self, ProbeOptions};
 use super::rig::{Rig, RigError, wrap_pi};
 use super::step::{self, StepOptions};
 use super::wiring::{self, WiringOptions};
-use super::{Event, Observer};
+use super::{Event, ModuleState, Observer};
 
 /// How long `check` waits for the profile's gyro to answer and finish calibrating before the
 /// gyro checks: the navX gives its startup calibration 20 s (`yaw_offset_startup_timeout_ms`,
@@ -951,11 +951,38 @@ fn wiring_stage(
     ))
 }
 
-/// Holds the current targets for `d`, cycling the loop.
-fn hold(rig: &mut Rig<'_>, modules: &mut [Module<'_>], d: Duration) -> Result<(), RigError> {
+/// Holds the current targets for `d`, cycling the loop; each cycle's module states and heading
+/// go to `obs` ([`Event::MotionCycle`]: the DataLog of `check --wpilog`).
+fn hold(
+    rig: &mut Rig<'_>,
+    modules: &mut [Module<'_>],
+    d: Duration,
+    obs: &mut dyn Observer,
+) -> Result<(), RigError> {
     let t0 = rig.now();
+    let m_per_rot = rig.profile.drivetrain.metres_per_drive_rotation();
+    // An open-loop duty as a speed: the fraction of the drive motor's free speed at the wheel.
+    let free_speed = rig.profile.drivetrain.drive_motor.free_speed_rpm() / 60.0 * m_per_rot;
     while rig.now().saturating_sub(t0) < d {
         motion::cycle(rig, modules)?;
+        let states: Vec<ModuleState<'_>> = modules
+            .iter()
+            .map(|m| ModuleState {
+                corner: &m.corner.name,
+                angle_rad: wrap_pi(m.abs_unwrapped),
+                setpoint_rad: wrap_pi(m.relative_angle(m.target_motor)),
+                drive: rig
+                    .drive_position(m.corner)
+                    .map(|(r, at)| (r * m_per_rot, at)),
+                setpoint_mps: m.drive_duty * free_speed,
+            })
+            .collect();
+        let heading_rad = rig.heading();
+        obs.event(&Event::MotionCycle {
+            t: rig.now(),
+            modules: &states,
+            heading_rad,
+        });
     }
     Ok(())
 }
@@ -979,18 +1006,18 @@ fn motion_tests(
     if plan.wants("drive_direction") {
         let t0 = rig.now();
         steer_all(modules, &vec![0.0; modules.len()]);
-        hold(rig, modules, settle)?;
+        hold(rig, modules, settle, &mut *r.obs)?;
         for i in 0..modules.len() {
             let name = format!("drive_direction.{}", modules[i].corner.name);
             let y = modules[i].corner.position.y_m;
             let before_drive = modules[i].drive;
             let before_heading = rig.heading();
             modules[i].drive_duty = plan.drive.duty;
-            hold(rig, modules, secs_or_zero(plan.drive.time_s))?;
+            hold(rig, modules, secs_or_zero(plan.drive.time_s), &mut *r.obs)?;
             modules[i].drive_duty = 0.0;
             let after_drive = modules[i].drive;
             let after_heading = rig.heading();
-            hold(rig, modules, Duration::from_millis(300))?;
+            hold(rig, modules, Duration::from_millis(300), &mut *r.obs)?;
             let dt = rig.now().saturating_sub(t0);
             let counted = match (before_drive, after_drive) {
                 (Some(a), Some(b)) => Some(b - a),
@@ -1098,7 +1125,7 @@ fn motion_tests(
             .map(|i| (-60.0 + 120.0 * i as f64 / (n.max(2) - 1) as f64).to_radians())
             .collect();
         steer_all(modules, &angles);
-        hold(rig, modules, settle)?;
+        hold(rig, modules, settle, &mut *r.obs)?;
         let mut problems: Vec<(String, String)> = Vec::new();
         let mut readings = Vec::new();
         for (i, m) in modules.iter().enumerate() {
@@ -1165,17 +1192,17 @@ fn motion_tests(
             })
             .collect();
         steer_all(modules, &angles);
-        hold(rig, modules, settle)?;
+        hold(rig, modules, settle, &mut *r.obs)?;
         let before = rig.heading();
         for m in modules.iter_mut() {
             m.drive_duty = plan.drive.duty;
         }
-        hold(rig, modules, secs_or_zero(plan.drive.time_s))?;
+        hold(rig, modules, secs_or_zero(plan.drive.time_s), &mut *r.obs)?;
         for m in modules.iter_mut() {
             m.drive_duty = 0.0;
         }
         let after = rig.heading();
-        hold(rig, modules, Duration::from_millis(300))?;
+        hold(rig, modules, Duration::from_millis(300), &mut *r.obs)?;
         let dt = rig.now().saturating_sub(t0);
         if let (Some(a), Some(b)) = (before, after) {
             let d = (b - a).to_degrees();

@@ -122,6 +122,31 @@ pub enum Event<'a> {
         min_deg: Option<f64>,
         max_deg: Option<f64>,
     },
+    /// One control cycle of `check`'s motion checks (drive direction, module order, gyro
+    /// sign): every module under control and the gyro's heading, for a DataLog (`--wpilog`).
+    MotionCycle {
+        /// The bus clock's time.
+        t: Duration,
+        modules: &'a [ModuleState<'a>],
+        /// The gyro's heading, radians (CCW positive), when it can be read.
+        heading_rad: Option<f64>,
+    },
+}
+
+/// One module's state in an [`Event::MotionCycle`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModuleState<'a> {
+    pub corner: &'a str,
+    /// Module angle from the absolute encoder (offset applied), radians, wrapped to ±π.
+    pub angle_rad: f64,
+    /// The commanded module angle, radians, wrapped to ±π.
+    pub setpoint_rad: f64,
+    /// Distance the wheel has rolled by its drive motor's encoder, metres, and when the encoder
+    /// was sampled (bus clock); None: unheard.
+    pub drive: Option<(f64, Duration)>,
+    /// The open-loop drive duty commanded, as a speed: duty × the drive motor's free speed at
+    /// the wheel (what the duty would reach unloaded).
+    pub setpoint_mps: f64,
 }
 
 impl fmt::Display for Event<'_> {
@@ -209,6 +234,20 @@ impl fmt::Display for Event<'_> {
                     write!(f, ", {:+.1}°/s", r.to_degrees())?;
                 }
                 write!(f, " — {}", reading.summary())
+            }
+            Self::MotionCycle {
+                t,
+                modules,
+                heading_rad,
+            } => {
+                write!(f, "t={:.2} s", t.as_secs_f64())?;
+                for m in *modules {
+                    write!(f, " {} {:.1}°", m.corner, m.angle_rad.to_degrees())?;
+                }
+                match heading_rad {
+                    Some(h) => write!(f, ", heading {:+.2}°", h.to_degrees()),
+                    None => write!(f, ", heading —"),
+                }
             }
         }
     }

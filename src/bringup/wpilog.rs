@@ -149,6 +149,9 @@ pub struct MotionLog {
     last_t: f64,
     cycle: BTreeMap<String, (f64, f64)>,
     cycle_t: Option<f64>,
+    /// Per corner, the last drive-encoder sample (its time in seconds, distance in metres) and
+    /// the speed it gave.
+    drive: BTreeMap<String, (f64, f64, f64)>,
 }
 
 impl MotionLog {
@@ -160,6 +163,7 @@ impl MotionLog {
             last_t: 0.0,
             cycle: BTreeMap::new(),
             cycle_t: None,
+            drive: BTreeMap::new(),
         }
     }
 
@@ -184,8 +188,44 @@ impl MotionLog {
         self.cycle_t = None;
     }
 
-    /// Takes in one event.
+    /// A sample time on the log's one increasing time line: a time that goes back (each step's
+    /// starts at 0) continues 10 ms after the last one.
+    fn time(&mut self, t_s: f64) -> f64 {
+        if t_s + self.offset_s < self.last_t - 1e-9 {
+            self.offset_s = self.last_t + 0.01 - t_s;
+        }
+        t_s + self.offset_s
+    }
+
+    /// Takes in one event: step samples, `check`'s motion cycles
+    /// ([`Self::motion_cycle`]) and verdicts (`Check/<name>`, a string `"<status>: <detail>"`).
     pub fn event(&mut self, e: &super::Event<'_>) {
+        match e {
+            super::Event::MotionCycle {
+                t,
+                modules,
+                heading_rad,
+            } => {
+                self.motion_cycle(t.as_secs_f64(), modules, *heading_rad);
+                return;
+            }
+            super::Event::Check {
+                name,
+                status,
+                detail,
+            } => {
+                self.flush();
+                let us = micros(self.last_t);
+                self.log.string(
+                    &format!("Check/{name}"),
+                    "",
+                    us,
+                    &format!("{status}: {detail}"),
+                );
+                return;
+            }
+            _ => {}
+        }
         let super::Event::StepSample {
             corner,
             t,
@@ -196,11 +236,7 @@ impl MotionLog {
         else {
             return;
         };
-        let mut ts = t.as_secs_f64();
-        if ts + self.offset_s < self.last_t - 1e-9 {
-            self.offset_s = self.last_t + 0.01;
-        }
-        ts += self.offset_s;
+        let ts = self.time(t.as_secs_f64());
         if self.cycle_t.is_some_and(|c| (c - ts).abs() > 1e-9) || self.cycle.contains_key(*corner) {
             self.flush();
         }
@@ -224,6 +260,76 @@ impl MotionLog {
         if let Some(r) = relative_rad {
             self.log
                 .double(&format!("Swerve/{corner}/RelativeAngleRad"), "rad", us, *r);
+        }
+    }
+
+    /// Takes in one cycle of `check`'s motion checks (wheels steered and driven open loop):
+    /// `Swerve/ModuleStates/Measured` (absolute angle, and the speed from successive drive
+    /// encoder positions; NaN for the first cycle or an unheard drive) and `…/Setpoint` (the
+    /// commanded angle, and the duty times the drive motor's free speed at the wheel), per corner
+    /// `Swerve/<corner>/AngleRad` and `…/SetpointRad`, `Swerve/Gyro/Connected` and, when the gyro
+    /// reads, `Swerve/Gyro/YawRad`.
+    pub fn motion_cycle(
+        &mut self,
+        t_s: f64,
+        modules: &[super::ModuleState<'_>],
+        heading_rad: Option<f64>,
+    ) {
+        self.flush();
+        let ts = self.time(t_s);
+        self.last_t = ts;
+        let us = micros(ts);
+        let mut measured = Vec::new();
+        let mut setpoint = Vec::new();
+        for c in ADVANTAGESCOPE_ORDER {
+            let Some(m) = modules.iter().find(|m| m.corner == c) else {
+                continue;
+            };
+            // Between two encoder samples (the status frame is slower than the loop): the
+            // speed of the last pair, held until the next sample.
+            let speed = match (m.drive, self.drive.get(c)) {
+                (Some((d, at)), Some(&(at0, d0, v0))) => {
+                    let dt = at.as_secs_f64() - at0;
+                    if dt > 1e-6 { (d - d0) / dt } else { v0 }
+                }
+                _ => f64::NAN,
+            };
+            match m.drive {
+                Some((d, at))
+                    if self
+                        .drive
+                        .get(c)
+                        .is_none_or(|p| at.as_secs_f64() - p.0 > 1e-6) =>
+                {
+                    self.drive
+                        .insert(c.to_string(), (at.as_secs_f64(), d, speed));
+                }
+                Some(_) => {}
+                None => {
+                    self.drive.remove(c);
+                }
+            }
+            measured.extend([m.angle_rad, speed]);
+            setpoint.extend([m.setpoint_rad, m.setpoint_mps]);
+            self.log
+                .double(&format!("Swerve/{c}/AngleRad"), "rad", us, m.angle_rad);
+            self.log.double(
+                &format!("Swerve/{c}/SetpointRad"),
+                "rad",
+                us,
+                m.setpoint_rad,
+            );
+        }
+        if !measured.is_empty() {
+            self.log
+                .doubles("Swerve/ModuleStates/Measured", "", us, &measured);
+            self.log
+                .doubles("Swerve/ModuleStates/Setpoint", "", us, &setpoint);
+        }
+        self.log
+            .boolean("Swerve/Gyro/Connected", "", us, heading_rad.is_some());
+        if let Some(h) = heading_rad {
+            self.log.double("Swerve/Gyro/YawRad", "rad", us, h);
         }
     }
 

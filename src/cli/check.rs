@@ -66,6 +66,12 @@ pub struct CheckArgs {
     #[arg(long, requires = "fix")]
     pub yes: bool,
 
+    /// Also write the run as a WPILib .wpilog (AdvantageScope): module states and setpoints
+    /// during the step and motion checks (Swerve/ModuleStates, per-corner angles), the gyro
+    /// (Swerve/Gyro), and each check's verdict (Check/NAME, a string).
+    #[arg(long, value_name = "FILE")]
+    pub wpilog: Option<PathBuf>,
+
     /// Also write a self-contained HTML report to FILE (verdicts and fixes, probe table, step
     /// responses, the wiring map as a drawing, drive directions): no network, no scripts.
     #[arg(long, value_name = "FILE.html")]
@@ -110,8 +116,16 @@ pub fn run(args: &CheckArgs) -> Result<u8> {
         no_configure: args.no_configure,
     };
     let mut rec = super::report::Recorder::new(&mut progress);
-    let report = s.with_rig(|rig| check::check(rig, &opts, &mut rec))?;
+    let mut motion_log = crate::bringup::wpilog::MotionLog::new("check");
+    let mut tee = crate::bringup::wpilog::Tee {
+        inner: &mut rec,
+        log: &mut motion_log,
+    };
+    let report = s.with_rig(|rig| check::check(rig, &opts, &mut tee))?;
     let traces = std::mem::take(&mut rec.traces);
+    if let Some(path) = &args.wpilog {
+        super::characterize::write_file(path, motion_log.finish().bytes())?;
+    }
     if let Some(path) = &args.report {
         super::report::write(
             path,

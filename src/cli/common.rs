@@ -213,7 +213,7 @@ impl Observer for ProgressLines {
                 self.last_listen_tenths = Some(tenths);
             }
             Event::EncoderSample { index, of, .. } if *index != *of => return,
-            Event::StepSample { .. } => return,
+            Event::StepSample { .. } | Event::MotionCycle { .. } => return,
             Event::GyroSample { elapsed, .. } => {
                 // One line per half second.
                 let half = elapsed.as_millis() as u64 / 500;

@@ -108,8 +108,8 @@ pub struct DriveArgs {
     /// configure --dry-run), and the report says so.
     #[arg(long)]
     pub no_configure: bool,
-    /// Headless (--script, --arm, --duration): also write the session as a WPILib .wpilog
-    /// (module states, chassis speeds, pose, gyro, sticks every period).
+    /// Also write the session as a WPILib .wpilog (module states, chassis speeds, pose, gyro,
+    /// sticks every period), headless or from the live screen (written when it closes).
     #[arg(long, value_name = "FILE")]
     pub wpilog: Option<std::path::PathBuf>,
 }
@@ -182,11 +182,6 @@ pub fn run(args: &DriveArgs) -> Result<u8> {
             }
         );
         script = script.without_arm();
-    }
-    if args.wpilog.is_some() && terminal && !headless {
-        bail!(
-            "--wpilog: the live screen does not log yet; drive headless (--script or --duration)"
-        );
     }
     headless_run(session, cfg, script, args.arm, args.wpilog.as_deref())
 }
@@ -416,6 +411,7 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
     };
     // Everything that can fail before driving fails before the terminal changes mode.
     let mut dl = DriveLoop::new(&profile, cfg).map_err(|e| anyhow!("{e}"))?;
+    let mut log = crate::bringup::wpilog::MotionLog::new("drive");
     let term = crate::tui::Term::enter().context("cannot start the live screen")?;
     let (tx, rx) = crossbeam_channel::unbounded::<Operator>();
     let latest: Latest = Arc::new(Mutex::new(None));
@@ -458,16 +454,25 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
             &mut source,
             &mut crate::bringup::Quiet,
             &mut |s| {
+                if args.wpilog.is_some() {
+                    log.drive(s);
+                }
                 let truth = pose3(simh.as_ref());
                 *latest.lock().unwrap_or_else(PoisonError::into_inner) = Some((s.clone(), truth));
             },
         )
     };
+    // The recording is the loop's, not the screen's: written even when the session ended in a
+    // fault (what led up to it is the point of a log).
+    let written = match &args.wpilog {
+        Some(path) => super::characterize::write_file(path, log.finish().bytes()),
+        None => Ok(()),
+    };
     // The robot is stopped (the rig is gone: neutral sent). Let the screen thread restore the
     // terminal, but never wait on it for long: a terminal that went away (SIGHUP, a closed
     // window) can leave it stuck reading input, and the process must still exit.
     done.store(true, Ordering::SeqCst);
-    let report = result.map_err(|e| anyhow!("{e}"))?;
+    let report = result.map_err(|e| anyhow!("{e}"));
     match exit_rx.recv_timeout(Duration::from_secs(1)) {
         Ok(Ok(())) => {}
         Ok(Err(e)) => eprintln!("warning: the screen failed: {e}"),
@@ -477,6 +482,8 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
         }
         Err(crossbeam_channel::RecvTimeoutError::Timeout) => crate::tui::restore(),
     }
+    let report = report?;
+    written?;
     Ok(finish(&report, pose3(sim.as_ref()), false, false))
 }
 

@@ -234,6 +234,8 @@ impl Observer for LiveState {
                     max_deg: *max_deg,
                 });
             }
+            // The DataLog's (`--wpilog`); the screen shows the checks' verdicts.
+            Event::MotionCycle { .. } => {}
         }
     }
 }

@@ -43,4 +43,11 @@ for rec in reader:
     if ty == "double":
         o["min"] = v if o["min"] is None else min(o["min"], v)
         o["max"] = v if o["max"] is None else max(o["max"], v)
+    if ty == "double[]":
+        # Element by element, NaN (not measured) left out.
+        cur = o.setdefault("elem_max", [None] * len(v))
+        cur.extend([None] * (len(v) - len(cur)))
+        for i, x in enumerate(v):
+            if x == x and (cur[i] is None or x > cur[i]):
+                cur[i] = x
 print(json.dumps({"valid": True, "header": reader.getExtraHeader(), "entries": out}))
