@@ -184,6 +184,29 @@ fn write_records_the_gains_keeping_comments() {
         std::fs::read_to_string(dir.path().join("robot.toml.bak")).unwrap(),
         original
     );
+    // The history entry: one per changed key, at the top level, parsed back.
+    assert!(text.contains("\n[[history]]\n"), "{text}");
+    assert_eq!(p.history.len(), 2, "{text}");
+    let (kp, kd) = (&p.history[0], &p.history[1]);
+    assert_eq!(kp.command, "swerve characterize steer");
+    assert_eq!((kp.key.as_str(), kd.key.as_str()), ("spin.kp", "spin.kd"));
+    assert_eq!(kp.from, Some(0.25));
+    assert_eq!((kp.to, kd.to), (p.spin.kp, p.spin.kd));
+    assert!(kp.at.ends_with('Z') && kp.at == kd.at, "{}", kp.at);
+    // A second --write appends (nothing before it rewritten): from is the first run's value.
+    let out = swerve()
+        .args(["characterize", "steer", "--sim", "--arm", "--write"])
+        .arg("--scenario")
+        .arg(truth_scenario())
+        .arg("--profile")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let again = swerve_bringup::profile::load(&path).unwrap().profile;
+    assert_eq!(again.history.len(), 4);
+    assert_eq!(again.history[..2], p.history[..]);
+    assert_eq!(again.history[2].from, Some(p.spin.kp));
 }
 
 #[test]

@@ -500,3 +500,49 @@ fn export_of_an_invalid_profile_exits_2_with_diagnostics() {
         .stdout(predicate::str::is_empty())
         .stderr(predicate::str::contains("duplicate CAN ID 2"));
 }
+
+/// The top-level `[[history]]` (what `characterize --write` records): a shipped profile has
+/// none and loads; entries parse back; a malformed one is refused at its line and column with
+/// exit 2, like every key.
+#[test]
+fn top_level_history_is_validated_with_its_position() {
+    let base = std::fs::read_to_string(manifest("profiles/a05annex-mk4-2022.toml")).unwrap();
+    let none = swerve_bringup::profile::check_text(&base, "robot.toml");
+    assert!(none.0.unwrap().history.is_empty());
+    let good = format!(
+        "{base}\n[[history]]\nat = 2026-12-23T17:00:00Z\ncommand = \"swerve characterize steer\"\n\
+         key = \"spin.kp\"\nfrom = 0.25\nto = 0.31\n\n[[history]]\nat = 2026-12-23T17:00:00Z\n\
+         command = \"swerve characterize steer\"\nkey = \"spin.kd\"\nto = 0.002\n"
+    );
+    let (p, report) = swerve_bringup::profile::check_text(&good, "robot.toml");
+    let p = p.unwrap_or_else(|| panic!("{report}"));
+    assert_eq!(p.history.len(), 2);
+    assert_eq!(p.history[0].key, "spin.kp");
+    assert_eq!(p.history[0].from, Some(0.25));
+    assert_eq!(p.history[1].from, None);
+    assert!((p.history[1].to - 0.002).abs() < 1e-12);
+    let base_lines = base.lines().count();
+    for (bad, line, what) in [
+        ("to = \"fast\"", 5, "history[0].to"),
+        ("to = 0.3\nwhen = 1", 6, "history[0].when"),
+        ("", 1, "history[0].to"),
+    ] {
+        let text = format!(
+            "{base}\n[[history]]\nat = 2026-12-23T17:00:00Z\ncommand = \"x\"\nkey = \"spin.kp\"\n{bad}\n"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("robot.toml");
+        std::fs::write(&path, &text).unwrap();
+        let out = swerve()
+            .args(["profile", "check"])
+            .arg(&path)
+            .assert()
+            .code(2)
+            .get_output()
+            .clone();
+        let stderr = String::from_utf8(out.stderr).unwrap();
+        assert!(stderr.contains(what), "{bad}: {stderr}");
+        let at = format!("robot.toml:{}:", base_lines + line + 1);
+        assert!(stderr.contains(&at), "{bad}: want {at} in {stderr}");
+    }
+}

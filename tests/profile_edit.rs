@@ -376,3 +376,41 @@ fn set_inversions_and_convention_edit_the_installed_module_only() {
         profile::OffsetConvention::Device
     );
 }
+
+/// `set_motor_gains` (what `characterize --write` uses) appends one top-level `[[history]]`
+/// entry per changed key in the same save, after any entries already there (inline ones too),
+/// and every untouched line stays.
+#[test]
+fn set_motor_gains_appends_top_level_history_entries() {
+    let inline = SEED.replacen(
+        "schema = 1",
+        "schema = 1\nhistory = [{ at = 2026-12-01T09:00:00Z, command = \"by hand\", key = \"drive.kp\", to = 0.1 }]",
+        1,
+    );
+    assert_ne!(inline, SEED, "the seed profile starts with schema = 1");
+    let (_dir, path) = setup(&inline);
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    let at = utc_datetime(1_797_156_000); // 2026-12-13T10:00:00Z
+    ed.set_motor_gains(
+        "drivetrain",
+        &[("wheel_diameter_m", 0.099)],
+        "swerve characterize wheel-radius",
+        &at,
+    )
+    .unwrap();
+    assert!(ed.save().unwrap());
+    let text = fs::read_to_string(&path).unwrap();
+    let p = profile::load(&path).unwrap().profile;
+    assert_eq!(p.history.len(), 2, "{text}");
+    assert_eq!(p.history[0].command, "by hand");
+    let h = &p.history[1];
+    assert_eq!(h.at, "2026-12-13T10:00:00Z");
+    assert_eq!(h.command, "swerve characterize wheel-radius");
+    assert_eq!(h.key, "drivetrain.wheel_diameter_m");
+    assert_eq!(h.from, Some(0.1016));
+    assert!((h.to - 0.099).abs() < 1e-12);
+    assert!((p.drivetrain.wheel_diameter_m - 0.099).abs() < 1e-12);
+    // Nothing else moved: every line of the original but the changed one is still there.
+    let changed = text.lines().filter(|l| !inline.contains(*l)).count();
+    assert!(changed <= 2, "{text}");
+}

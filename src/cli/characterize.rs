@@ -28,8 +28,8 @@ use crate::input::{self, limits};
 /// reports the effective wheel radius per module and the mean.
 ///
 /// THE ROBOT MOVES: pass --arm. Ctrl-C stops at once (neutral, heartbeat off). --write records
-/// the gains (or the wheel diameter) in the profile, keeping its comments; each changed line's
-/// comment says where the value came from and what it was.
+/// the gains (or the wheel diameter) in the profile, keeping its comments, with a top-level
+/// [[history]] entry per changed key (time, command, key, old and new value).
 #[derive(Debug, Clone, Args)]
 #[command(
     after_help = "Examples:\n  swerve characterize steer --sim --arm --json\n  swerve characterize steer --profile robot.toml --arm --write\n  swerve characterize drive --profile robot.toml --arm --on-floor\n  swerve characterize wheel-radius --profile robot.toml --arm --on-floor --write"
@@ -280,17 +280,20 @@ fn write(s: &Session, r: &Report) -> Result<String> {
     let at = crate::profile::edit::now_utc();
     let mut ed =
         crate::profile::edit::ProfileEditor::open(&path).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let note = format!("swerve characterize {} {at}", r.kind.name());
+    let command = format!("swerve characterize {}", r.kind.name());
     match (r.kind, &r.gains, r.wheel_radius_m) {
         (Kind::Steer, Some(g), _) => {
-            ed.set_motor_gains("spin", &[("kp", g.kp), ("kd", g.kd)], &note)
+            ed.set_motor_gains("spin", &[("kp", g.kp), ("kd", g.kd)], &command, &at)
         }
         (Kind::Drive, Some(g), _) => {
-            ed.set_motor_gains("drive", &[("kp", g.kp), ("kv", g.kv)], &note)
+            ed.set_motor_gains("drive", &[("kp", g.kp), ("kv", g.kv)], &command, &at)
         }
-        (Kind::WheelRadius, _, Some(radius)) => {
-            ed.set_motor_gains("drivetrain", &[("wheel_diameter_m", 2.0 * radius)], &note)
-        }
+        (Kind::WheelRadius, _, Some(radius)) => ed.set_motor_gains(
+            "drivetrain",
+            &[("wheel_diameter_m", 2.0 * radius)],
+            &command,
+            &at,
+        ),
         _ => return Ok(String::new()),
     }
     .map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -447,35 +447,78 @@ impl ProfileEditor {
         )
     }
 
-    /// Sets gains in the `[spin]` or `[drive]` section (`section`), keeping every comment but
-    /// the changed lines' own, which become `note` (the record of where the value came from
-    /// and what it replaced: the profile has no robot-level history table). Values are
-    /// rounded to 6 significant digits.
+    /// Sets values in a top-level section (`[spin]`, `[drive]`, `[drivetrain]`) and records
+    /// each change as a top-level `[[history]]` entry (`at`, `command`, `key`, `from` when the
+    /// key existed, `to`), in the same save. Every comment is kept but the changed lines' own,
+    /// which say the command, the time and the old value. Values are rounded to 6 significant
+    /// digits.
     pub fn set_motor_gains(
         &mut self,
         section: &str,
         gains: &[(&str, f64)],
-        note: &str,
+        command: &str,
+        at: &Datetime,
     ) -> Result<(), EditError> {
         let Some(t) = self.doc.get_mut(section).and_then(Item::as_table_like_mut) else {
             return Err(EditError::NoSection(section.to_string()));
         };
         let mut changes = Vec::new();
+        let mut entries = Vec::new();
         for (key, v) in gains {
             let rounded: f64 = format!("{v:.6e}").parse().unwrap_or(*v);
-            let old = t
-                .get(key)
-                .and_then(Item::as_value)
-                .map(|o| o.to_string().trim().to_string());
+            let old = t.get(key).and_then(Item::as_value).cloned();
             let mut c = set_value(t, key, Value::from(rounded), format!("{section}.{key}"));
+            let old_text = old.as_ref().map(|o| o.to_string().trim().to_string());
             if let Some(Item::Value(val)) = t.get_mut(key) {
-                let was = old.map_or_else(String::new, |o| format!(", was {o}"));
-                val.decor_mut().set_suffix(format!(" # {note}{was}"));
+                let was = old_text.map_or_else(String::new, |o| format!(", was {o}"));
+                val.decor_mut()
+                    .set_suffix(format!(" # {command} {at}{was}"));
             }
             c.new = rounded.to_string();
             changes.push(c);
+            let mut entry = InlineTable::new();
+            entry.insert("at", Value::from(*at));
+            entry.insert("command", Value::from(command));
+            entry.insert("key", Value::from(format!("{section}.{key}")));
+            let from = match old {
+                Some(Value::Float(f)) => Some(*f.value()),
+                Some(Value::Integer(i)) => Some(*i.value() as f64),
+                _ => None,
+            };
+            if let Some(f) = from {
+                entry.insert("from", Value::from(f));
+            }
+            entry.insert("to", Value::from(rounded));
+            entries.push(entry);
         }
         self.changes.extend(changes);
+        let history = self
+            .doc
+            .entry("history")
+            .or_insert_with(|| Item::ArrayOfTables(ArrayOfTables::new()));
+        for entry in entries {
+            let key = entry
+                .get("key")
+                .and_then(Value::as_str)
+                .unwrap_or_default()
+                .to_string();
+            let n = match history {
+                Item::ArrayOfTables(a) => {
+                    a.push(entry.into_table());
+                    a.len() - 1
+                }
+                Item::Value(Value::Array(a)) => {
+                    a.push(entry);
+                    a.len() - 1
+                }
+                _ => unreachable!("validated: the top-level history is an array of tables"),
+            };
+            self.changes.push(Change {
+                path: format!("history[{n}]"),
+                old: None,
+                new: format!("at = {at}, command = \"{command}\", key = \"{key}\""),
+            });
+        }
         Ok(())
     }
 

@@ -33,6 +33,24 @@ pub struct Profile {
     pub corners: Vec<Corner>,
     /// The module library (installed modules and spares), in file order.
     pub modules: Vec<Module>,
+    /// Changes tools recorded to the robot's settings outside a module's calibration
+    /// (`[[history]]` at the top level: `characterize --write`), oldest first, append-only.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub history: Vec<SettingChange>,
+}
+
+/// One recorded change of a profile value (a top-level `[[history]]` entry).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SettingChange {
+    /// RFC 3339 timestamp, as written in the file.
+    pub at: String,
+    /// The command that made the change (`swerve characterize steer`).
+    pub command: String,
+    /// The dotted key it changed (`spin.kp`).
+    pub key: String,
+    /// The value before (absent: the key was added).
+    pub from: Option<f64>,
+    pub to: f64,
 }
 
 impl Profile {

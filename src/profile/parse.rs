@@ -14,7 +14,7 @@ use super::diag::{Diagnostic, Report, did_you_mean};
 use super::model::{
     BusConfig, Calibration, Corner, DeviceKind, Drivetrain, Encoder, Gyro, GyroKind, HistoryEntry,
     IdleMode, Module, Motor, MotorController, MotorSettings, OffsetConvention, Profile, Robot,
-    SCHEMA_VERSION, SpinFeedback, Translation, USUAL_CORNERS,
+    SCHEMA_VERSION, SettingChange, SpinFeedback, Translation, USUAL_CORNERS,
 };
 use super::presets;
 
@@ -586,6 +586,7 @@ impl Walker {
                 "gyro",
                 "corners",
                 "modules",
+                "history",
             ],
         );
         let schema = match self.integer(root, "", "schema", "the profile format version, 1", true) {
@@ -612,6 +613,7 @@ impl Walker {
         let bus = self.bus(root);
         let gyro = self.gyro(root);
         let modules = self.modules(root);
+        let history = self.setting_history(root);
         let corners = self.corners(root);
         let spin_ctrl = drivetrain.as_ref().map(|d| d.spin_controller);
         let corners = self.cross_check(
@@ -638,7 +640,55 @@ impl Walker {
             gyro: gyro?,
             corners,
             modules,
+            history,
         })
+    }
+
+    /// The top-level `[[history]]`: each entry `at`, `command`, `key`, `to` and, when the key
+    /// existed, `from`.
+    fn setting_history(&mut self, root: Tab<'_>) -> Vec<SettingChange> {
+        let Some(tables) = self.history_tables(root, "") else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for (i, t) in tables.into_iter().enumerate() {
+            let ep = format!("history[{i}]");
+            self.unknown_keys(t, &ep, &["at", "command", "key", "from", "to"]);
+            let at = self.datetime(t, &ep);
+            let command = self.string(t, &ep, "command", "the command that made the change", true);
+            let key = match self.string(
+                t,
+                &ep,
+                "key",
+                "the dotted key it changed, e.g. spin.kp",
+                true,
+            ) {
+                Some((k, s)) if k.trim().is_empty() => {
+                    self.error(
+                        &ep,
+                        format!("`{ep}.key` must name a key, found \"\""),
+                        s,
+                        None,
+                    );
+                    None
+                }
+                other => other,
+            };
+            let from = self.number(t, &ep, "from", "the value before", false);
+            let to = self.number(t, &ep, "to", "the value written", true);
+            if let (Some(at), Some((command, _)), Some((key, _)), Some((to, _))) =
+                (at, command, key, to)
+            {
+                out.push(SettingChange {
+                    at,
+                    command,
+                    key,
+                    from: from.map(|x| x.0),
+                    to,
+                });
+            }
+        }
+        out
     }
 
     fn robot(&mut self, root: Tab<'_>) -> Option<Robot> {
@@ -1537,12 +1587,12 @@ impl Walker {
     }
 
     #[allow(clippy::too_many_lines)] // one schema table, checked key by key
-    fn history(&mut self, tab: Tab<'_>, path: &str) -> (Vec<HistoryEntry>, Vec<Span>) {
-        let Some((item, span)) = Self::get(tab, "history") else {
-            return (Vec::new(), Vec::new());
-        };
+    /// The entries of `tab`'s `history` (an array of tables, or an inline array of inline
+    /// tables); None when there is none or it is not one (reported).
+    fn history_tables<'a>(&mut self, tab: Tab<'a>, path: &str) -> Option<Vec<Tab<'a>>> {
+        let (item, span) = Self::get(tab, "history")?;
         let hp = join(path, "history");
-        let tables: Vec<Tab<'_>> = match item {
+        let tables: Vec<Tab<'a>> = match item {
             Item::ArrayOfTables(a) => a
                 .iter()
                 .map(|t| Tab {
@@ -1566,9 +1616,17 @@ impl Walker {
                     other,
                     span,
                 );
-                return (Vec::new(), Vec::new());
+                return None;
             }
         };
+        Some(tables)
+    }
+
+    fn history(&mut self, tab: Tab<'_>, path: &str) -> (Vec<HistoryEntry>, Vec<Span>) {
+        let Some(tables) = self.history_tables(tab, path) else {
+            return (Vec::new(), Vec::new());
+        };
+        let hp = join(path, "history");
         let mut out = Vec::new();
         let mut spans = Vec::new();
         for (i, t) in tables.into_iter().enumerate() {
