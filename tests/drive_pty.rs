@@ -415,7 +415,7 @@ fn panics_with_the_live_screen_up() {
     panic!("deliberate panic with the live screen up");
 }
 
-/// A `.wpilog`'s entries by name: (type, payloads in order). A small reader of the DataLog
+/// A `.wpilog`'s entries by name: (type, payloads in order). A small reader of the `DataLog`
 /// format (allwpilib `wpiutil/doc/datalog.adoc`); `tests/wpilog_roundtrip.rs` checks the same
 /// writer against WPILib's own reader.
 fn wpilog_entries(bytes: &[u8]) -> std::collections::BTreeMap<String, (String, Vec<Vec<u8>>)> {

@@ -952,7 +952,7 @@ fn wiring_stage(
 }
 
 /// Holds the current targets for `d`, cycling the loop; each cycle's module states and heading
-/// go to `obs` ([`Event::MotionCycle`]: the DataLog of `check --wpilog`).
+/// go to `obs` ([`Event::MotionCycle`]: the `DataLog` of `check --wpilog`).
 fn hold(
     rig: &mut Rig<'_>,
     modules: &mut [Module<'_>],

@@ -123,7 +123,7 @@ pub enum Event<'a> {
         max_deg: Option<f64>,
     },
     /// One control cycle of `check`'s motion checks (drive direction, module order, gyro
-    /// sign): every module under control and the gyro's heading, for a DataLog (`--wpilog`).
+    /// sign): every module under control and the gyro's heading, for a `DataLog` (`--wpilog`).
     MotionCycle {
         /// The bus clock's time.
         t: Duration,
