@@ -54,7 +54,7 @@ use super::probe::{self, ProbeOptions};
 use super::rig::{Rig, RigError, wrap_pi};
 use super::step::{self, StepOptions};
 use super::wiring::{self, WiringOptions};
-use super::{Event, Observer};
+use super::{Event, ModuleState, Observer};
 
 /// How long `check` waits for the profile's gyro to answer and finish calibrating before the
 /// gyro checks: the navX gives its startup calibration 20 s (`yaw_offset_startup_timeout_ms`,
@@ -962,11 +962,38 @@ fn wiring_stage(
     ))
 }
 
-/// Holds the current targets for `d`, cycling the loop.
-fn hold(rig: &mut Rig<'_>, modules: &mut [Module<'_>], d: Duration) -> Result<(), RigError> {
+/// Holds the current targets for `d`, cycling the loop; each cycle's module states and heading
+/// go to `obs` ([`Event::MotionCycle`]: the `DataLog` of `check --wpilog`).
+fn hold(
+    rig: &mut Rig<'_>,
+    modules: &mut [Module<'_>],
+    d: Duration,
+    obs: &mut dyn Observer,
+) -> Result<(), RigError> {
     let t0 = rig.now();
+    let m_per_rot = rig.profile.drivetrain.metres_per_drive_rotation();
+    // An open-loop duty as a speed: the fraction of the drive motor's free speed at the wheel.
+    let free_speed = rig.profile.drivetrain.drive_motor.free_speed_rpm() / 60.0 * m_per_rot;
     while rig.now().saturating_sub(t0) < d {
         motion::cycle(rig, modules)?;
+        let states: Vec<ModuleState<'_>> = modules
+            .iter()
+            .map(|m| ModuleState {
+                corner: &m.corner.name,
+                angle_rad: wrap_pi(m.abs_unwrapped),
+                setpoint_rad: wrap_pi(m.relative_angle(m.target_motor)),
+                drive: rig
+                    .drive_position(m.corner)
+                    .map(|(r, at)| (r * m_per_rot, at)),
+                setpoint_mps: m.drive_duty * free_speed,
+            })
+            .collect();
+        let heading_rad = rig.heading();
+        obs.event(&Event::MotionCycle {
+            t: rig.now(),
+            modules: &states,
+            heading_rad,
+        });
     }
     Ok(())
 }
@@ -990,7 +1017,7 @@ fn motion_tests(
     if plan.wants("drive_direction") {
         let t0 = rig.now();
         steer_all(modules, &vec![0.0; modules.len()]);
-        hold(rig, modules, settle)?;
+        hold(rig, modules, settle, &mut *r.obs)?;
         for i in 0..modules.len() {
             let name = format!("drive_direction.{}", modules[i].corner.name);
             let y = modules[i].corner.position.y_m;
@@ -1014,9 +1041,10 @@ fn motion_tests(
             };
             sample(rig, &modules[i], &mut trace);
             modules[i].drive_duty = plan.drive.duty;
+            // One loop cycle at a time (each recorded, as `hold` does), sampled after each.
             let push = secs_or_zero(plan.drive.time_s);
             while rig.now().saturating_sub(push_t0) < push {
-                motion::cycle(rig, modules)?;
+                hold(rig, modules, motion::CYCLE, &mut *r.obs)?;
                 sample(rig, &modules[i], &mut trace);
             }
             modules[i].drive_duty = 0.0;
@@ -1025,7 +1053,7 @@ fn motion_tests(
             trace.push_s = rig.now().saturating_sub(push_t0).as_secs_f64();
             let coast_t0 = rig.now();
             while rig.now().saturating_sub(coast_t0) < Duration::from_millis(300) {
-                motion::cycle(rig, modules)?;
+                hold(rig, modules, motion::CYCLE, &mut *r.obs)?;
                 sample(rig, &modules[i], &mut trace);
             }
             r.measured.drive.push(trace);
@@ -1136,7 +1164,7 @@ fn motion_tests(
             .map(|i| (-60.0 + 120.0 * i as f64 / (n.max(2) - 1) as f64).to_radians())
             .collect();
         steer_all(modules, &angles);
-        hold(rig, modules, settle)?;
+        hold(rig, modules, settle, &mut *r.obs)?;
         let mut problems: Vec<(String, String)> = Vec::new();
         let mut readings = Vec::new();
         for (i, m) in modules.iter().enumerate() {
@@ -1203,17 +1231,17 @@ fn motion_tests(
             })
             .collect();
         steer_all(modules, &angles);
-        hold(rig, modules, settle)?;
+        hold(rig, modules, settle, &mut *r.obs)?;
         let before = rig.heading();
         for m in modules.iter_mut() {
             m.drive_duty = plan.drive.duty;
         }
-        hold(rig, modules, secs_or_zero(plan.drive.time_s))?;
+        hold(rig, modules, secs_or_zero(plan.drive.time_s), &mut *r.obs)?;
         for m in modules.iter_mut() {
             m.drive_duty = 0.0;
         }
         let after = rig.heading();
-        hold(rig, modules, Duration::from_millis(300))?;
+        hold(rig, modules, Duration::from_millis(300), &mut *r.obs)?;
         let dt = rig.now().saturating_sub(t0);
         if let (Some(a), Some(b)) = (before, after) {
             let d = (b - a).to_degrees();
