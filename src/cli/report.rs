@@ -653,6 +653,18 @@ pub fn write(path: &Path, html: &str) -> Result<()> {
 mod tests {
     use super::*;
 
+    /// Every point of every polyline/path `points="x,y x,y …"` attribute in `svg`.
+    fn points_of(svg: &str) -> Vec<(f64, f64)> {
+        svg.split("points=\"")
+            .skip(1)
+            .flat_map(|p| p.split('"').next().unwrap().split(' ').map(str::to_string))
+            .map(|xy| {
+                let (x, y) = xy.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect()
+    }
+
     #[test]
     fn step_svg_draws_every_series_and_the_band_inside_its_box() {
         let samples: Vec<Sample> = (0..50)
@@ -676,15 +688,7 @@ mod tests {
             );
         }
         // Every plotted point lies inside the plot area (50..590 × 20..230).
-        let pts: Vec<(f64, f64)> = svg
-            .split("points=\"")
-            .skip(1)
-            .flat_map(|p| p.split('"').next().unwrap().split(' ').map(str::to_string))
-            .map(|xy| {
-                let (x, y) = xy.split_once(',').unwrap();
-                (x.parse().unwrap(), y.parse().unwrap())
-            })
-            .collect();
+        let pts = points_of(&svg);
         assert!(pts.len() > 150);
         assert!(
             pts.iter()
@@ -790,15 +794,7 @@ mod tests {
         assert!(lines_of(&right, "yaw-threshold")[0] < lines_of(&right, "zero")[1]);
         assert!(right.contains("counter-clockwise"));
         // Every point inside the two panels (50..590 × 20..120 and 150..250).
-        let pts: Vec<(f64, f64)> = svg
-            .split("points=\"")
-            .skip(1)
-            .flat_map(|p| p.split('"').next().unwrap().split(' ').map(str::to_string))
-            .map(|xy| {
-                let (x, y) = xy.split_once(',').unwrap();
-                (x.parse().unwrap(), y.parse().unwrap())
-            })
-            .collect();
+        let pts = points_of(&svg);
         assert_eq!(pts.len(), 80);
         assert!(pts.iter().all(|&(x, y)| (49.9..=590.1).contains(&x)
             && ((19.9..=120.1).contains(&y) || (149.9..=250.1).contains(&y))));
