@@ -119,6 +119,16 @@ struct Watch {
     devices: Vec<Watched>,
 }
 
+/// A command to one motor controller addressed by CAN ID ([`Rig::command_motor`]), in the
+/// motor's own sense: what a procedure asks for, whatever the vendor's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MotorCommand {
+    /// Open-loop output, −1..1.
+    Duty(f64),
+    /// Closed-loop position, motor rotations.
+    Position(f64),
+}
+
 /// Latest telemetry of one SPARK.
 #[derive(Debug, Clone, Default)]
 pub struct SparkSeen {
@@ -650,23 +660,23 @@ impl<'a> Rig<'a> {
         self.command(&f)
     }
 
-    /// Commands SPARK `id` directly, in its own sense (no corner, no inversion): the wiring map
-    /// moves one motor at a time before it knows which module a SPARK really turns. Armed only.
-    pub fn command_spark(
-        &mut self,
-        id: u8,
-        kind: SetpointKind,
-        value: f64,
-    ) -> Result<(), RigError> {
+    /// Commands the motor controller with CAN ID `id` directly, in its own sense (no corner, no
+    /// inversion): the wiring map moves one motor at a time before it knows which module a motor
+    /// really turns. Armed only. The vendor's setpoint frame is chosen here, not by the caller.
+    pub fn command_motor(&mut self, id: u8, command: MotorCommand) -> Result<(), RigError> {
+        let (kind, value) = match command {
+            MotorCommand::Duty(x) => (SetpointKind::DutyCycle, x),
+            MotorCommand::Position(rot) => (SetpointKind::Position, rot),
+        };
         let f = SparkMessage::setpoint(kind, value as f32)
             .encode(id)
             .map_err(|e| RigError::Config(e.to_string()))?;
         self.command(&f)
     }
 
-    /// SPARK `id`'s motor position in its own sense (rotations), if heard.
+    /// Motor controller `id`'s motor position in its own sense (rotations), if heard.
     #[must_use]
-    pub fn spark_position(&self, id: u8) -> Option<f64> {
+    pub fn motor_position(&self, id: u8) -> Option<f64> {
         self.telemetry
             .sparks
             .get(&id)

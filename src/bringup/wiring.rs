@@ -25,11 +25,10 @@ use std::time::Duration;
 
 use serde::Serialize;
 
-use crate::devices::rev::SetpointKind;
 use crate::profile::Corner;
 
 use super::motion::CYCLE;
-use super::rig::{Rig, RigError, wrap_pi};
+use super::rig::{MotorCommand, Rig, RigError, wrap_pi};
 use super::{Event, Observer};
 
 /// Smallest encoder movement (degrees) that counts as "followed the motor".
@@ -162,28 +161,21 @@ fn means(samples: &[Vec<Option<f64>>], n: usize) -> Sampled {
 fn hold_sampled(
     rig: &mut Rig<'_>,
     active: u8,
-    kind: SetpointKind,
-    value: f64,
+    command: MotorCommand,
     d: Duration,
 ) -> Result<Sampled, RigError> {
-    hold(rig, active, kind, value, d.saturating_sub(SAMPLE))?;
+    hold(rig, active, command, d.saturating_sub(SAMPLE))?;
     let t0 = rig.now();
     let mut samples = Vec::new();
     while rig.now().saturating_sub(t0) < SAMPLE {
-        hold(rig, active, kind, value, CYCLE)?;
+        hold(rig, active, command, CYCLE)?;
         samples.push(angles_now(rig));
     }
     Ok(means(&samples, rig.profile.corners.len()))
 }
 
-/// Holds for `d`: heartbeat, `active` at `kind`/`value`, every other profile SPARK at neutral.
-fn hold(
-    rig: &mut Rig<'_>,
-    active: u8,
-    kind: SetpointKind,
-    value: f64,
-    d: Duration,
-) -> Result<(), RigError> {
+/// Holds for `d`: heartbeat, `active` at `command`, every other profile motor at neutral.
+fn hold(rig: &mut Rig<'_>, active: u8, command: MotorCommand, d: Duration) -> Result<(), RigError> {
     let others: Vec<u8> = Rig::profile_sparks(rig.profile)
         .into_iter()
         .filter(|&id| id != active)
@@ -191,9 +183,9 @@ fn hold(
     let t0 = rig.now();
     while rig.now().saturating_sub(t0) < d {
         rig.heartbeat()?;
-        rig.command_spark(active, kind, value)?;
+        rig.command_motor(active, command)?;
         for &id in &others {
-            rig.command_spark(id, SetpointKind::DutyCycle, 0.0)?;
+            rig.command_motor(id, MotorCommand::Duty(0.0))?;
         }
         rig.pump(CYCLE)?;
     }
@@ -232,8 +224,7 @@ pub fn map(
     hold(
         rig,
         first,
-        SetpointKind::DutyCycle,
-        0.0,
+        MotorCommand::Duty(0.0),
         Duration::from_millis(100),
     )?;
     let profile = rig.profile;
@@ -248,7 +239,7 @@ pub fn map(
             ),
         });
         let id = c.spin_id;
-        let Some(m0) = rig.spark_position(id) else {
+        let Some(m0) = rig.motor_position(id) else {
             spin.push(SpinLink {
                 spark: id,
                 profile_corner: c.name.clone(),
@@ -263,14 +254,14 @@ pub fn map(
             continue;
         };
         let delta = profile.drivetrain.steer_ratio.abs() * opts.turn_deg / 360.0;
-        let a0 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, SAMPLE)?;
-        let m0 = rig.spark_position(id).unwrap_or(m0);
-        let a1 = hold_sampled(rig, id, SetpointKind::Position, m0 + delta, opts.hold)?;
-        let m1 = rig.spark_position(id).unwrap_or(m0);
-        let a2 = hold_sampled(rig, id, SetpointKind::Position, m0 - delta, opts.hold * 2)?;
-        let m2 = rig.spark_position(id).unwrap_or(m1);
-        hold(rig, id, SetpointKind::Position, m0, opts.hold)?;
-        hold(rig, id, SetpointKind::DutyCycle, 0.0, CYCLE)?;
+        let a0 = hold_sampled(rig, id, MotorCommand::Duty(0.0), SAMPLE)?;
+        let m0 = rig.motor_position(id).unwrap_or(m0);
+        let a1 = hold_sampled(rig, id, MotorCommand::Position(m0 + delta), opts.hold)?;
+        let m1 = rig.motor_position(id).unwrap_or(m0);
+        let a2 = hold_sampled(rig, id, MotorCommand::Position(m0 - delta), opts.hold * 2)?;
+        let m2 = rig.motor_position(id).unwrap_or(m1);
+        hold(rig, id, MotorCommand::Position(m0), opts.hold)?;
+        hold(rig, id, MotorCommand::Duty(0.0), CYCLE)?;
         let dm = m2 - m1;
         let turned = (m1 - m0).abs() > 0.3 * delta && dm.abs() > 0.3 * delta;
         let f = if turned {
@@ -315,7 +306,7 @@ pub fn map(
             ),
         });
         let id = c.drive_id;
-        let Some(q0) = rig.spark_position(id) else {
+        let Some(q0) = rig.motor_position(id) else {
             drive.push(DriveLink {
                 spark: id,
                 profile_corner: c.name.clone(),
@@ -325,26 +316,24 @@ pub fn map(
             continue;
         };
         let settle = Duration::from_millis(200);
-        let a0 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, SAMPLE)?;
-        let q0 = rig.spark_position(id).unwrap_or(q0);
+        let a0 = hold_sampled(rig, id, MotorCommand::Duty(0.0), SAMPLE)?;
+        let q0 = rig.motor_position(id).unwrap_or(q0);
         hold(
             rig,
             id,
-            SetpointKind::DutyCycle,
-            opts.drive_duty,
+            MotorCommand::Duty(opts.drive_duty),
             opts.drive_time,
         )?;
-        let a1 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
-        let q1 = rig.spark_position(id).unwrap_or(q0);
+        let a1 = hold_sampled(rig, id, MotorCommand::Duty(0.0), settle)?;
+        let q1 = rig.motor_position(id).unwrap_or(q0);
         hold(
             rig,
             id,
-            SetpointKind::DutyCycle,
-            -opts.drive_duty,
+            MotorCommand::Duty(-opts.drive_duty),
             opts.drive_time,
         )?;
-        let a2 = hold_sampled(rig, id, SetpointKind::DutyCycle, 0.0, settle)?;
-        let q2 = rig.spark_position(id).unwrap_or(q1);
+        let a2 = hold_sampled(rig, id, MotorCommand::Duty(0.0), settle)?;
+        let q2 = rig.motor_position(id).unwrap_or(q1);
         let (d1, d2) = (q1 - q0, q2 - q1);
         let turned = d1.abs() > 0.05 && d2.abs() > 0.05 && d1 * d2 < 0.0;
         let f = followed(&a0, &a1, &a2);
@@ -416,7 +405,7 @@ pub fn which_is_inverted(
         yaw_deg: (None, None),
         detail,
     };
-    let (Some(ratio), Some(m0)) = (link.ratio, rig.spark_position(corner.spin_id)) else {
+    let (Some(ratio), Some(m0)) = (link.ratio, rig.motor_position(corner.spin_id)) else {
         return Ok(none("the spin motor's move was not measured".into()));
     };
     hold_spin(rig, corner, m0, Duration::from_millis(100))?;
@@ -434,8 +423,8 @@ pub fn which_is_inverted(
         let before = rig.heading();
         while rig.now().saturating_sub(t0) < Duration::from_millis(500) {
             rig.heartbeat()?;
-            rig.command_spark(corner.spin_id, SetpointKind::Position, spin_target)?;
-            rig.command_spark(corner.drive_id, SetpointKind::DutyCycle, drive_raw)?;
+            rig.command_motor(corner.spin_id, MotorCommand::Position(spin_target))?;
+            rig.command_motor(corner.drive_id, MotorCommand::Duty(drive_raw))?;
             rig.pump(CYCLE)?;
         }
         hold_spin(rig, corner, spin_target, Duration::from_millis(250))?;
@@ -446,7 +435,7 @@ pub fn which_is_inverted(
     hold_spin(rig, corner, m0 + quarter, Duration::from_millis(700))?;
     let t1 = push(rig, m0 + quarter)?;
     hold_spin(rig, corner, m0, Duration::from_millis(700))?;
-    hold(rig, corner.spin_id, SetpointKind::DutyCycle, 0.0, CYCLE)?;
+    hold(rig, corner.spin_id, MotorCommand::Duty(0.0), CYCLE)?;
     let yaw_deg = (t0.map(f64::to_degrees), t1.map(f64::to_degrees));
     let (Some(y0), Some(y1)) = (t0, t1) else {
         return Ok(DirectionProbe {
@@ -505,8 +494,8 @@ fn hold_spin(rig: &mut Rig<'_>, corner: &Corner, target: f64, d: Duration) -> Re
     let t0 = rig.now();
     while rig.now().saturating_sub(t0) < d {
         rig.heartbeat()?;
-        rig.command_spark(corner.spin_id, SetpointKind::Position, target)?;
-        rig.command_spark(corner.drive_id, SetpointKind::DutyCycle, 0.0)?;
+        rig.command_motor(corner.spin_id, MotorCommand::Position(target))?;
+        rig.command_motor(corner.drive_id, MotorCommand::Duty(0.0))?;
         rig.pump(CYCLE)?;
     }
     Ok(())
