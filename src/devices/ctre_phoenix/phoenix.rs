@@ -904,6 +904,40 @@ impl PhoenixBackend {
         self.signals_of(Model::Cancoder, id, spns, Some(timeout), action)
     }
 
+    /// The firmware version of `model` `id` (SPN `VERSION_FULL`, packed major first).
+    fn firmware_of(&mut self, model: Model, id: u8) -> Result<FirmwareVersion, CtreError> {
+        let [version] = self.signals_of(
+            model,
+            id,
+            [spn::VERSION_FULL],
+            Some(self.timeouts.version),
+            "reading the firmware version",
+        )?;
+        Ok(FirmwareVersion::from_packed(version.value as u32))
+    }
+
+    /// The names of `model` `id`'s active and sticky faults, from a table of (name, active SPN,
+    /// sticky SPN): a fault is named when its signal is non-zero.
+    fn faults_of<const N: usize>(
+        &mut self,
+        model: Model,
+        id: u8,
+        table: &[(&'static str, u32, u32); N],
+    ) -> Result<(Vec<&'static str>, Vec<&'static str>), CtreError> {
+        let timeout = Some(self.timeouts.version);
+        let a = self.signals_of(model, id, table.map(|f| f.1), timeout, "reading the faults")?;
+        let s = self.signals_of(model, id, table.map(|f| f.2), timeout, "reading the faults")?;
+        let named = |r: &[SignalReturn]| -> Vec<&'static str> {
+            table
+                .iter()
+                .zip(r)
+                .filter(|(_, v)| v.value != 0.0)
+                .map(|(f, _)| f.0)
+                .collect()
+        };
+        Ok((named(&a), named(&s)))
+    }
+
     /// Fetches `spns` of `model` `id`: waiting up to `timeout` for fresh values of all of them,
     /// or (`None`) the latest values without waiting (CTRE's `refresh()`).
     fn signals_of<const N: usize>(
@@ -1323,34 +1357,12 @@ impl Pigeon2Backend for PhoenixBackend {
     }
 
     fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
-        let [version] = self.signals_of(
-            Model::Pigeon2,
-            id,
-            [spn::VERSION_FULL],
-            Some(self.timeouts.version),
-            "reading the firmware version",
-        )?;
-        Ok(FirmwareVersion::from_packed(version.value as u32))
+        self.firmware_of(Model::Pigeon2, id)
     }
 
     fn faults(&mut self, id: u8) -> Result<Pigeon2Faults, CtreError> {
-        let active = FAULTS.map(|f| f.1);
-        let sticky = FAULTS.map(|f| f.2);
-        let timeout = Some(self.timeouts.version);
-        let a = self.signals_of(Model::Pigeon2, id, active, timeout, "reading the faults")?;
-        let s = self.signals_of(Model::Pigeon2, id, sticky, timeout, "reading the faults")?;
-        let named = |r: &[SignalReturn]| {
-            FAULTS
-                .iter()
-                .zip(r)
-                .filter(|(_, v)| v.value != 0.0)
-                .map(|(f, _)| f.0)
-                .collect()
-        };
-        Ok(Pigeon2Faults {
-            active: named(&a),
-            sticky: named(&s),
-        })
+        let (active, sticky) = self.faults_of(Model::Pigeon2, id, &FAULTS)?;
+        Ok(Pigeon2Faults { active, sticky })
     }
 }
 
@@ -1697,34 +1709,12 @@ impl TalonFxBackend for PhoenixBackend {
     }
 
     fn faults(&mut self, id: u8) -> Result<TalonFxFaults, CtreError> {
-        let active = TALONFX_FAULTS.map(|f| f.1);
-        let sticky = TALONFX_FAULTS.map(|f| f.2);
-        let timeout = Some(self.timeouts.version);
-        let a = self.signals_of(Model::TalonFx, id, active, timeout, "reading the faults")?;
-        let s = self.signals_of(Model::TalonFx, id, sticky, timeout, "reading the faults")?;
-        let named = |r: &[SignalReturn]| {
-            TALONFX_FAULTS
-                .iter()
-                .zip(r)
-                .filter(|(_, v)| v.value != 0.0)
-                .map(|(f, _)| f.0)
-                .collect()
-        };
-        Ok(TalonFxFaults {
-            active: named(&a),
-            sticky: named(&s),
-        })
+        let (active, sticky) = self.faults_of(Model::TalonFx, id, &TALONFX_FAULTS)?;
+        Ok(TalonFxFaults { active, sticky })
     }
 
     fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
-        let [version] = self.signals_of(
-            Model::TalonFx,
-            id,
-            [spn::VERSION_FULL],
-            Some(self.timeouts.version),
-            "reading the firmware version",
-        )?;
-        Ok(FirmwareVersion::from_packed(version.value as u32))
+        self.firmware_of(Model::TalonFx, id)
     }
 
     fn frc_lock(&mut self, id: u8) -> FrcLock {
