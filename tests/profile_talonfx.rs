@@ -316,8 +316,12 @@ fn the_cli_checks_the_ctre_profile_and_exits_2_on_a_bad_key() {
     );
 }
 
+/// The procedures that move motors drive a Talon FX through CTRE's Phoenix 6 runtime (the
+/// motor-controller seam, `bringup::motor`); where there is no Talon FX backend — here `--sim`
+/// in a build whose simulator has no Talon FX model — they refuse before anything moves, exit
+/// 2, saying what is missing (no "not yet": the procedures themselves drive Talons).
 #[test]
-fn procedures_that_move_motors_refuse_a_talonfx_robot_clearly_before_opening_anything() {
+fn procedures_that_move_motors_refuse_a_talonfx_robot_without_a_talon_backend_clearly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("ctre.toml");
     std::fs::write(&path, SHIPPED).unwrap();
@@ -340,15 +344,13 @@ fn procedures_that_move_motors_refuse_a_talonfx_robot_clearly_before_opening_any
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(
             err.contains(&format!(
-                "`swerve {}` cannot drive Talon FX motors yet",
+                "`swerve {}` drives this profile's drive and spin motors through CTRE's Phoenix 6 \
+                 runtime (Talon FX), which is not available",
                 args[0]
             )),
             "{args:?}: {err}"
         );
-        assert!(
-            err.contains("drive and spin controllers are talonfx"),
-            "{err}"
-        );
-        assert!(err.contains("swerve probe"), "names what works: {err}");
+        assert!(err.contains("no Talon FX model"), "says why: {err}");
+        assert!(!err.contains("not yet"), "{err}");
     }
 }

@@ -6,13 +6,12 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::devices::redux::{ReduxDevice, ReduxMessage};
-use crate::devices::rev::SparkMessage;
 use crate::profile::Encoder;
 use crate::swerve::SpinMode;
 
 use super::configure::{self, MotionConfig};
 use super::motion::{self};
-use super::rig::{Rig, RigError, wrap_pi};
+use super::rig::{MotorRef, Rig, RigError, wrap_pi};
 use super::{Event, Observer};
 
 /// Options.
@@ -166,7 +165,7 @@ pub fn identify(
     obs: &mut dyn Observer,
 ) -> Result<Identified, RigError> {
     enum Dev {
-        Spark(u8),
+        Motor(MotorRef),
         Redux(ReduxDevice, u8),
     }
     let profile = rig.profile;
@@ -174,16 +173,18 @@ pub fn identify(
     let (dev, role) = if let Some(id) =
         parse_id(target).or_else(|| target.strip_prefix("spark:").and_then(parse_id))
     {
-        let role = profile.corners.iter().find_map(|c| {
+        let found = profile.corners.iter().find_map(|c| {
             if c.drive_id == id {
-                Some(format!("{}.drive", c.name))
+                Some((format!("{}.drive", c.name), MotorRef::drive(id)))
             } else if c.spin_id == id {
-                Some(format!("{}.spin", c.name))
+                Some((format!("{}.spin", c.name), MotorRef::spin(id)))
             } else {
                 None
             }
         });
-        (Dev::Spark(id), role)
+        // An ID the profile does not name is asked as the spin motors' kind of controller.
+        let m = found.as_ref().map_or(MotorRef::spin(id), |f| f.1);
+        (Dev::Motor(m), found.map(|f| f.0))
     } else if target == "gyro" {
         match profile.gyro.kind {
             crate::profile::GyroKind::Canandgyro { id } => {
@@ -205,8 +206,8 @@ pub fn identify(
         };
         let c = rig.corner(corner)?;
         let dev = match part {
-            "drive" => Dev::Spark(c.drive_id),
-            "spin" => Dev::Spark(c.spin_id),
+            "drive" => Dev::Motor(MotorRef::drive(c.drive_id)),
+            "spin" => Dev::Motor(MotorRef::spin(c.spin_id)),
             "encoder" => match c.encoder {
                 Encoder::Canandmag { id } => Dev::Redux(ReduxDevice::Canandmag, id),
                 Encoder::Cancoder { id } => {
@@ -215,7 +216,9 @@ pub fn identify(
                          from Tuner X"
                     )));
                 }
-                Encoder::SparkDutyCycle | Encoder::SparkAnalog => Dev::Spark(c.spin_id),
+                Encoder::SparkDutyCycle | Encoder::SparkAnalog => {
+                    Dev::Motor(MotorRef::spin(c.spin_id))
+                }
             },
             other => {
                 return Err(RigError::Config(format!(
@@ -225,31 +228,28 @@ pub fn identify(
         };
         (dev, Some(target.to_string()))
     };
-    let (frame, device, id) = match dev {
-        Dev::Spark(id) => (
-            SparkMessage::Identify
-                .encode(id)
-                .map_err(|e| RigError::Config(e.to_string()))?,
-            "REV SPARK".to_string(),
-            id,
-        ),
-        Dev::Redux(d, id) => (
-            ReduxMessage::PartyMode { level: 1 }
-                .encode(d, id)
-                .map_err(|e| RigError::Config(e.to_string()))?,
-            format!("Redux {}", d.name()),
-            id,
-        ),
+    let (device, id) = match &dev {
+        Dev::Motor(m) => (rig.motor_kind(m.role).to_string(), m.id),
+        Dev::Redux(d, id) => (format!("Redux {}", d.name()), *id),
+    };
+    rig.telemetry = super::rig::Telemetry::default();
+    let detail = match &dev {
+        Dev::Motor(m) => rig.identify_motor(*m)?,
+        Dev::Redux(d, id) => {
+            let frame = ReduxMessage::PartyMode { level: 1 }
+                .encode(*d, *id)
+                .map_err(|e| RigError::Config(e.to_string()))?;
+            rig.send(&frame)?;
+            format!("{device} {id}: blinking its LED")
+        }
     };
     obs.event(&Event::Phase {
         name: "identify",
-        detail: format!("{device} {id}: blinking its LED"),
+        detail,
     });
-    rig.telemetry = super::rig::Telemetry::default();
-    rig.send(&frame)?;
     rig.pump(Duration::from_millis(300))?;
     let heard = match dev {
-        Dev::Spark(id) => rig.telemetry.sparks.get(&id).is_some_and(|s| s.frames > 0),
+        Dev::Motor(m) => rig.motor_heard(m),
         Dev::Redux(_, id) => rig
             .telemetry
             .others

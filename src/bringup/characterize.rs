@@ -36,7 +36,7 @@ use crate::swerve::{ChassisSpeeds, SpinMode, SwerveKinematics, SwerveModuleState
 
 use super::configure::{self, MotionConfig};
 use super::motion::{self, Module};
-use super::rig::{Rig, RigError};
+use super::rig::{MotorRef, Rig, RigError};
 use super::{Event, Observer};
 
 /// How often a characterization cycle commands and samples.
@@ -341,11 +341,11 @@ fn motor_inverted(c: &Corner, kind: Kind) -> bool {
     }
 }
 
-fn motor_id(c: &Corner, kind: Kind) -> u8 {
+fn motor_id(c: &Corner, kind: Kind) -> MotorRef {
     if kind == Kind::Steer {
-        c.spin_id
+        MotorRef::spin(c.spin_id)
     } else {
-        c.drive_id
+        MotorRef::drive(c.drive_id)
     }
 }
 

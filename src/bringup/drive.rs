@@ -57,7 +57,6 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::can::{BusError, Frame, load};
-use crate::devices::rev::{SetpointKind, SparkMessage};
 use crate::input::{excerpt, limits};
 use crate::profile::{Corner, Profile};
 use crate::swerve::{
@@ -66,9 +65,9 @@ use crate::swerve::{
     desaturate, driver_speeds,
 };
 
-use super::configure::{self, MotionConfig};
+use super::configure::{self, MotionConfig, MotorRole};
 use super::heading::GyroReading;
-use super::rig::{Rig, RigError};
+use super::rig::{MotorRef, Rig, RigError};
 #[cfg(doc)]
 use super::safety::ArmGuard;
 use super::safety::{ArmState, DisarmReason, STALL_LIMIT, SafetyError, SilentDevice, stale_limit};
@@ -829,7 +828,7 @@ impl DriveLoop {
                     corner.name, corner.module
                 )
             })?;
-            rig.fresh_status2(corner.spin_id, SEED_TIMEOUT)
+            rig.fresh_spin(&corner, SEED_TIMEOUT)
                 .map_err(|e| format!("{}: {e}", corner.name))?;
             let (spin_pos, _) = rig.spin_position(&corner).ok_or_else(|| {
                 format!(
@@ -962,24 +961,24 @@ impl DriveLoop {
         self.corners.iter().find_map(|c| {
             let parts = [
                 (
-                    "drive",
-                    c.corner.drive_id,
+                    MotorRef::drive(c.corner.drive_id),
                     rig.drive_position(&c.corner),
                     self.drive_stale,
                 ),
                 (
-                    "spin",
-                    c.corner.spin_id,
+                    MotorRef::spin(c.corner.spin_id),
                     rig.spin_position(&c.corner),
                     self.spin_stale,
                 ),
             ];
-            parts.into_iter().find_map(|(role, id, pos, limit)| {
+            parts.into_iter().find_map(|(m, pos, limit)| {
                 let age = pos.map(|(_, t)| now.saturating_sub(t))?;
                 (age > limit).then(|| {
                     format!(
-                        "{}.{role} (SPARK {id}) silent for {} ms (stale limit {} ms)",
+                        "{}.{} ({}) silent for {} ms (stale limit {} ms)",
                         c.corner.name,
+                        m.role.name(),
+                        rig.motor_label(m),
                         age.as_millis(),
                         limit.as_millis()
                     )
@@ -1262,21 +1261,19 @@ impl DriveLoop {
                 cmd = cmd.cosine_scaled(Rotation2d::from_radians(measured));
             }
             c.cmd = cmd.state();
-            let sign = if c.corner.calibration.drive_inverted {
-                -1.0
-            } else {
-                1.0
-            };
-            let rpm = sign * cmd.drive_speed_mps * rpm_per_mps;
-            let drive = SparkMessage::setpoint(SetpointKind::Velocity, rpm as f32)
-                .encode(c.corner.drive_id)
-                .map_err(|e| RigError::Config(e.to_string()))?;
-            for r in [
-                rig.guard.command(&drive).map_err(RigError::from),
-                rig.command_spin(&c.corner, cmd.spin_motor_rotations),
+            let rpm = cmd.drive_speed_mps * rpm_per_mps;
+            for (r, bits) in [
+                (
+                    rig.command_drive_velocity(&c.corner, rpm),
+                    rig.request_bits(MotorRole::Drive),
+                ),
+                (
+                    rig.command_spin(&c.corner, cmd.spin_motor_rotations),
+                    rig.request_bits(MotorRole::Spin),
+                ),
             ] {
                 match r {
-                    Ok(()) => self.sent_bits += u64::from(load::frame_bits(&drive)),
+                    Ok(()) => self.sent_bits += bits,
                     Err(e) if queue_full(&e) => delivered = false,
                     Err(e) => return Err(e),
                 }
@@ -1393,17 +1390,9 @@ impl DriveLoop {
             .corners
             .iter()
             .map(|c| {
-                let sign = if c.corner.calibration.drive_inverted {
-                    -1.0
-                } else {
-                    1.0
-                };
                 let speed = rig
-                    .telemetry
-                    .sparks
-                    .get(&c.corner.drive_id)
-                    .and_then(|s| s.status2)
-                    .map(|(e, _)| sign * f64::from(e.velocity) * rpm_to_mps);
+                    .drive_velocity_rpm(&c.corner)
+                    .map(|rpm| rpm * rpm_to_mps);
                 let angle = c.seed.and_then(|(a0, s0)| {
                     let (s, _) = rig.spin_position(&c.corner)?;
                     Some(crate::bringup::rig::wrap_pi(

@@ -49,6 +49,7 @@ pub mod drive;
 pub mod gyro;
 pub mod heading;
 pub mod motion;
+pub mod motor;
 pub mod offsets;
 pub mod probe;
 pub mod rig;

@@ -89,7 +89,7 @@ pub fn seed<'p>(
                 c.name, c.module
             )));
         }
-        rig.fresh_status2(c.spin_id, FRESH_TIMEOUT)?;
+        rig.fresh_spin(c, FRESH_TIMEOUT)?;
         let s = rig.fresh_abs(c, FRESH_TIMEOUT)?;
         let angle = Rig::abs_angle(c, s.raw_rotations).unwrap_or(0.0);
         let (motor, _) = rig

@@ -9,8 +9,13 @@
 //! reading is recovered as `reading + offset`.
 //!
 //! Spin-motor positions are kept in the *software* sense: positive turns the module
-//! counter-clockwise. When the profile says `spin_inverted`, the SPARK's reported position is
-//! negated on the way in and the target on the way out, so the core's [`SpinControl`] never knows.
+//! counter-clockwise. When the profile says `spin_inverted`, the motor's reported position is
+//! negated on the way in and the target on the way out, so the core's [`SpinControl`] never knows
+//! (unless its controller inverts in the device: [`MotorFamily::inverts_in_device`]).
+//!
+//! Motors are driven and read through the [`super::motor`] seam: the rig holds one
+//! [`MotorFamily`] per role (REV SPARK over the wire, Talon FX through Phoenix 6) and no
+//! procedure names a vendor.
 //!
 //! [`SpinControl`]: crate::swerve::SpinControl
 
@@ -21,10 +26,12 @@ use std::time::Duration;
 use crate::can::{Bus, BusError, Frame};
 use crate::devices::ctre_phoenix::{CancoderBackend, CtreError, MagnetHealth};
 use crate::devices::redux::{self, ReduxDevice, ReduxMessage};
-use crate::devices::rev::{self, EncoderStatus, SetpointKind, SparkMessage, Status0};
+use crate::devices::rev::{self, EncoderStatus, SparkMessage, Status0};
 use crate::devices::{self as dev, roborio};
-use crate::profile::{Corner, Encoder, OffsetConvention, Profile};
+use crate::profile::{Corner, Encoder, MotorController, OffsetConvention, Profile};
 
+use super::configure::MotorRole;
+use super::motor::{MotorFamily, MotorOutput, MotorRequest, MotorSample, family_for};
 use super::safety::{ArmGuard, DisarmReason, SafetyError, SilentDevice, stale_limit};
 
 // Angle wrapping is pure math: it lives in the swerve core.
@@ -95,8 +102,8 @@ const GYRO_PERIOD: Duration = Duration::from_millis(10);
 /// What a watched device is.
 #[derive(Debug, Clone)]
 enum WatchedKind {
-    /// A motor controller's motor-encoder status (SPARK `STATUS_2`).
-    Motor(u8),
+    /// A motor controller's motor-encoder reading (SPARK `STATUS_2`, Talon FX position).
+    Motor(MotorRef),
     /// A corner's absolute encoder.
     Absolute(Box<Corner>),
     /// The heading source.
@@ -117,6 +124,32 @@ struct Watched {
 struct Watch {
     since: Duration,
     devices: Vec<Watched>,
+}
+
+/// One motor controller of the profile: its role and CAN ID (a SPARK and a Talon FX may share an
+/// ID, their ID spaces being separate, so the role says which family it is).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct MotorRef {
+    pub role: MotorRole,
+    pub id: u8,
+}
+
+impl MotorRef {
+    #[must_use]
+    pub const fn drive(id: u8) -> Self {
+        Self {
+            role: MotorRole::Drive,
+            id,
+        }
+    }
+
+    #[must_use]
+    pub const fn spin(id: u8) -> Self {
+        Self {
+            role: MotorRole::Spin,
+            id,
+        }
+    }
 }
 
 /// A command to one motor controller addressed by CAN ID ([`Rig::command_motor`]), in the
@@ -239,6 +272,12 @@ pub struct Rig<'a> {
     watch: Option<Watch>,
     silent: Vec<SilentDevice>,
     pub telemetry: Telemetry,
+    drive_motors: Box<dyn MotorFamily>,
+    spin_motors: Box<dyn MotorFamily>,
+    motors_serviced: Option<Duration>,
+    /// Each absolute encoder's last good sample, bus clock, by corner (a failing read later
+    /// does not make it "never heard": silence is judged from here, as for motors).
+    abs_last_good: BTreeMap<String, Duration>,
 }
 
 impl std::fmt::Debug for Rig<'_> {
@@ -274,7 +313,66 @@ impl<'a> Rig<'a> {
             watch: None,
             silent: Vec::new(),
             telemetry: Telemetry::default(),
+            drive_motors: family_for(profile, MotorRole::Drive),
+            spin_motors: family_for(profile, MotorRole::Spin),
+            motors_serviced: None,
+            abs_last_good: BTreeMap::new(),
         }
+    }
+
+    fn family(&self, role: MotorRole) -> &dyn MotorFamily {
+        match role {
+            MotorRole::Drive => self.drive_motors.as_ref(),
+            MotorRole::Spin => self.spin_motors.as_ref(),
+        }
+    }
+
+    /// The family of `role` and the guard, borrowed together.
+    fn family_mut(&mut self, role: MotorRole) -> (&mut dyn MotorFamily, &mut ArmGuard<'a>) {
+        let f = match role {
+            MotorRole::Drive => self.drive_motors.as_mut(),
+            MotorRole::Spin => self.spin_motors.as_mut(),
+        };
+        (f, &mut self.guard)
+    }
+
+    /// What the motor controllers of `role` can do ([`super::motor::Capabilities`]).
+    #[must_use]
+    pub fn capabilities(&self, role: MotorRole) -> super::motor::Capabilities {
+        self.family(role).capabilities()
+    }
+
+    /// `REV SPARK`, `CTRE Talon FX`: what the `role` motors' controllers are.
+    #[must_use]
+    pub fn motor_kind(&self, role: MotorRole) -> &'static str {
+        self.family(role).kind()
+    }
+
+    /// `SPARK 7`, `Talon FX 7`: a motor controller as messages name it.
+    #[must_use]
+    pub fn motor_label(&self, m: MotorRef) -> String {
+        format!("{} {}", self.family(m.role).vendor(), m.id)
+    }
+
+    /// Brings the readings of motors read through a vendor runtime up to date (every
+    /// [`HEADING_SERVICE_EVERY`] of bus time while the rig pumps).
+    fn service_motors(&mut self, now: Duration) {
+        if self
+            .motors_serviced
+            .is_some_and(|t| now.saturating_sub(t) < HEADING_SERVICE_EVERY)
+        {
+            return;
+        }
+        self.motors_serviced = Some(now);
+        if self.drive_motors.capabilities().status_on_wire
+            && self.spin_motors.capabilities().status_on_wire
+        {
+            return;
+        }
+        let drive: Vec<u8> = self.profile.corners.iter().map(|c| c.drive_id).collect();
+        let spin: Vec<u8> = self.profile.corners.iter().map(|c| c.spin_id).collect();
+        self.drive_motors.refresh(&mut self.guard, &drive, now);
+        self.spin_motors.refresh(&mut self.guard, &spin, now);
     }
 
     /// The heading source of the profile's gyro (replacing the rig's own, if any).
@@ -331,6 +429,7 @@ impl<'a> Rig<'a> {
             let t = self.guard.now();
             let Some(f) = got else {
                 self.service_heading(t);
+                self.service_motors(t);
                 return Ok(());
             };
             self.telemetry.observe(&f, t);
@@ -338,6 +437,7 @@ impl<'a> Rig<'a> {
                 h.on_frame(&f, t);
             }
             self.service_heading(t);
+            self.service_motors(t);
         }
     }
 
@@ -382,19 +482,17 @@ impl<'a> Rig<'a> {
         self.send(&f)
     }
 
-    /// Turns on the status frames procedures read (`STATUS_2` motor encoder; `STATUS_3`/`STATUS_6`
-    /// where the absolute encoder is on the SPARK's data port) on every profile SPARK. This
-    /// changes only what the SPARK reports, never what it does.
+    /// Turns on the reports procedures read from every profile motor controller (a SPARK's
+    /// `STATUS_2` motor encoder, and `STATUS_3`/`STATUS_6` where the absolute encoder is on its
+    /// data port; a Talon FX's status signals). This changes only what the controllers report,
+    /// never what they do.
     pub fn enable_telemetry(&mut self) -> Result<(), RigError> {
-        let corners = self.profile.corners.clone();
-        for c in &corners {
-            self.send_spark(c.drive_id, SparkMessage::enable_statuses(&[2]))?;
-            let frames: &[u8] = match c.encoder {
-                Encoder::SparkDutyCycle => &[2, 5, 6],
-                Encoder::SparkAnalog => &[2, 3],
-                _ => &[2],
-            };
-            self.send_spark(c.spin_id, SparkMessage::enable_statuses(frames))?;
+        let profile = self.profile;
+        for c in &profile.corners {
+            let (f, g) = self.family_mut(MotorRole::Drive);
+            f.start_reports(g, c.drive_id, None)?;
+            let (f, g) = self.family_mut(MotorRole::Spin);
+            f.start_reports(g, c.spin_id, Some(c.encoder))?;
         }
         Ok(())
     }
@@ -418,6 +516,18 @@ impl<'a> Rig<'a> {
     /// One absolute-encoder sample of `corner`: CANcoders are read through the backend, wire
     /// and data-port encoders from the latest telemetry.
     pub fn read_abs(&mut self, corner: &Corner) -> Result<Option<AbsSample>, RigError> {
+        let s = self.read_abs_now(corner)?;
+        if let Some(s) = &s {
+            // On the bus clock (a CANcoder's stamp is on its backend's clock).
+            let age = self.abs_clock(corner).saturating_sub(s.at);
+            let at = self.now().saturating_sub(age);
+            let e = self.abs_last_good.entry(corner.name.clone()).or_insert(at);
+            *e = (*e).max(at);
+        }
+        Ok(s)
+    }
+
+    fn read_abs_now(&mut self, corner: &Corner) -> Result<Option<AbsSample>, RigError> {
         let cal = corner.calibration;
         let device_offset = match cal.offset_convention {
             OffsetConvention::Device => cal.offset_rotations().unwrap_or(0.0),
@@ -539,159 +649,196 @@ impl<'a> Rig<'a> {
         Some(wrap_pi(a))
     }
 
-    /// The spin motor position (software sense, rotations) and its time, if heard.
-    #[must_use]
-    pub fn spin_position(&self, corner: &Corner) -> Option<(f64, Duration)> {
-        let sign = if corner.calibration.spin_inverted {
+    /// The sign that turns motor `m`'s own sense into the software sense (`inverted`: the
+    /// profile's spin/drive inversion), unless its controller inverts in the device.
+    fn sign(&self, m: MotorRef, inverted: bool) -> f64 {
+        if inverted && !self.family(m.role).inverts_in_device(m.id) {
             -1.0
         } else {
             1.0
-        };
-        self.telemetry
-            .sparks
-            .get(&corner.spin_id)
-            .and_then(|s| s.status2)
-            .map(|(e, t)| (sign * f64::from(e.position), t))
+        }
+    }
+
+    fn spin_sign(&self, corner: &Corner) -> f64 {
+        self.sign(
+            MotorRef::spin(corner.spin_id),
+            corner.calibration.spin_inverted,
+        )
+    }
+
+    fn drive_sign(&self, corner: &Corner) -> f64 {
+        self.sign(
+            MotorRef::drive(corner.drive_id),
+            corner.calibration.drive_inverted,
+        )
+    }
+
+    /// Worst-case bits one request to a `role` motor puts on the wire.
+    #[must_use]
+    pub fn request_bits(&self, role: MotorRole) -> u64 {
+        self.family(role).request_bits()
+    }
+
+    /// Motor `m`'s latest encoder reading in its own sense.
+    #[must_use]
+    pub fn motor_sample(&self, m: MotorRef) -> Option<MotorSample> {
+        self.family(m.role).sample(&self.telemetry, m.id)
+    }
+
+    /// Whether motor `m` was heard at all.
+    #[must_use]
+    pub fn motor_heard(&self, m: MotorRef) -> bool {
+        self.family(m.role).heard(&self.telemetry, m.id)
+    }
+
+    /// The spin motor position (software sense, rotations) and its time, if heard.
+    #[must_use]
+    pub fn spin_position(&self, corner: &Corner) -> Option<(f64, Duration)> {
+        let sign = self.spin_sign(corner);
+        self.motor_sample(MotorRef::spin(corner.spin_id))
+            .map(|s| (sign * s.position_rot, s.at))
     }
 
     /// The drive motor position (software sense: positive rolls the wheel forward), rotations.
     #[must_use]
     pub fn drive_position(&self, corner: &Corner) -> Option<(f64, Duration)> {
-        let sign = if corner.calibration.drive_inverted {
-            -1.0
-        } else {
-            1.0
-        };
-        self.telemetry
-            .sparks
-            .get(&corner.drive_id)
-            .and_then(|s| s.status2)
-            .map(|(e, t)| (sign * f64::from(e.position), t))
+        let sign = self.drive_sign(corner);
+        self.motor_sample(MotorRef::drive(corner.drive_id))
+            .map(|s| (sign * s.position_rot, s.at))
     }
 
-    /// Waits for a `STATUS_2` from `spark` newer than now.
-    pub fn fresh_status2(&mut self, spark: u8, timeout: Duration) -> Result<(), RigError> {
+    /// The drive motor velocity (software sense), motor rpm, if heard.
+    #[must_use]
+    pub fn drive_velocity_rpm(&self, corner: &Corner) -> Option<f64> {
+        let sign = self.drive_sign(corner);
+        self.motor_sample(MotorRef::drive(corner.drive_id))
+            .map(|s| sign * s.velocity_rpm)
+    }
+
+    /// Waits for an encoder reading of `corner`'s spin motor newer than now.
+    pub fn fresh_spin(&mut self, corner: &Corner, timeout: Duration) -> Result<(), RigError> {
+        let m = MotorRef::spin(corner.spin_id);
         let since = self.now();
         let deadline = since + timeout;
         loop {
-            if self
-                .telemetry
-                .sparks
-                .get(&spark)
-                .and_then(|s| s.status2)
-                .is_some_and(|(_, t)| t > since)
-            {
+            if self.motor_sample(m).is_some_and(|s| s.at > since) {
                 return Ok(());
             }
             if self.now() >= deadline {
+                let what = if self.capabilities(m.role).status_on_wire {
+                    "no motor-encoder status (STATUS_2)"
+                } else {
+                    "no position status"
+                };
                 return Err(RigError::Config(format!(
-                    "SPARK {spark}: no motor-encoder status (STATUS_2) within {} ms: is it on \
-                     the bus with firmware 25 or newer?",
-                    timeout.as_millis()
+                    "{}: {what} within {} ms: is it on the bus{}?",
+                    self.motor_label(m),
+                    timeout.as_millis(),
+                    if self.capabilities(m.role).status_on_wire {
+                        " with firmware 25 or newer"
+                    } else {
+                        ", and is CTRE's Phoenix 6 runtime available"
+                    }
                 )));
             }
             self.pump(Duration::from_millis(5))?;
         }
     }
 
+    /// Sends `request` to motor `m` (its own sense). Armed only. A full transmit queue drops
+    /// this one request: the loop sends it again next cycle.
+    fn request(&mut self, m: MotorRef, request: MotorRequest) -> Result<(), RigError> {
+        match self.request_strict(m, request) {
+            Ok(()) | Err(RigError::Safety(SafetyError::Bus(BusError::QueueFull { .. }))) => Ok(()),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// [`Self::request`], reporting a full transmit queue as an error (the drive loop counts
+    /// undelivered periods).
+    fn request_strict(&mut self, m: MotorRef, request: MotorRequest) -> Result<(), RigError> {
+        let (f, g) = self.family_mut(m.role);
+        f.command(g, m.id, request)
+    }
+
     /// Commands a spin motor's position (software-sense rotations). Armed only.
     pub fn command_spin(&mut self, corner: &Corner, motor_rotations: f64) -> Result<(), RigError> {
-        let sign = if corner.calibration.spin_inverted {
-            -1.0
-        } else {
-            1.0
-        };
-        let f = SparkMessage::setpoint(SetpointKind::Position, (sign * motor_rotations) as f32)
-            .encode(corner.spin_id)
-            .map_err(|e| RigError::Config(e.to_string()))?;
-        self.command(&f)
+        let sign = self.spin_sign(corner);
+        self.request(
+            MotorRef::spin(corner.spin_id),
+            MotorRequest::Position(sign * motor_rotations),
+        )
     }
 
     /// Commands a spin motor's voltage (software sense: positive turns the module
     /// counter-clockwise). Armed only. For characterization: open loop, no position control.
     pub fn command_spin_voltage(&mut self, corner: &Corner, volts: f64) -> Result<(), RigError> {
-        let sign = if corner.calibration.spin_inverted {
-            -1.0
-        } else {
-            1.0
-        };
-        let f = SparkMessage::setpoint(SetpointKind::Voltage, (sign * volts) as f32)
-            .encode(corner.spin_id)
-            .map_err(|e| RigError::Config(e.to_string()))?;
-        self.command(&f)
+        let sign = self.spin_sign(corner);
+        self.request(
+            MotorRef::spin(corner.spin_id),
+            MotorRequest::Voltage(sign * volts),
+        )
     }
 
     /// Commands a drive motor's voltage (software sense: positive rolls forward). Armed only.
     pub fn command_drive_voltage(&mut self, corner: &Corner, volts: f64) -> Result<(), RigError> {
-        let sign = if corner.calibration.drive_inverted {
-            -1.0
-        } else {
-            1.0
-        };
-        let f = SparkMessage::setpoint(SetpointKind::Voltage, (sign * volts) as f32)
-            .encode(corner.drive_id)
-            .map_err(|e| RigError::Config(e.to_string()))?;
-        self.command(&f)
+        let sign = self.drive_sign(corner);
+        self.request(
+            MotorRef::drive(corner.drive_id),
+            MotorRequest::Voltage(sign * volts),
+        )
+    }
+
+    /// Commands a drive motor's velocity (software sense, motor rpm) on its own loop. Armed
+    /// only. A full transmit queue is an error here: the drive loop counts it.
+    pub fn command_drive_velocity(&mut self, corner: &Corner, rpm: f64) -> Result<(), RigError> {
+        let sign = self.drive_sign(corner);
+        self.request_strict(
+            MotorRef::drive(corner.drive_id),
+            MotorRequest::Velocity(sign * rpm),
+        )
     }
 
     /// What a motor controller applies, software sense (`inverted`: the profile's
     /// spin/drive inversion): voltage (applied output × bus voltage, what `SysId` logs),
     /// current (A) and when it was reported.
     #[must_use]
-    pub fn motor_output(&self, id: u8, inverted: bool) -> Option<(f64, f64, Duration)> {
-        let sign = if inverted { -1.0 } else { 1.0 };
-        self.telemetry
-            .sparks
-            .get(&id)
-            .and_then(|s| s.status0)
-            .map(|(s0, t)| (sign * s0.applied_output * s0.voltage, s0.current, t))
+    pub fn motor_output(&self, m: MotorRef, inverted: bool) -> Option<(f64, f64, Duration)> {
+        let sign = self.sign(m, inverted);
+        self.family(m.role)
+            .output(&self.telemetry, m.id)
+            .map(|MotorOutput { volts, amps, at }| (sign * volts, amps, at))
     }
 
     /// Commands a drive motor's duty cycle (software sense: positive rolls forward). Armed only.
     pub fn command_drive_duty(&mut self, corner: &Corner, duty: f64) -> Result<(), RigError> {
-        let sign = if corner.calibration.drive_inverted {
-            -1.0
-        } else {
-            1.0
-        };
-        let f = SparkMessage::setpoint(SetpointKind::DutyCycle, (sign * duty) as f32)
-            .encode(corner.drive_id)
-            .map_err(|e| RigError::Config(e.to_string()))?;
-        self.command(&f)
+        let sign = self.drive_sign(corner);
+        self.request(
+            MotorRef::drive(corner.drive_id),
+            MotorRequest::Duty(sign * duty),
+        )
     }
 
-    /// Commands the motor controller with CAN ID `id` directly, in its own sense (no corner, no
-    /// inversion): the wiring map moves one motor at a time before it knows which module a motor
-    /// really turns. Armed only. The vendor's setpoint frame is chosen here, not by the caller.
-    pub fn command_motor(&mut self, id: u8, command: MotorCommand) -> Result<(), RigError> {
-        let (kind, value) = match command {
-            MotorCommand::Duty(x) => (SetpointKind::DutyCycle, x),
-            MotorCommand::Position(rot) => (SetpointKind::Position, rot),
+    /// Commands motor `m` directly, in its own sense (no corner, no inversion): the wiring map
+    /// moves one motor at a time before it knows which module a motor really turns. Armed only.
+    pub fn command_motor(&mut self, m: MotorRef, command: MotorCommand) -> Result<(), RigError> {
+        let request = match command {
+            MotorCommand::Duty(x) => MotorRequest::Duty(x),
+            MotorCommand::Position(rot) => MotorRequest::Position(rot),
         };
-        let f = SparkMessage::setpoint(kind, value as f32)
-            .encode(id)
-            .map_err(|e| RigError::Config(e.to_string()))?;
-        self.command(&f)
+        self.request(m, request)
     }
 
-    /// Motor controller `id`'s motor position in its own sense (rotations), if heard.
+    /// Motor `m`'s position in its own sense (rotations), if heard.
     #[must_use]
-    pub fn motor_position(&self, id: u8) -> Option<f64> {
-        self.telemetry
-            .sparks
-            .get(&id)
-            .and_then(|s| s.status2)
-            .map(|(e, _)| f64::from(e.position))
+    pub fn motor_position(&self, m: MotorRef) -> Option<f64> {
+        self.motor_sample(m).map(|s| s.position_rot)
     }
 
-    /// Sends a motion command through the guard (armed only). A full transmit queue (ENOBUFS)
-    /// drops this one frame: the loop sends the setpoint again next cycle, so a short burst
-    /// costs one period instead of ending the procedure.
-    fn command(&mut self, f: &Frame) -> Result<(), RigError> {
-        match self.guard.command(f) {
-            Ok(()) | Err(SafetyError::Bus(BusError::QueueFull { .. })) => Ok(()),
-            Err(e) => Err(e.into()),
-        }
+    /// Blinks motor `m`'s LED where its controller can; says what was done.
+    pub fn identify_motor(&mut self, m: MotorRef) -> Result<String, RigError> {
+        let (f, g) = self.family_mut(m.role);
+        f.identify(g, m.id)
     }
 
     /// The profile's gyro now: heading (radians, CCW, continuous, `yaw_inverted` applied) and
@@ -753,14 +900,14 @@ impl<'a> Rig<'a> {
         let ms = |m: u32| Duration::from_millis(u64::from(m));
         let mut devices = Vec::new();
         for c in corners {
-            for (role, id, period) in [
-                ("drive", c.drive_id, ms(p.drive.status_period_ms)),
-                ("spin", c.spin_id, ms(p.spin.status_period_ms)),
+            for (m, period) in [
+                (MotorRef::drive(c.drive_id), ms(p.drive.status_period_ms)),
+                (MotorRef::spin(c.spin_id), ms(p.spin.status_period_ms)),
             ] {
                 devices.push(Watched {
                     corner: Some(c.name.clone()),
-                    device: format!("{}.{role} (SPARK {id})", c.name),
-                    kind: WatchedKind::Motor(id),
+                    device: format!("{}.{} ({})", c.name, m.role.name(), self.motor_label(m)),
+                    kind: WatchedKind::Motor(m),
                     limit: stale_limit(period),
                 });
             }
@@ -818,17 +965,12 @@ impl<'a> Rig<'a> {
     /// When `w` was last heard, on the bus clock (`None`: never).
     fn last_heard(&mut self, w: &Watched) -> Option<Duration> {
         match &w.kind {
-            WatchedKind::Motor(id) => self
-                .telemetry
-                .sparks
-                .get(id)
-                .and_then(|s| s.status2)
-                .map(|(_, t)| t),
+            WatchedKind::Motor(m) => self.motor_sample(*m).map(|s| s.at),
             WatchedKind::Absolute(c) => {
-                let s = self.read_abs(c).ok().flatten()?;
-                // CANcoders are stamped on their backend's clock: their age is measured there.
-                let age = self.abs_clock(c).saturating_sub(s.at);
-                Some(self.now().saturating_sub(age))
+                // A read that fails now is not "never heard": the last good sample's time is
+                // kept ([`Self::read_abs`]) and judged at the stale limit like every device's.
+                let _ = self.read_abs(c);
+                self.abs_last_good.get(&c.name).copied()
             }
             WatchedKind::Gyro => {
                 let g = self.gyro();
@@ -903,14 +1045,42 @@ impl<'a> Rig<'a> {
         Ok(())
     }
 
-    /// Every SPARK ID the profile names, drive and spin.
+    /// Every SPARK ID the profile names, drive and spin (a Talon FX is not one: its ID is in
+    /// another ID space, and it is enabled through Phoenix 6, not the SPARK heartbeat).
     #[must_use]
     pub fn profile_sparks(profile: &Profile) -> Vec<u8> {
+        Self::profile_motors(profile)
+            .into_iter()
+            .filter(|m| Self::controller_of(profile, m.role).is_spark())
+            .map(|m| m.id)
+            .collect()
+    }
+
+    /// Every Talon FX ID the profile names, drive and spin.
+    #[must_use]
+    pub fn profile_talons(profile: &Profile) -> Vec<u8> {
+        Self::profile_motors(profile)
+            .into_iter()
+            .filter(|m| Self::controller_of(profile, m.role) == MotorController::TalonFx)
+            .map(|m| m.id)
+            .collect()
+    }
+
+    /// Every motor controller of the profile, each corner's drive then spin.
+    #[must_use]
+    pub fn profile_motors(profile: &Profile) -> Vec<MotorRef> {
         profile
             .corners
             .iter()
-            .flat_map(|c| [c.drive_id, c.spin_id])
+            .flat_map(|c| [MotorRef::drive(c.drive_id), MotorRef::spin(c.spin_id)])
             .collect()
+    }
+
+    fn controller_of(profile: &Profile, role: MotorRole) -> MotorController {
+        match role {
+            MotorRole::Drive => profile.drivetrain.drive_controller,
+            MotorRole::Spin => profile.drivetrain.spin_controller,
+        }
     }
 }
 

@@ -30,6 +30,15 @@
 //!   [`Rig::watch`](super::rig::Rig::watch); one silent for longer than its [`stale_limit`]
 //!   disarms with [`DisarmReason::DeviceSilent`] and a [`SilentDevice`] naming it.
 //!
+//! * **The Talon FX enable, the same model.** A Talon FX outside FRC drives only while the
+//!   process feeds Phoenix 6's non-FRC enable (`c_ctre_phoenix6_unmanaged_feed_enable`,
+//!   TALONFX.md §2). A guard given the profile's Talons ([`ArmGuard::with_talons`]) feeds it in
+//!   [`ArmGuard::heartbeat`] and nowhere else, for [`TALON_ENABLE_TIMEOUT`] each time, so a
+//!   stalled loop lets the Talons disable themselves exactly as a SPARK does without its
+//!   heartbeat; every disarm (and `Drop`, so a panic too) feeds 0 — "disable at once" — and
+//!   sends `NeutralOut` to each Talon, beside the SPARKs' neutral. A roboRIO refuses arming for
+//!   both: an FRC-locked Talon would take the Driver Station's enable instead of ours.
+//!
 //! The guard *is* a [`Bus`]: a procedure hands it out instead of the raw bus, so every frame in
 //! either direction passes the checks above. Frames it reads while listening before arming are
 //! kept and returned by the next `recv`, so nothing is lost.
@@ -42,6 +51,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use crate::can::{Bus, BusError, Frame};
+use crate::devices::ctre_phoenix::CtreError;
+use crate::devices::ctre_phoenix::FirmwareVersion;
+use crate::devices::ctre_phoenix::talonfx::{
+    Control, FrcLock, TalonFxBackend, TalonFxConfig, TalonFxFaults, TalonFxStatus,
+};
 use crate::devices::rev::{SetpointKind, SparkMessage};
 use crate::devices::roborio;
 
@@ -56,6 +70,17 @@ pub const STALL_LIMIT: Duration = Duration::from_millis(60);
 /// How often a motion loop should call [`ArmGuard::heartbeat`] at most (REV's own libraries
 /// send the heartbeat every 20 ms; the SPARK times out at 100 ms).
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
+
+/// How long one feed of the Talon FX's non-FRC enable lasts. CTRE's examples feed 100 ms every
+/// 10–20 ms (TALONFX.md §2: `feed_enable(0.100)`); 100 ms is also the SPARK's own heartbeat
+/// timeout (frc-docs), so both vendors' motors stop the same time after the loop does. It is
+/// longer than [`STALL_LIMIT`] (a loop the guard still calls on time never lets it lapse) and no
+/// longer than the shortest stale limit ([`STALE_FLOOR`]): a Talon never outlives the watch.
+pub const TALON_ENABLE_TIMEOUT: Duration = Duration::from_millis(100);
+
+/// How long `probe`'s FRC-lock check feeds the enable, with `NeutralOut` as the only control,
+/// waiting for `DeviceEnable` ([`ArmGuard::probe_talon_enable`]).
+pub const FRC_LOCK_WINDOW: Duration = Duration::from_millis(300);
 
 /// The least time a device may stay silent while armed before the procedure disarms.
 ///
@@ -219,6 +244,9 @@ pub enum SafetyError {
     Forbidden(#[from] roborio::ForbiddenTransmit),
     #[error(transparent)]
     Bus(#[from] BusError),
+    /// CTRE's runtime refused the Talon FX enable or a control request.
+    #[error("Talon FX: {0}")]
+    Talon(#[from] CtreError),
 }
 
 /// Armed or not, and why not.
@@ -249,6 +277,9 @@ pub struct ArmGuard<'a> {
     heartbeats_sent: u64,
     neutral_sent: u64,
     ever_armed: bool,
+    talons: Option<&'a mut dyn TalonFxBackend>,
+    talon_ids: Vec<u8>,
+    enable_feeds: u64,
 }
 
 impl fmt::Debug for ArmGuard<'_> {
@@ -258,6 +289,7 @@ impl fmt::Debug for ArmGuard<'_> {
             .field("sparks", &self.sparks)
             .field("state", &self.state)
             .field("roborio_seen", &self.roborio_seen)
+            .field("talons", &self.talon_ids)
             .finish_non_exhaustive()
     }
 }
@@ -282,7 +314,125 @@ impl<'a> ArmGuard<'a> {
             heartbeats_sent: 0,
             neutral_sent: 0,
             ever_armed: false,
+            talons: None,
+            talon_ids: Vec::new(),
+            enable_feeds: 0,
         }
+    }
+
+    /// The guard also enables the Talon FXs with the CAN IDs `ids` (0–62) through `backend`:
+    /// their enable is fed by [`Self::heartbeat`] only, and every disarm feeds 0 and sends them
+    /// `NeutralOut` (the [module documentation](self)).
+    #[must_use]
+    pub fn with_talons(mut self, backend: &'a mut dyn TalonFxBackend, ids: &[u8]) -> Self {
+        let mut ids: Vec<u8> = ids.iter().copied().filter(|&d| d < 63).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        self.talons = Some(backend);
+        self.talon_ids = ids;
+        self
+    }
+
+    /// The Talon FXs this guard controls.
+    #[must_use]
+    pub fn talon_ids(&self) -> &[u8] {
+        &self.talon_ids
+    }
+
+    /// Whether the guard has a Talon FX backend.
+    #[must_use]
+    pub fn has_talons(&self) -> bool {
+        self.talons.is_some()
+    }
+
+    /// Times the Talon FX enable was fed (each armed heartbeat).
+    #[must_use]
+    pub const fn enable_feeds(&self) -> u64 {
+        self.enable_feeds
+    }
+
+    /// The Talon FX backend for everything but the enable: status, faults, configuration. The
+    /// enable itself is this module's alone, and motion requests go through
+    /// [`Self::talon_control`].
+    pub fn talon_port(&mut self) -> Option<TalonPort<'_>> {
+        self.talons.as_deref_mut().map(|b| TalonPort { b })
+    }
+
+    /// Sends a control request to Talon FX `id`: `NeutralOut` always, anything else only while
+    /// armed (as [`Self::command`] for frames).
+    pub fn talon_control(&mut self, id: u8, control: Control) -> Result<(), SafetyError> {
+        if control != Control::Neutral
+            && let ArmState::Disarmed(r) = self.state
+        {
+            return Err(SafetyError::NotArmed(r));
+        }
+        let Some(b) = self.talons.as_deref_mut() else {
+            return Err(SafetyError::Talon(CtreError::Unsupported(format!(
+                "Talon FX {id}: no Talon FX backend (CTRE's Phoenix 6 runtime) is available"
+            ))));
+        };
+        b.set_control(id, control)?;
+        Ok(())
+    }
+
+    /// `probe`'s behavioural FRC-lock check: feeds the enable for [`FRC_LOCK_WINDOW`] (bus
+    /// clock) with `NeutralOut` as every listed Talon's only request, and says which Talons
+    /// reported `DeviceEnable` meanwhile (`None`: its status could not be read). Then feeds 0.
+    ///
+    /// Why this cannot move anything: a Talon enabled with `NeutralOut` applies no output (its
+    /// neutral mode, brake or coast, is what it does disabled as well, TALONFX.md §1(b)); the
+    /// request is sent before the first feed and again each period, and nothing else may be
+    /// sent meanwhile (the guard is not armed, so [`Self::talon_control`] refuses anything but
+    /// neutral). Refused while armed, with a roboRIO on the bus (an FRC-locked Talon would
+    /// follow the Driver Station instead), or with a stop requested.
+    pub fn probe_talon_enable(&mut self, ids: &[u8]) -> Result<Vec<Option<bool>>, SafetyError> {
+        if self.is_armed() {
+            return Err(SafetyError::NotArmed(DisarmReason::Requested));
+        }
+        if self.roborio_seen.is_some() {
+            return Err(SafetyError::RoborioPresent);
+        }
+        if self.stop.is_set() {
+            return Err(SafetyError::Stopped(DisarmReason::Signal));
+        }
+        let mut seen: Vec<Option<bool>> = vec![None; ids.len()];
+        if self.talons.is_none() {
+            return Ok(seen);
+        }
+        let deadline = self.bus.now() + FRC_LOCK_WINDOW;
+        let result = loop {
+            let Some(b) = self.talons.as_deref_mut() else {
+                break Ok(());
+            };
+            for &id in ids {
+                let _ = b.set_control(id, Control::Neutral);
+            }
+            if let Err(e) = b.feed_enable(TALON_ENABLE_TIMEOUT) {
+                break Err(SafetyError::Talon(e));
+            }
+            for (i, &id) in ids.iter().enumerate() {
+                if let Ok(st) = b.status(id) {
+                    seen[i] = Some(seen[i].unwrap_or(false) || st.device_enabled);
+                }
+            }
+            let now = self.bus.now();
+            if now >= deadline || self.roborio_seen.is_some() || self.stop.is_set() {
+                break Ok(());
+            }
+            let until = (now + HEARTBEAT_PERIOD).min(deadline);
+            while self.bus.now() < until {
+                match self.bus.recv(until.saturating_sub(self.bus.now())) {
+                    Ok(Some(f)) => {
+                        self.observe(&f);
+                        self.pending.push_back(f);
+                    }
+                    Ok(None) => break,
+                    Err(e) => return Err(e.into()),
+                }
+            }
+        };
+        self.talons_off();
+        result.map(|()| seen)
     }
 
     /// The SPARKs this guard controls.
@@ -409,6 +559,13 @@ impl<'a> ArmGuard<'a> {
         } else {
             self.heartbeats_sent += 1;
         }
+        if let Some(b) = self.talons.as_deref_mut() {
+            if let Err(e) = b.feed_enable(TALON_ENABLE_TIMEOUT) {
+                self.disarm(DisarmReason::BusError);
+                return Err(e.into());
+            }
+            self.enable_feeds += 1;
+        }
         self.last_heartbeat = Some(now);
         Ok(())
     }
@@ -447,7 +604,19 @@ impl<'a> ArmGuard<'a> {
         if let Ok(f) = (SparkMessage::SecondaryHeartbeat { enabled_sparks: 0 }).encode(0) {
             let _ = self.bus.send(&f);
         }
+        self.talons_off();
         self.neutral_sent += 1;
+    }
+
+    /// The Talons' half of neutral: the enable fed 0 (they disable at once, not after the
+    /// timeout) and `NeutralOut` to each. Best effort, like the SPARKs' frames.
+    fn talons_off(&mut self) {
+        if let Some(b) = self.talons.as_deref_mut() {
+            let _ = b.feed_enable(Duration::ZERO);
+            for &id in &self.talon_ids {
+                let _ = b.set_control(id, Control::Neutral);
+            }
+        }
     }
 
     fn observe(&mut self, f: &Frame) {
@@ -457,6 +626,60 @@ impl<'a> ArmGuard<'a> {
             }
             self.disarm(DisarmReason::Roborio);
         }
+    }
+}
+
+/// The Talon FX backend without its enable ([`ArmGuard::talon_port`]).
+pub struct TalonPort<'g> {
+    b: &'g mut dyn TalonFxBackend,
+}
+
+impl fmt::Debug for TalonPort<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("TalonPort")
+            .field("backend", &self.b.name())
+            .finish()
+    }
+}
+
+impl TalonPort<'_> {
+    #[must_use]
+    pub fn name(&self) -> &str {
+        self.b.name()
+    }
+
+    /// The backend's clock (the one statuses are stamped on).
+    #[must_use]
+    pub fn now(&self) -> Duration {
+        self.b.now()
+    }
+
+    pub fn status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
+        self.b.status(id)
+    }
+
+    pub fn faults(&mut self, id: u8) -> Result<TalonFxFaults, CtreError> {
+        self.b.faults(id)
+    }
+
+    pub fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
+        self.b.firmware(id)
+    }
+
+    pub fn frc_lock(&mut self, id: u8) -> FrcLock {
+        self.b.frc_lock(id)
+    }
+
+    pub fn read_config(&mut self, id: u8) -> Result<TalonFxConfig, CtreError> {
+        self.b.read_config(id)
+    }
+
+    pub fn apply_config(&mut self, id: u8, config: &TalonFxConfig) -> Result<(), CtreError> {
+        self.b.apply_config(id, config)
+    }
+
+    pub fn set_position(&mut self, id: u8, position_rot: f64) -> Result<(), CtreError> {
+        self.b.set_position(id, position_rot)
     }
 }
 

@@ -28,7 +28,7 @@ use serde::Serialize;
 use crate::profile::Corner;
 
 use super::motion::CYCLE;
-use super::rig::{MotorCommand, Rig, RigError, wrap_pi};
+use super::rig::{MotorCommand, MotorRef, Rig, RigError, wrap_pi};
 use super::{Event, Observer};
 
 /// Smallest encoder movement (degrees) that counts as "followed the motor".
@@ -160,7 +160,7 @@ fn means(samples: &[Vec<Option<f64>>], n: usize) -> Sampled {
 /// Holds like [`hold`], averaging every encoder over the last [`SAMPLE`] of it.
 fn hold_sampled(
     rig: &mut Rig<'_>,
-    active: u8,
+    active: MotorRef,
     command: MotorCommand,
     d: Duration,
 ) -> Result<Sampled, RigError> {
@@ -175,25 +175,30 @@ fn hold_sampled(
 }
 
 /// Holds for `d`: heartbeat, `active` at `command`, every other profile motor at neutral.
-fn hold(rig: &mut Rig<'_>, active: u8, command: MotorCommand, d: Duration) -> Result<(), RigError> {
-    let others: Vec<u8> = Rig::profile_sparks(rig.profile)
+fn hold(
+    rig: &mut Rig<'_>,
+    active: MotorRef,
+    command: MotorCommand,
+    d: Duration,
+) -> Result<(), RigError> {
+    let others: Vec<MotorRef> = Rig::profile_motors(rig.profile)
         .into_iter()
-        .filter(|&id| id != active)
+        .filter(|&m| m != active)
         .collect();
     let t0 = rig.now();
     while rig.now().saturating_sub(t0) < d {
         rig.heartbeat()?;
         rig.command_motor(active, command)?;
-        for &id in &others {
-            rig.command_motor(id, MotorCommand::Duty(0.0))?;
+        for &m in &others {
+            rig.command_motor(m, MotorCommand::Duty(0.0))?;
         }
         rig.pump(CYCLE)?;
     }
     Ok(())
 }
 
-fn profile_first(rig: &Rig<'_>) -> u8 {
-    rig.profile.corners.first().map_or(0, |c| c.spin_id)
+fn profile_first(rig: &Rig<'_>) -> MotorRef {
+    MotorRef::spin(rig.profile.corners.first().map_or(0, |c| c.spin_id))
 }
 
 /// Which encoders followed a move out (`a0`→`a1`) and back (`a1`→`a2`): index and the return
@@ -238,10 +243,10 @@ pub fn map(
                 c.spin_id, c.name, opts.turn_deg
             ),
         });
-        let id = c.spin_id;
+        let id = MotorRef::spin(c.spin_id);
         let Some(m0) = rig.motor_position(id) else {
             spin.push(SpinLink {
-                spark: id,
+                spark: id.id,
                 profile_corner: c.name.clone(),
                 motor_rotations: None,
                 turns: None,
@@ -285,7 +290,7 @@ pub fn map(
             None => (None, None, None, None),
         };
         spin.push(SpinLink {
-            spark: id,
+            spark: id.id,
             profile_corner: c.name.clone(),
             motor_rotations: turned.then_some(dm),
             turns,
@@ -305,10 +310,10 @@ pub fn map(
                 c.drive_id, c.name
             ),
         });
-        let id = c.drive_id;
+        let id = MotorRef::drive(c.drive_id);
         let Some(q0) = rig.motor_position(id) else {
             drive.push(DriveLink {
-                spark: id,
+                spark: id.id,
                 profile_corner: c.name.clone(),
                 motor_rotations: None,
                 steers: None,
@@ -338,7 +343,7 @@ pub fn map(
         let turned = d1.abs() > 0.05 && d2.abs() > 0.05 && d1 * d2 < 0.0;
         let f = followed(&a0, &a1, &a2);
         drive.push(DriveLink {
-            spark: id,
+            spark: id.id,
             profile_corner: c.name.clone(),
             motor_rotations: turned.then_some(d1),
             steers: f.first().map(|&(i, _)| names[i].clone()),
@@ -400,12 +405,16 @@ pub fn which_is_inverted(
             corner.name
         ),
     });
+    let (spin, drive) = (
+        MotorRef::spin(corner.spin_id),
+        MotorRef::drive(corner.drive_id),
+    );
     let none = |detail: String| DirectionProbe {
         inverted: None,
         yaw_deg: (None, None),
         detail,
     };
-    let (Some(ratio), Some(m0)) = (link.ratio, rig.motor_position(corner.spin_id)) else {
+    let (Some(ratio), Some(m0)) = (link.ratio, rig.motor_position(spin)) else {
         return Ok(none("the spin motor's move was not measured".into()));
     };
     hold_spin(rig, corner, m0, Duration::from_millis(100))?;
@@ -423,8 +432,8 @@ pub fn which_is_inverted(
         let before = rig.heading();
         while rig.now().saturating_sub(t0) < Duration::from_millis(500) {
             rig.heartbeat()?;
-            rig.command_motor(corner.spin_id, MotorCommand::Position(spin_target))?;
-            rig.command_motor(corner.drive_id, MotorCommand::Duty(drive_raw))?;
+            rig.command_motor(spin, MotorCommand::Position(spin_target))?;
+            rig.command_motor(drive, MotorCommand::Duty(drive_raw))?;
             rig.pump(CYCLE)?;
         }
         hold_spin(rig, corner, spin_target, Duration::from_millis(250))?;
@@ -435,7 +444,7 @@ pub fn which_is_inverted(
     hold_spin(rig, corner, m0 + quarter, Duration::from_millis(700))?;
     let t1 = push(rig, m0 + quarter)?;
     hold_spin(rig, corner, m0, Duration::from_millis(700))?;
-    hold(rig, corner.spin_id, MotorCommand::Duty(0.0), CYCLE)?;
+    hold(rig, spin, MotorCommand::Duty(0.0), CYCLE)?;
     let yaw_deg = (t0.map(f64::to_degrees), t1.map(f64::to_degrees));
     let (Some(y0), Some(y1)) = (t0, t1) else {
         return Ok(DirectionProbe {
@@ -494,8 +503,11 @@ fn hold_spin(rig: &mut Rig<'_>, corner: &Corner, target: f64, d: Duration) -> Re
     let t0 = rig.now();
     while rig.now().saturating_sub(t0) < d {
         rig.heartbeat()?;
-        rig.command_motor(corner.spin_id, MotorCommand::Position(target))?;
-        rig.command_motor(corner.drive_id, MotorCommand::Duty(0.0))?;
+        rig.command_motor(
+            MotorRef::spin(corner.spin_id),
+            MotorCommand::Position(target),
+        )?;
+        rig.command_motor(MotorRef::drive(corner.drive_id), MotorCommand::Duty(0.0))?;
         rig.pump(CYCLE)?;
     }
     Ok(())

@@ -23,6 +23,7 @@ use crate::bringup::safety::{ArmGuard, StopFlag};
 use crate::bringup::{Event, Observer};
 use crate::can::{Bus, LogWriter, Recorder};
 use crate::devices::ctre_phoenix::CancoderBackend;
+use crate::devices::ctre_phoenix::talonfx::TalonFxBackend;
 use crate::devices::navx::driver::{NavxConfig, Opener};
 use crate::profile::{self, Encoder, GyroKind, Profile};
 use crate::serial::{Link, Port, Recorded};
@@ -248,6 +249,9 @@ pub struct Session {
     pub cancoders: Option<Box<dyn CancoderBackend>>,
     /// Why there is no CANcoder backend although the profile has CANcoders.
     pub cancoder_error: Option<String>,
+    /// The Talon FX backend (CTRE's Phoenix 6 runtime), when the profile has Talon FX motors
+    /// and one could be opened.
+    pub talons: Option<Box<dyn TalonFxBackend>>,
     /// The simulated robot, under `--sim`.
     pub sim: Option<SimHandle>,
     /// The profile's gyro, when it is not on CAN (a navX on USB serial, a Pigeon 2 through
@@ -300,9 +304,7 @@ impl Session {
     ) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
-        if let Some(command) = moving {
-            refuse_unsupported_motors(&profile, command)?;
-        }
+        let talons = talons_for(&profile, args, moving)?;
         let stop = match StopFlag::install() {
             Ok(f) => f,
             Err(e) => {
@@ -394,6 +396,7 @@ impl Session {
             bus,
             cancoders,
             cancoder_error,
+            talons,
             sim,
             heading,
             output,
@@ -417,8 +420,14 @@ impl Session {
     /// Runs `f` on a [`Rig`] over this session's bus (through a fresh, disarmed [`ArmGuard`]
     /// that may enable the profile's SPARKs), CANcoders and gyro.
     pub fn with_rig<T>(&mut self, f: impl FnOnce(&mut Rig<'_>) -> T) -> T {
-        let sparks = Rig::profile_sparks(&self.profile);
-        let guard = ArmGuard::new(&mut *self.bus, &sparks, self.stop.clone());
+        let guard = arm_guard(
+            &mut *self.bus,
+            &self.profile,
+            self.talons
+                .as_deref_mut()
+                .map(|t| t as &mut dyn TalonFxBackend),
+            self.stop.clone(),
+        );
         let cancoders = self
             .cancoders
             .as_deref_mut()
@@ -642,31 +651,85 @@ fn load_profile(args: &BusArgs) -> Result<(Profile, Option<PathBuf>, String)> {
     Ok((profile, choice.path().map(Path::to_path_buf), name))
 }
 
-/// The one place the procedures that move motors refuse motor controllers they cannot drive yet:
-/// today every procedure speaks REV SPARK frames, and a Talon FX has no public CAN protocol (it is
-/// driven through CTRE's Phoenix 6 runtime, `devices::ctre_phoenix::talonfx`, which the
-/// procedures do not use yet). Refusing here keeps a Talon FX robot from being sent SPARK
-/// heartbeats and setpoints it would ignore, and says what works instead.
-pub fn refuse_unsupported_motors(p: &Profile, command: &str) -> Result<()> {
+/// A disarmed [`ArmGuard`] on `bus` for `profile`'s motor controllers: its SPARKs by the SPARK
+/// heartbeat, its Talon FXs (through `talons`) by Phoenix 6's enable; both fed only by the
+/// control loop ([`crate::bringup::safety`]).
+pub fn arm_guard<'a>(
+    bus: &'a mut dyn Bus,
+    profile: &Profile,
+    talons: Option<&'a mut dyn TalonFxBackend>,
+    stop: StopFlag,
+) -> ArmGuard<'a> {
+    let guard = ArmGuard::new(bus, &Rig::profile_sparks(profile), stop);
+    match talons {
+        Some(t) => guard.with_talons(t, &Rig::profile_talons(profile)),
+        None => guard,
+    }
+}
+
+/// The Talon FX backend for this session: none for a profile without Talon FX motors; CTRE's
+/// Phoenix 6 runtime on the profile's interface on a real robot. `Err` says why the profile's
+/// Talons cannot be reached.
+fn talon_backend(
+    p: &Profile,
+    args: &BusArgs,
+) -> std::result::Result<Option<Box<dyn TalonFxBackend>>, String> {
+    if Rig::profile_talons(p).is_empty() {
+        return Ok(None);
+    }
+    if args.sim {
+        return Err(
+            "the simulator in this build has no Talon FX model (`tests/ctre_talonfx_sim.rs` and \
+             the seam's tests drive CTRE's simulated Talon FX)"
+                .into(),
+        );
+    }
+    let iface = args
+        .iface
+        .clone()
+        .unwrap_or_else(|| p.bus.interface.clone());
+    crate::devices::ctre_phoenix::phoenix::PhoenixBackend::open(&iface)
+        .map(|b| Some(Box::new(b) as Box<dyn TalonFxBackend>))
+        .map_err(|e| e.to_string())
+}
+
+/// [`talon_backend`] for a session: a procedure that moves (`moving`) is refused without one;
+/// any other command warns and goes on (it reads what it can).
+fn talons_for(
+    profile: &Profile,
+    args: &BusArgs,
+    moving: Option<&str>,
+) -> Result<Option<Box<dyn TalonFxBackend>>> {
+    match talon_backend(profile, args) {
+        Ok(t) => Ok(t),
+        Err(why) => {
+            if let Some(command) = moving {
+                return Err(no_talon_backend(profile, command, &why));
+            }
+            eprintln!(
+                "warning: this profile's Talon FX motors cannot be reached, so nothing can move \
+                 them or read them: {why}"
+            );
+            Ok(None)
+        }
+    }
+}
+
+/// Why `command` cannot run: the profile's Talon FX motors are driven through CTRE's Phoenix 6
+/// runtime, and there is none (exit 2, before anything moves).
+fn no_talon_backend(p: &Profile, command: &str, why: &str) -> anyhow::Error {
     let dt = &p.drivetrain;
-    let talons: Vec<&str> = [("drive", dt.drive_controller), ("spin", dt.spin_controller)]
+    let roles: Vec<&str> = [("drive", dt.drive_controller), ("spin", dt.spin_controller)]
         .into_iter()
         .filter(|(_, c)| !c.is_spark())
         .map(|(role, _)| role)
         .collect();
-    if talons.is_empty() {
-        return Ok(());
-    }
-    Err(anyhow!(
-        "`swerve {command}` cannot drive Talon FX motors yet: this profile's {} controller{} \
-         {} talonfx, and the procedures that move motors drive REV SPARKs only so far (the Talon \
-         FX motor-controller seam is a later part of issue 12). With this profile today: \
-         `swerve profile check`, `swerve probe`, `swerve offsets` (CANcoders), `swerve gyro` \
-         (Pigeon 2) and `swerve profile export` (YAGSL, WPILib, --format tuner-constants) work",
-        talons.join(" and "),
-        if talons.len() > 1 { "s" } else { "" },
-        if talons.len() > 1 { "are" } else { "is" },
-    ))
+    anyhow!(
+        "`swerve {command}` drives this profile's {} motors through CTRE's Phoenix 6 runtime \
+         (Talon FX), which is not available: {why}. `swerve doctor` checks the runtime \
+         (`python3 -m pip install phoenix6`)",
+        roles.join(" and "),
+    )
 }
 
 fn has_cancoders(p: &Profile) -> bool {

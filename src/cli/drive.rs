@@ -11,7 +11,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 use crossbeam_channel::{Receiver, Sender, TryRecvError};
 
-use super::common::{BusArgs, Session};
+use super::common::{BusArgs, Session, arm_guard};
 use super::{EXIT_OK, EXIT_PROBLEMS};
 use crate::bringup::drive::{
     DEFAULT_RATE_HZ, DriveConfig, DriveLoop, DriveReport, DriveSnapshot, Operator, Script,
@@ -19,6 +19,7 @@ use crate::bringup::drive::{
 use crate::bringup::rig::Rig;
 use crate::bringup::safety::ArmGuard;
 use crate::can::{Bus, BusError, Frame};
+use crate::devices::ctre_phoenix::talonfx::TalonFxBackend;
 use crate::sim::SimHandle;
 use crate::tui::drive::DriveScreen;
 use crate::tui::gamepad::Gamepad;
@@ -293,14 +294,19 @@ fn headless_run(
         mut bus,
         mut cancoders,
         mut heading,
+        mut talons,
         sim,
         output,
         stop,
         ..
     } = session;
-    let sparks = Rig::profile_sparks(&profile);
     let report = {
-        let guard = ArmGuard::new(&mut *bus, &sparks, stop);
+        let guard = arm_guard(
+            &mut *bus,
+            &profile,
+            talons.as_deref_mut().map(|t| t as &mut dyn TalonFxBackend),
+            stop,
+        );
         let mut rig = rig(
             guard,
             &profile,
@@ -391,6 +397,7 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
         bus,
         mut cancoders,
         mut heading,
+        mut talons,
         sim,
         stop,
         ..
@@ -438,9 +445,13 @@ fn interactive(session: Session, args: &DriveArgs, cfg: DriveConfig) -> Result<u
             })
             .context("cannot start the screen thread")?;
     }
-    let sparks = Rig::profile_sparks(&profile);
     let result = {
-        let guard = ArmGuard::new(&mut *bus, &sparks, stop);
+        let guard = arm_guard(
+            &mut *bus,
+            &profile,
+            talons.as_deref_mut().map(|t| t as &mut dyn TalonFxBackend),
+            stop,
+        );
         let mut rig = rig(
             guard,
             &profile,

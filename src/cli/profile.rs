@@ -33,7 +33,7 @@ pub const TEMPLATES: &[(&str, &str, &str)] = &[
     ),
     (
         "mk4i-kraken",
-        "SDS MK4i L2, Kraken X60 (Talon FX), CANcoders, Pigeon 2 (CTRE; procedures not yet)",
+        "SDS MK4i L2, Kraken X60 (Talon FX), CANcoders, Pigeon 2 (CTRE, through Phoenix 6)",
         include_str!("../../profiles/mk4i-kraken-pigeon2.toml"),
     ),
 ];

@@ -1,0 +1,601 @@
+//! Talon FX motors through the motor-controller seam and the arm guard: the enable is fed only
+//! by the control loop's heartbeat, for `TALON_ENABLE_TIMEOUT`, so a stalled loop lets the
+//! Talons disable themselves; every exit (quit, e-stop, signal, panic, a silent device) feeds 0
+//! and sends `NeutralOut` at once; a roboRIO refuses arming; `probe`'s FRC-lock check feeds the
+//! enable with nothing but `NeutralOut`.
+//!
+//! Two Talons: a fake [`TalonFxBackend`] that records every call and models CTRE's enable
+//! (TALONFX.md §2: "`feed_enable(timeout)` … must be called periodically"; a device stays enabled
+//! until `timeout` after the last feed, and a 0 feed disables at once; an FRC-locked device
+//! never enables from it), on the bus's manual clock; and CTRE's own simulated Talon FX where
+//! the Phoenix 6 runtime is installed (skipped without it, failing under `CI`).
+
+mod support;
+
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+use std::time::{Duration, Instant};
+
+use swerve_bringup::bringup::configure::MotorRole;
+use swerve_bringup::bringup::rig::{MotorRef, Rig};
+use swerve_bringup::bringup::safety::{
+    ARM_LISTEN, ArmGuard, DisarmReason, HEARTBEAT_PERIOD, STALL_LIMIT, SafetyError, StopFlag,
+    TALON_ENABLE_TIMEOUT, stale_limit,
+};
+use swerve_bringup::can::clock::ManualClock;
+use swerve_bringup::can::mem::{MemBus, MemHub};
+use swerve_bringup::can::{Bus, Frame};
+use swerve_bringup::devices::ctre_phoenix::phoenix::PhoenixBackend;
+use swerve_bringup::devices::ctre_phoenix::talonfx::{
+    Control, FrcLock, TalonFxBackend, TalonFxConfig, TalonFxFaults, TalonFxSimInputs, TalonFxStatus,
+};
+use swerve_bringup::devices::ctre_phoenix::{CtreError, FirmwareVersion};
+use swerve_bringup::devices::roborio;
+use swerve_bringup::profile::{self, Profile};
+
+/// One call the fake saw, with the clock's time.
+#[derive(Debug, Clone, PartialEq)]
+enum Call {
+    Feed(Duration, Duration),
+    Control(u8, Control, Duration),
+}
+
+#[derive(Debug, Default)]
+struct State {
+    calls: Vec<Call>,
+    /// The enable lapses at this time (CTRE's model: last feed + its timeout).
+    enabled_until: Option<Duration>,
+    locked: bool,
+    /// IDs whose status reads fail (a Talon gone quiet).
+    silent: Vec<u8>,
+    /// Position reported per ID (mechanism rotations).
+    position: std::collections::BTreeMap<u8, f64>,
+}
+
+#[derive(Clone)]
+struct Fake {
+    clock: ManualClock,
+    s: Arc<Mutex<State>>,
+}
+
+impl Fake {
+    fn new(clock: &ManualClock) -> Self {
+        Self {
+            clock: clock.clone(),
+            s: Arc::new(Mutex::new(State::default())),
+        }
+    }
+
+    fn state(&self) -> MutexGuard<'_, State> {
+        self.s
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Whether the modelled Talons are enabled now.
+    fn enabled(&self) -> bool {
+        let s = self.state();
+        !s.locked && s.enabled_until.is_some_and(|t| self.clock.now() < t)
+    }
+
+    fn feeds(&self) -> Vec<(Duration, Duration)> {
+        self.state()
+            .calls
+            .iter()
+            .filter_map(|c| match c {
+                Call::Feed(t, at) => Some((*t, *at)),
+                Call::Control(..) => None,
+            })
+            .collect()
+    }
+
+    fn controls(&self) -> Vec<(u8, Control)> {
+        self.state()
+            .calls
+            .iter()
+            .filter_map(|c| match c {
+                Call::Control(id, c, _) => Some((*id, *c)),
+                Call::Feed(..) => None,
+            })
+            .collect()
+    }
+
+    /// The calls after the last non-zero feed: what an exit did.
+    fn since_last_feed(&self) -> Vec<Call> {
+        let s = self.state();
+        let i = s
+            .calls
+            .iter()
+            .rposition(|c| matches!(c, Call::Feed(t, _) if !t.is_zero()))
+            .map_or(0, |i| i + 1);
+        s.calls[i..].to_vec()
+    }
+}
+
+fn not_responding(id: u8) -> CtreError {
+    CtreError::NotResponding {
+        device: "Talon FX",
+        id,
+        bus: "fake".into(),
+        detail: "silent".into(),
+    }
+}
+
+impl TalonFxBackend for Fake {
+    fn name(&self) -> &'static str {
+        "fake"
+    }
+    fn now(&self) -> Duration {
+        self.clock.now()
+    }
+    fn apply_config(&mut self, _: u8, _: &TalonFxConfig) -> Result<(), CtreError> {
+        Ok(())
+    }
+    fn read_config(&mut self, _: u8) -> Result<TalonFxConfig, CtreError> {
+        Ok(TalonFxConfig::default())
+    }
+    fn set_control(&mut self, id: u8, control: Control) -> Result<(), CtreError> {
+        let now = self.clock.now();
+        self.state().calls.push(Call::Control(id, control, now));
+        Ok(())
+    }
+    fn set_position(&mut self, id: u8, p: f64) -> Result<(), CtreError> {
+        self.state().position.insert(id, p);
+        Ok(())
+    }
+    fn status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
+        let enabled = self.enabled();
+        let s = self.state();
+        if s.silent.contains(&id) {
+            return Err(not_responding(id));
+        }
+        Ok(TalonFxStatus {
+            position_rot: s.position.get(&id).copied().unwrap_or(0.0),
+            velocity_rps: 0.0,
+            motor_voltage_v: 0.0,
+            supply_current_a: 0.0,
+            stator_current_a: 0.0,
+            supply_voltage_v: 12.0,
+            device_temp_c: 25.0,
+            device_enabled: enabled,
+            robot_enabled: enabled,
+            control_mode: 0,
+            timestamp: self.clock.now(),
+        })
+    }
+    fn faults(&mut self, _: u8) -> Result<TalonFxFaults, CtreError> {
+        Ok(TalonFxFaults::default())
+    }
+    fn firmware(&mut self, _: u8) -> Result<FirmwareVersion, CtreError> {
+        Ok(FirmwareVersion::from_packed(0x1A03_0000))
+    }
+    fn frc_lock(&mut self, _: u8) -> FrcLock {
+        FrcLock::Unknown("the fake publishes no lock signal".into())
+    }
+    fn feed_enable(&mut self, timeout: Duration) -> Result<(), CtreError> {
+        let now = self.clock.now();
+        let mut s = self.state();
+        s.calls.push(Call::Feed(timeout, now));
+        s.enabled_until = Some(now + timeout);
+        Ok(())
+    }
+    fn enable_fed(&self) -> bool {
+        self.enabled()
+    }
+}
+
+fn hub() -> (MemHub, MemBus, ManualClock) {
+    let clock = ManualClock::new();
+    let hub = MemHub::new(clock.clone());
+    let tool = hub.endpoint("tool");
+    (hub, tool, clock)
+}
+
+const IDS: [u8; 2] = [11, 12];
+
+/// Arms a guard over `bus` with the fake's Talons and runs two on-time loop periods.
+fn armed<'a>(bus: &'a mut MemBus, fake: &'a mut Fake, stop: StopFlag) -> ArmGuard<'a> {
+    let clock = fake.clock.clone();
+    let mut g = ArmGuard::new(bus, &[], stop).with_talons(fake, &IDS);
+    g.arm().unwrap();
+    for _ in 0..2 {
+        clock.advance(HEARTBEAT_PERIOD);
+        g.heartbeat().unwrap();
+    }
+    g
+}
+
+/// What every exit must leave: a 0 feed and `NeutralOut` to every Talon, at the exit's time,
+/// and the modelled Talons disabled at once.
+fn assert_disabled_at_once(fake: &Fake, at: Duration, what: &str) {
+    let after = fake.since_last_feed();
+    assert!(
+        after.contains(&Call::Feed(Duration::ZERO, at)),
+        "{what}: no zero feed at {at:?}: {after:?}"
+    );
+    for id in IDS {
+        assert!(
+            after.contains(&Call::Control(id, Control::Neutral, at)),
+            "{what}: no NeutralOut to Talon {id}: {after:?}"
+        );
+    }
+    assert!(!fake.enabled(), "{what}: the Talons are still enabled");
+}
+
+#[test]
+fn the_enable_timeout_is_longer_than_the_stall_limit_and_within_the_spark_heartbeat_stale_limit() {
+    // A loop called on time never lets the enable lapse; one that stopped is caught by the
+    // Talons themselves no later than the watch catches a silent SPARK.
+    assert!(TALON_ENABLE_TIMEOUT > STALL_LIMIT);
+    assert!(TALON_ENABLE_TIMEOUT <= stale_limit(HEARTBEAT_PERIOD));
+}
+
+#[test]
+fn the_enable_is_fed_only_by_the_loops_heartbeat() {
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
+    // Disarmed: nothing feeds, and a motion request is refused (neutral is always allowed).
+    assert!(matches!(
+        g.heartbeat(),
+        Err(SafetyError::NotArmed(DisarmReason::NotArmed))
+    ));
+    assert!(matches!(
+        g.talon_control(11, Control::Voltage { volts: 3.0 }),
+        Err(SafetyError::NotArmed(_))
+    ));
+    g.talon_control(11, Control::Neutral).unwrap();
+    assert!(probe.feeds().is_empty(), "fed while disarmed");
+    g.arm().unwrap();
+    assert_eq!(clock.now(), ARM_LISTEN);
+    assert_eq!(probe.feeds(), vec![(TALON_ENABLE_TIMEOUT, ARM_LISTEN)]);
+    // Reading the bus between heartbeats feeds nothing: only `heartbeat` does.
+    let _ = g.recv(Duration::from_millis(15)).unwrap();
+    assert_eq!(probe.feeds().len(), 1);
+    clock.advance(Duration::from_millis(5));
+    g.heartbeat().unwrap();
+    g.talon_control(12, Control::Voltage { volts: 3.0 })
+        .unwrap();
+    assert_eq!(
+        probe.feeds(),
+        vec![
+            (TALON_ENABLE_TIMEOUT, ARM_LISTEN),
+            (TALON_ENABLE_TIMEOUT, ARM_LISTEN + Duration::from_millis(20)),
+        ]
+    );
+    assert_eq!(g.enable_feeds(), 2);
+    assert!(probe.enabled());
+}
+
+#[test]
+fn a_stalled_loop_disables_the_talons_within_the_timeout() {
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let mut g = armed(&mut bus, &mut fake, StopFlag::new());
+    let (_, last) = *probe.feeds().last().unwrap();
+    assert!(probe.enabled());
+    // The loop stalls: nobody calls the guard. The Talons disable by themselves once the last
+    // feed's timeout passes — not one feed more came.
+    clock.advance(TALON_ENABLE_TIMEOUT.saturating_sub(Duration::from_millis(1)));
+    assert!(probe.enabled(), "disabled before the timeout");
+    clock.advance(Duration::from_millis(1));
+    assert!(
+        !probe.enabled(),
+        "still enabled {TALON_ENABLE_TIMEOUT:?} after the last feed"
+    );
+    assert_eq!(probe.feeds().last().unwrap().1, last);
+    // The loop wakes up late: the guard disarms instead of feeding again.
+    assert!(matches!(
+        g.heartbeat(),
+        Err(SafetyError::NotArmed(DisarmReason::Stalled))
+    ));
+    assert_disabled_at_once(&probe, clock.now(), "stall");
+    assert!(!probe.enabled());
+}
+
+#[test]
+fn quit_and_estop_disable_at_once() {
+    for reason in [
+        DisarmReason::Requested,
+        DisarmReason::EStop,
+        DisarmReason::InputLost,
+    ] {
+        let (_hub, mut bus, clock) = hub();
+        let mut fake = Fake::new(&clock);
+        let probe = fake.clone();
+        let mut g = armed(&mut bus, &mut fake, StopFlag::new());
+        assert!(probe.enabled());
+        g.disarm(reason);
+        assert_disabled_at_once(&probe, clock.now(), &reason.to_string());
+        assert!(matches!(g.heartbeat(), Err(SafetyError::NotArmed(r)) if r == reason));
+        assert!(matches!(
+            g.talon_control(11, Control::DutyCycle { output: 0.1 }),
+            Err(SafetyError::NotArmed(_))
+        ));
+    }
+}
+
+#[test]
+fn a_signal_disables_at_the_next_period() {
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let stop = StopFlag::new();
+    let mut g = armed(&mut bus, &mut fake, stop.clone());
+    stop.set(); // what the Ctrl-C / SIGTERM handler does
+    clock.advance(HEARTBEAT_PERIOD);
+    assert!(matches!(
+        g.heartbeat(),
+        Err(SafetyError::NotArmed(DisarmReason::Signal))
+    ));
+    assert_disabled_at_once(&probe, clock.now(), "signal");
+    drop(g);
+    assert!(!probe.enabled());
+}
+
+#[test]
+fn a_panic_disables_at_once() {
+    let (_hub, mut bus, clock) = hub();
+    let fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let mut fake = fake;
+        let _g = armed(&mut bus, &mut fake, StopFlag::new());
+        assert!(probe.enabled());
+        panic!("a bug in the loop");
+    }));
+    assert!(r.is_err());
+    assert_disabled_at_once(&probe, clock.now(), "panic");
+}
+
+#[test]
+fn a_roborio_refuses_arming_and_nothing_is_fed() {
+    let (hub, mut bus, clock) = hub();
+    let mut rio = hub.endpoint("rio");
+    let hb = Frame::extended(roborio::HEARTBEAT_ID, &[0, 0, 0, 0, 0x10, 0, 0, 0]).unwrap();
+    rio.send(&hb).unwrap();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
+    assert!(matches!(g.arm(), Err(SafetyError::RoborioPresent)));
+    assert!(matches!(
+        g.probe_talon_enable(&IDS),
+        Err(SafetyError::RoborioPresent)
+    ));
+    drop(g);
+    assert!(probe.feeds().is_empty(), "{:?}", probe.feeds());
+}
+
+#[test]
+fn the_frc_lock_check_feeds_the_enable_with_neutral_only_and_ends_disabled() {
+    for locked in [false, true] {
+        let (_hub, mut bus, clock) = hub();
+        let mut fake = Fake::new(&clock);
+        fake.state().locked = locked;
+        fake.state().silent.push(12);
+        let probe = fake.clone();
+        let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
+        let seen = g.probe_talon_enable(&IDS).unwrap();
+        assert_eq!(seen, vec![Some(!locked), None], "locked = {locked}");
+        assert!(
+            probe.controls().iter().all(|(_, c)| *c == Control::Neutral),
+            "{:?}",
+            probe.controls()
+        );
+        assert!(probe.feeds().len() > 1, "fed once per period");
+        assert_eq!(probe.feeds().last().unwrap().0, Duration::ZERO);
+        assert!(!probe.enabled());
+        assert!(!g.is_armed());
+        // An armed guard never runs it (the loop owns the enable then).
+        let mut g2 = g;
+        g2.arm().unwrap();
+        assert!(g2.probe_talon_enable(&IDS).is_err());
+    }
+}
+
+fn kraken() -> Profile {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    profile::load(&root.join("profiles/mk4i-kraken-pigeon2.toml"))
+        .unwrap()
+        .profile
+}
+
+#[test]
+fn the_rig_drives_talons_through_the_seam_in_the_motors_terms() {
+    let p = kraken();
+    assert!(Rig::profile_sparks(&p).is_empty(), "a Talon is not a SPARK");
+    assert_eq!(Rig::profile_talons(&p).len(), 8);
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let c = p.corners[0].clone();
+    let steer = p.drivetrain.steer_ratio;
+    probe.state().position.insert(c.spin_id, 0.25);
+    probe.state().position.insert(c.drive_id, 3.0);
+    let guard = ArmGuard::new(&mut bus, &Rig::profile_sparks(&p), StopFlag::new())
+        .with_talons(&mut fake, &Rig::profile_talons(&p));
+    let mut rig = Rig::new(guard, &p, None);
+    rig.enable_telemetry().unwrap();
+    rig.pump(Duration::from_millis(20)).unwrap();
+    assert!(rig.capabilities(MotorRole::Spin).frc_lock);
+    assert!(!rig.capabilities(MotorRole::Spin).blink);
+    // The spin loop closes on the CANcoder (`spin_feedback = "remote-cancoder"`): the Talon
+    // reports module rotations, the rig motor rotations.
+    let (spin, _) = rig.spin_position(&c).unwrap();
+    assert!((spin - 0.25 * steer).abs() < 1e-9, "{spin}");
+    let (drive, _) = rig.drive_position(&c).unwrap();
+    let sign = if c.calibration.drive_inverted {
+        -1.0
+    } else {
+        1.0
+    };
+    assert!((drive - sign * 3.0).abs() < 1e-9, "{drive}");
+    // Disarmed: refused, nothing sent but neutral.
+    assert!(rig.command_spin(&c, steer).is_err());
+    rig.guard.arm().unwrap();
+    rig.command_spin(&c, steer).unwrap();
+    rig.command_drive_velocity(&c, 600.0).unwrap();
+    let sent = probe.controls();
+    assert!(
+        sent.iter().any(|(id, ctl)| *id == c.spin_id
+            && matches!(ctl, Control::PositionVoltage { position_rot, .. }
+                if (position_rot - 1.0).abs() < 1e-9)),
+        "one module rotation: {sent:?}"
+    );
+    assert!(
+        sent.iter().any(|(id, ctl)| *id == c.drive_id
+            && matches!(ctl, Control::VelocityVoltage { velocity_rps, .. }
+                if (velocity_rps - sign * 10.0).abs() < 1e-9)),
+        "600 rpm = 10 rps: {sent:?}"
+    );
+    assert_eq!(
+        rig.motor_label(MotorRef::drive(c.drive_id)),
+        format!("Talon FX {}", c.drive_id)
+    );
+    drop(rig);
+    assert!(!probe.enabled());
+}
+
+#[test]
+fn a_silent_talon_disarms_at_the_stale_limit_like_a_spark() {
+    let p = kraken();
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let c = p.corners[0].clone();
+    let guard = ArmGuard::new(&mut bus, &[], StopFlag::new())
+        .with_talons(&mut fake, &Rig::profile_talons(&p));
+    let mut rig = Rig::new(guard, &p, None);
+    rig.enable_telemetry().unwrap();
+    rig.pump(Duration::from_millis(20)).unwrap();
+    // Watch the motors only (this rig has no CANcoder backend: the encoders are not watched).
+    let silent = rig.watch(&[&c], false);
+    let motors: Vec<_> = silent
+        .iter()
+        .filter(|d| !d.device.contains("encoder"))
+        .collect();
+    assert!(motors.is_empty(), "{silent:?}");
+    let limit = rig
+        .stale_limit_of(&format!("{}.drive (Talon FX {})", c.name, c.drive_id))
+        .unwrap();
+    rig.guard.arm().unwrap();
+    rig.pump(Duration::from_millis(10)).unwrap();
+    probe.state().silent.push(c.drive_id);
+    let last = rig.motor_sample(MotorRef::drive(c.drive_id)).unwrap().at;
+    let t0 = rig.now();
+    let err = loop {
+        clock.advance(HEARTBEAT_PERIOD);
+        match rig.guard.heartbeat() {
+            Ok(()) => {}
+            Err(e) => panic!("{e}"),
+        }
+        rig.pump(Duration::from_millis(1)).unwrap();
+        let s: Vec<_> = rig
+            .silent_devices()
+            .into_iter()
+            .filter(|d| !d.device.contains("encoder"))
+            .collect();
+        if !s.is_empty() {
+            break s;
+        }
+        assert!(
+            rig.now().saturating_sub(t0) < limit * 4,
+            "never judged silent"
+        );
+    };
+    assert_eq!(
+        err[0].device,
+        format!("{}.drive (Talon FX {})", c.name, c.drive_id)
+    );
+    // Judged at the stale limit, counted from its last good status.
+    assert!(
+        err[0].heard && err[0].silent_ms > err[0].limit_ms,
+        "{err:?}"
+    );
+    assert!(rig.now().saturating_sub(last) > limit, "early: {err:?}");
+    assert!(
+        rig.now().saturating_sub(last) <= limit + HEARTBEAT_PERIOD * 2,
+        "late: {err:?}"
+    );
+    rig.guard.disarm(DisarmReason::DeviceSilent);
+    assert!(!probe.enabled());
+}
+
+static BACKEND: OnceLock<Result<Mutex<PhoenixBackend>, String>> = OnceLock::new();
+
+/// CTRE's simulated Talon FX behind the guard: a loop that stops feeding lets it disable by
+/// itself within a generous bound (a loaded machine; never a speed assertion), and a disarm
+/// disables it at once although a feed was pending.
+#[test]
+fn ctre_sim_talon_obeys_the_guards_enable() {
+    let Some(mut b) = support::phoenix_sim(&BACKEND, "bringup_talon", "guard") else {
+        return;
+    };
+    let id = 14;
+    b.set_supply_voltage(id, 12.0).unwrap();
+    b.apply_config(id, &TalonFxConfig::default()).unwrap();
+    let (_hub, mut bus, clock) = hub();
+    let backend: &mut PhoenixBackend = &mut b;
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(backend, &[id]);
+    let enabled = |g: &mut ArmGuard<'_>| {
+        g.talon_port()
+            .unwrap()
+            .status(id)
+            .is_ok_and(|s| s.device_enabled)
+    };
+    g.arm().unwrap();
+    g.talon_control(id, Control::DutyCycle { output: 0.25 })
+        .unwrap();
+    // The loop runs: one heartbeat per period, in real time.
+    let t0 = Instant::now();
+    while !enabled(&mut g) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "never drove while fed"
+        );
+        clock.advance(HEARTBEAT_PERIOD);
+        g.heartbeat().unwrap();
+        std::thread::sleep(HEARTBEAT_PERIOD);
+    }
+    // The loop stalls: nobody feeds; the Talon must stop on its own.
+    let stalled = Instant::now();
+    while enabled(&mut g) {
+        assert!(
+            stalled.elapsed() < Duration::from_secs(5),
+            "the simulated Talon kept driving 5 s after the loop stalled"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    eprintln!("disabled {:?} after the loop stalled", stalled.elapsed());
+    clock.advance(STALL_LIMIT * 2);
+    assert!(matches!(
+        g.heartbeat(),
+        Err(SafetyError::NotArmed(DisarmReason::Stalled))
+    ));
+    drop(g);
+    // Armed again and driving, an e-stop disables at once (no waiting out a feed).
+    let backend: &mut PhoenixBackend = &mut b;
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(backend, &[id]);
+    g.arm().unwrap();
+    g.talon_control(id, Control::DutyCycle { output: 0.25 })
+        .unwrap();
+    let t0 = Instant::now();
+    while !enabled(&mut g) {
+        assert!(t0.elapsed() < Duration::from_secs(5), "never drove again");
+        clock.advance(HEARTBEAT_PERIOD);
+        g.heartbeat().unwrap();
+        std::thread::sleep(HEARTBEAT_PERIOD);
+    }
+    g.disarm(DisarmReason::EStop);
+    drop(g);
+    assert!(!b.enable_fed(), "the e-stop left the enable on");
+    let t0 = Instant::now();
+    while b.sim_motor_voltage(id).unwrap().abs() > 1e-6 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "the e-stop did not disable the simulated Talon"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
