@@ -49,6 +49,9 @@ struct State {
     silent: Vec<u8>,
     /// Position reported per ID (mechanism rotations).
     position: std::collections::BTreeMap<u8, f64>,
+    /// Configuration held per ID (factory values until written).
+    config: std::collections::BTreeMap<u8, TalonFxConfig>,
+    applied: u32,
 }
 
 #[derive(Clone)]
@@ -127,11 +130,19 @@ impl TalonFxBackend for Fake {
     fn now(&self) -> Duration {
         self.clock.now()
     }
-    fn apply_config(&mut self, _: u8, _: &TalonFxConfig) -> Result<(), CtreError> {
+    fn apply_config(&mut self, id: u8, c: &TalonFxConfig) -> Result<(), CtreError> {
+        c.validate()?;
+        let mut s = self.state();
+        s.config.insert(id, *c);
+        s.applied += 1;
         Ok(())
     }
-    fn read_config(&mut self, _: u8) -> Result<TalonFxConfig, CtreError> {
-        Ok(TalonFxConfig::default())
+    fn read_config(&mut self, id: u8) -> Result<TalonFxConfig, CtreError> {
+        let s = self.state();
+        if s.silent.contains(&id) {
+            return Err(not_responding(id));
+        }
+        Ok(s.config.get(&id).copied().unwrap_or_default())
     }
     fn set_control(&mut self, id: u8, control: Control) -> Result<(), CtreError> {
         let now = self.clock.now();
@@ -522,7 +533,75 @@ fn a_silent_talon_disarms_at_the_stale_limit_like_a_spark() {
     assert!(!probe.enabled());
 }
 
+/// `configure` on a Talon FX robot: the profile's Phoenix 6 configuration (`profile::talonfx`)
+/// is applied through the backend, verified, and a second run writes nothing; a Talon that does
+/// not answer fails by name and the procedures refuse to move.
+#[test]
+fn configure_applies_the_profiles_talon_configuration_through_the_backend() {
+    use swerve_bringup::bringup::configure::{self, ConfigureOptions};
+    let p = kraken();
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let guard = ArmGuard::new(&mut bus, &[], StopFlag::new())
+        .with_talons(&mut fake, &Rig::profile_talons(&p));
+    let mut rig = Rig::new(guard, &p, None);
+    let mut quiet = swerve_bringup::bringup::Quiet;
+    let r = configure::configure(&mut rig, &ConfigureOptions::default(), &mut quiet).unwrap();
+    assert!(r.ok(), "{:?}", r.failures());
+    assert_eq!(r.sparks.len(), 8);
+    assert!(r.sparks.iter().all(|c| c.kind == "CTRE Talon FX"));
+    assert!(r.written > 0);
+    let c = &p.corners[0];
+    let held = probe.state().config[&c.spin_id];
+    let want = swerve_bringup::profile::talonfx::spin_config(&p, c);
+    assert!(want.differences(&held).is_empty(), "{held:?}");
+    let again = configure::configure(&mut rig, &ConfigureOptions::default(), &mut quiet).unwrap();
+    assert!(again.ok() && again.written == 0, "{again:?}");
+    probe.state().silent.push(c.drive_id);
+    let e = configure::before_motion(&mut rig, true, &mut quiet).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains(&format!("{}.drive (CTRE Talon FX {})", c.name, c.drive_id)),
+        "{e}"
+    );
+}
+
 static BACKEND: OnceLock<Result<Mutex<PhoenixBackend>, String>> = OnceLock::new();
+
+/// `configure` against CTRE's simulated Talon FXs: applied, verified through CTRE's own
+/// serialisers and storage, and nothing left to write the second time.
+#[test]
+fn ctre_sim_configure_applies_and_verifies_the_profiles_talon_configuration() {
+    use swerve_bringup::bringup::configure::{self, ConfigureOptions};
+    let Some(mut b) = support::phoenix_sim(&BACKEND, "bringup_talon", "configure") else {
+        return;
+    };
+    let p = kraken();
+    for id in Rig::profile_talons(&p) {
+        b.set_supply_voltage(id, 12.0).unwrap();
+    }
+    let (_hub, mut bus, _clock) = hub();
+    let backend: &mut PhoenixBackend = &mut b;
+    let guard = ArmGuard::new(&mut bus, &[], StopFlag::new())
+        .with_talons(backend, &Rig::profile_talons(&p));
+    let mut rig = Rig::new(guard, &p, None);
+    let mut quiet = swerve_bringup::bringup::Quiet;
+    let r = configure::configure(&mut rig, &ConfigureOptions::default(), &mut quiet).unwrap();
+    assert!(r.ok(), "{:?}", r.failures());
+    let again = configure::configure(&mut rig, &ConfigureOptions::default(), &mut quiet).unwrap();
+    assert!(again.ok(), "{:?}", again.failures());
+    assert_eq!(again.written, 0, "{again:?}");
+    let c = &p.corners[0];
+    let held = rig
+        .guard
+        .talon_port()
+        .unwrap()
+        .read_config(c.spin_id)
+        .unwrap();
+    let want = swerve_bringup::profile::talonfx::spin_config(&p, c);
+    assert!(want.differences(&held).is_empty(), "{held:?}");
+}
 
 /// CTRE's simulated Talon FX behind the guard: a loop that stops feeding lets it disable by
 /// itself within a generous bound (a loaded machine; never a speed assertion), and a disarm

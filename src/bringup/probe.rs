@@ -661,7 +661,7 @@ pub fn probe(
     // meaning of the tool's setpoints (for the kinds this tool can read a configuration from).
     let wants: Vec<Want<'_>> = configure::wants(profile)
         .into_iter()
-        .filter(|w| configure::controllers_for(w.controller).is_some())
+        .filter(|w| configure::controllers_for(w.controller, profile).is_some())
         .filter(|w| {
             devices.iter().any(|d| {
                 d.id == w.id

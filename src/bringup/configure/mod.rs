@@ -17,8 +17,9 @@
 //! response and its result), read everything back and verify; with `persist`, ask each device
 //! to keep it across power cycles. The procedure talks to the devices only through the
 //! [`MotorControllers`] seam, which a vendor implements: [`spark`] translates the wants into REV
-//! SPARK parameters. A vendor without an implementation (a `TalonFX` until it has one) is reported,
-//! not guessed at.
+//! SPARK parameters written over the wire; [`talonfx`] applies `profile::talonfx`'s Phoenix 6
+//! configuration through CTRE's runtime (where a Talon's spin loop closes on the CANcoder, the
+//! device itself is inverted: the rig then does not negate it, `bringup::motor`).
 //!
 //! [`before_motion`] is what `step`, `align`, `check --arm` and `drive` (at arm) call before
 //! their first setpoint: configure (not persisted), verify, and refuse to move if any controller
@@ -26,6 +27,7 @@
 //! (`--no-configure`), which the reports then say.
 
 pub mod spark;
+pub mod talonfx;
 
 use std::fmt;
 use std::time::Duration;
@@ -248,12 +250,12 @@ pub trait MotorControllers {
     ) -> Result<Vec<Result<(), String>>, RigError>;
 }
 
-/// The implementation for a kind of motor controller, if this tool has one.
+/// The implementation for a kind of motor controller of `profile`, if this tool has one.
 #[must_use]
-pub fn controllers_for(c: MotorController) -> Option<Box<dyn MotorControllers>> {
+pub fn controllers_for(c: MotorController, profile: &Profile) -> Option<Box<dyn MotorControllers>> {
     match c {
         MotorController::SparkMax | MotorController::SparkFlex => Some(Box::new(spark::Sparks)),
-        MotorController::TalonFx => None,
+        MotorController::TalonFx => Some(Box::new(talonfx::Talons::new(profile))),
     }
 }
 
@@ -262,7 +264,10 @@ pub fn controllers_for(c: MotorController) -> Option<Box<dyn MotorControllers>> 
 fn merge_families(
     families: Vec<(MotorController, Vec<usize>)>,
 ) -> Vec<(MotorController, Vec<usize>)> {
-    let kind = |c: MotorController| controllers_for(c).map(|f| f.kind());
+    let kind = |c: MotorController| match c {
+        MotorController::SparkMax | MotorController::SparkFlex => Some("REV SPARK"),
+        MotorController::TalonFx => Some("CTRE Talon FX"),
+    };
     let mut out: Vec<(MotorController, Vec<usize>)> = Vec::new();
     for (c, members) in families {
         match out
@@ -416,7 +421,7 @@ pub fn configure(
     }
     let mut written = 0;
     for (controller, members) in merge_families(families) {
-        let Some(mut family) = controllers_for(controller) else {
+        let Some(mut family) = controllers_for(controller, rig.profile) else {
             for &i in &members {
                 reports[i].problems.push(format!(
                     "this tool cannot configure a {} yet: configure it in its vendor's tool, \
@@ -809,7 +814,7 @@ pub fn drift(
         }
     }
     for (controller, members) in merge_families(families) {
-        let Some(mut family) = controllers_for(controller) else {
+        let Some(mut family) = controllers_for(controller, rig.profile) else {
             for &i in &members {
                 out[i] = Err(format!(
                     "its configuration cannot be read: this tool has no {} support yet",
