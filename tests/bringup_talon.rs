@@ -52,6 +52,8 @@ struct State {
     /// Configuration held per ID (factory values until written).
     config: std::collections::BTreeMap<u8, TalonFxConfig>,
     applied: u32,
+    /// What the lock signal says (`None`: unreadable, as from CTRE's runtime today).
+    lock_signal: Option<bool>,
 }
 
 #[derive(Clone)]
@@ -180,7 +182,11 @@ impl TalonFxBackend for Fake {
         Ok(FirmwareVersion::from_packed(0x1A03_0000))
     }
     fn frc_lock(&mut self, _: u8) -> FrcLock {
-        FrcLock::Unknown("the fake publishes no lock signal".into())
+        match self.state().lock_signal {
+            Some(true) => FrcLock::Locked,
+            Some(false) => FrcLock::Unlocked,
+            None => FrcLock::Unknown("the fake publishes no lock signal".into()),
+        }
     }
     fn feed_enable(&mut self, timeout: Duration) -> Result<(), CtreError> {
         let now = self.clock.now();
@@ -565,6 +571,102 @@ fn configure_applies_the_profiles_talon_configuration_through_the_backend() {
             .contains(&format!("{}.drive (CTRE Talon FX {})", c.name, c.drive_id)),
         "{e}"
     );
+}
+
+/// `probe` reports each Talon's FRC lock: from the lock signal where it is readable, else by
+/// the enable test (fed with `NeutralOut` only: nothing moves, and it ends disabled), with the
+/// fix for a locked one, in the text problems and in the JSON.
+#[test]
+fn probe_reports_each_talons_frc_lock_and_the_fix() {
+    use swerve_bringup::bringup::probe::{self, ProbeOptions, Status};
+    let p = kraken();
+    let talons = Rig::profile_talons(&p);
+    for (signal, locked) in [
+        (None, false),
+        (None, true),
+        (Some(true), true),
+        (Some(false), false),
+    ] {
+        let (_hub, mut bus, clock) = hub();
+        let mut fake = Fake::new(&clock);
+        fake.state().lock_signal = signal;
+        fake.state().locked = locked;
+        let probe_fake = fake.clone();
+        let guard = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &talons);
+        let mut rig = Rig::new(guard, &p, None);
+        let r = probe::probe(
+            &mut rig,
+            &ProbeOptions::default(),
+            &mut swerve_bringup::bringup::Quiet,
+        )
+        .unwrap();
+        let what = format!("signal {signal:?}, locked {locked}");
+        let entries: Vec<_> = r.devices.iter().filter(|d| d.frc_lock.is_some()).collect();
+        assert_eq!(entries.len(), 8, "{what}: {:?}", r.devices);
+        for d in &entries {
+            assert_eq!(d.status, Status::Present, "{what}");
+            let l = d.frc_lock.as_ref().unwrap();
+            assert_eq!(
+                l.state,
+                if locked { "locked" } else { "unlocked" },
+                "{what}"
+            );
+            assert_eq!(
+                l.by,
+                if signal.is_some() {
+                    "lock signal"
+                } else {
+                    "enable test"
+                },
+                "{what}"
+            );
+            assert_eq!(l.fix, locked.then_some(FrcLock::FIX), "{what}");
+        }
+        let named = r
+            .problems
+            .iter()
+            .filter(|m| m.contains("FRC-locked"))
+            .count();
+        assert_eq!(
+            named,
+            if locked { 8 } else { 0 },
+            "{what}: {:?}",
+            r.problems
+        );
+        if locked {
+            assert!(
+                r.problems.iter().any(|m| m.contains(FrcLock::FIX)),
+                "{what}"
+            );
+        }
+        // Nothing moved: NeutralOut was the only request, and the enable ends at 0.
+        assert!(
+            probe_fake
+                .controls()
+                .iter()
+                .all(|(_, c)| *c == Control::Neutral),
+            "{what}"
+        );
+        if signal.is_none() {
+            assert_eq!(
+                probe_fake.feeds().last().unwrap().0,
+                Duration::ZERO,
+                "{what}"
+            );
+        } else {
+            assert!(probe_fake.feeds().is_empty(), "{what}: no test needed");
+        }
+        assert!(!probe_fake.enabled(), "{what}");
+        let json = serde_json::to_value(&r).unwrap();
+        let states: Vec<&str> = json["devices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|d| d["frc_lock"]["state"].as_str())
+            .collect();
+        assert_eq!(states.len(), 8, "{what}: {json}");
+        drop(rig);
+    }
 }
 
 static BACKEND: OnceLock<Result<Mutex<PhoenixBackend>, String>> = OnceLock::new();

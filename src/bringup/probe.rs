@@ -13,6 +13,7 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::can::{Bus, load};
+use crate::devices::ctre_phoenix::talonfx::FrcLock;
 use crate::devices::ctre_phoenix::{CancoderBackend, SensorDirection, model};
 use crate::devices::{self as dev, rev::SparkMessage};
 use crate::profile::{CanDevice, Corner, DeviceKind, DeviceRole, OffsetConvention, Profile};
@@ -92,6 +93,129 @@ pub struct DeviceReport {
     /// The gyro as its heading source reads it (only on the gyro's entry).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gyro: Option<GyroCheck>,
+    /// A motor controller that can be FRC-locked (a Talon FX read through Phoenix 6): whether
+    /// it is, how that was told, and the fix (absent for other devices).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frc_lock: Option<FrcLockCheck>,
+}
+
+/// A Talon FX's FRC lock (TALONFX.md §2): a device that has seen a roboRIO obeys only the
+/// Driver Station's enable, so nothing this tool does can move it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct FrcLockCheck {
+    /// `locked`, `unlocked` or `unknown`.
+    pub state: &'static str,
+    /// How it was told: `lock signal` (the device's `FrcLock` signal), `enable test` (the
+    /// enable was fed with `NeutralOut` as the only request: `DeviceEnable` followed or not),
+    /// or `none`.
+    pub by: &'static str,
+    /// What was seen, in words.
+    pub detail: String,
+    /// What to do about a lock (`FrcLock::FIX`), when locked.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fix: Option<&'static str>,
+}
+
+impl FrcLockCheck {
+    fn from_signal(lock: &FrcLock) -> Self {
+        match lock {
+            FrcLock::Locked => Self {
+                state: "locked",
+                by: "lock signal",
+                detail: "the device reports FrcLock = locked".into(),
+                fix: Some(FrcLock::FIX),
+            },
+            FrcLock::Unlocked => Self {
+                state: "unlocked",
+                by: "lock signal",
+                detail: "the device reports FrcLock = unlocked".into(),
+                fix: None,
+            },
+            FrcLock::Unknown(why) => Self {
+                state: "unknown",
+                by: "none",
+                detail: format!("the lock signal cannot be read ({why})"),
+                fix: None,
+            },
+        }
+    }
+}
+
+/// Reads each present Talon FX's FRC lock; where the signal cannot be read, the behavioural
+/// check: feed the enable with `NeutralOut` as the only request and see whether `DeviceEnable`
+/// follows ([`crate::bringup::safety::ArmGuard::probe_talon_enable`] — nothing can move: a
+/// Talon enabled with `NeutralOut` applies no output, and the guard sends nothing else).
+fn probe_frc_locks(rig: &mut Rig<'_>, devices: &mut [DeviceReport], problems: &mut Vec<String>) {
+    let talons: Vec<usize> = devices
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| d.frc_lock.is_some() && d.status == Status::Present)
+        .map(|(i, _)| i)
+        .collect();
+    let unknown: Vec<usize> = talons
+        .iter()
+        .copied()
+        .filter(|&i| {
+            devices[i]
+                .frc_lock
+                .as_ref()
+                .is_some_and(|l| l.state == "unknown")
+        })
+        .collect();
+    if !unknown.is_empty() {
+        let ids: Vec<u8> = unknown.iter().map(|&i| devices[i].id).collect();
+        match rig.guard.probe_talon_enable(&ids) {
+            Ok(seen) => {
+                for (&i, enabled) in unknown.iter().zip(seen) {
+                    let l = devices[i].frc_lock.as_mut().expect("a Talon's entry");
+                    match enabled {
+                        Some(true) => {
+                            l.state = "unlocked";
+                            l.by = "enable test";
+                            l.detail =
+                                "fed the enable (NeutralOut only): DeviceEnable followed".into();
+                        }
+                        Some(false) => {
+                            l.state = "locked";
+                            l.by = "enable test";
+                            l.detail = "fed the enable (NeutralOut only) and the device did not \
+                                        enable: FRC-locked (or disabled by a fault)"
+                                .into();
+                            l.fix = Some(FrcLock::FIX);
+                        }
+                        None => {
+                            l.detail = format!(
+                                "{}; its status could not be read for the enable test",
+                                l.detail
+                            );
+                        }
+                    }
+                }
+            }
+            Err(e) => {
+                for &i in &unknown {
+                    let l = devices[i].frc_lock.as_mut().expect("a Talon's entry");
+                    l.detail = format!("{}; enable test not run: {e}", l.detail);
+                }
+            }
+        }
+    }
+    for &i in &talons {
+        let d = &devices[i];
+        if let Some(l) = &d.frc_lock
+            && l.state == "locked"
+        {
+            problems.push(format!(
+                "{} ({} {}): FRC-locked ({}): it obeys only a Driver Station's enable, so no \
+                 procedure can move it. Fix: {}",
+                d.role.as_deref().unwrap_or("-"),
+                d.kind,
+                d.id,
+                l.detail,
+                FrcLock::FIX
+            ));
+        }
+    }
 }
 
 /// The profile's gyro read through the rig's heading source, the one every procedure uses.
@@ -162,6 +286,7 @@ fn probe_gyro(rig: &mut Rig<'_>, devices: &mut Vec<DeviceReport>, problems: &mut
             detail: (!answers).then(|| g.summary()),
             cancoder: None,
             gyro: None,
+            frc_lock: None,
             config_drift: None,
         });
         if !answers {
@@ -503,6 +628,7 @@ pub fn probe(
             cancoder: None,
             config_drift: None,
             gyro: None,
+            frc_lock: None,
         };
         match d.kind {
             DeviceKind::RevMotorController => {
@@ -548,6 +674,38 @@ pub fn probe(
                             .collect::<Vec<_>>()
                             .join(", ")
                     ));
+                }
+            }
+            DeviceKind::CtreTalonFx if rig.guard.has_talons() => {
+                if let Some(mut port) = rig.guard.talon_port() {
+                    match port.firmware(d.id) {
+                        Ok(v) => {
+                            rep.status = Status::Present;
+                            rep.firmware = Some(v.to_string());
+                            let lock = port.frc_lock(d.id);
+                            rep.frc_lock = Some(FrcLockCheck::from_signal(&lock));
+                            if let Ok(f) = port.faults(d.id)
+                                && !f.active.is_empty()
+                            {
+                                problems.push(format!(
+                                    "{role} ({kind} {}): active faults: {}",
+                                    d.id,
+                                    f.active.join(", ")
+                                ));
+                            }
+                        }
+                        Err(e) => rep.detail = Some(e.to_string()),
+                    }
+                }
+                // Its frames on the wire (a real bus) also count as present.
+                if let Some((other, n)) = passive
+                    .others
+                    .iter()
+                    .find(|(r, _)| r.device_number == Some(d.id) && matches_kind(d.kind, r))
+                {
+                    rep.status = Status::Present;
+                    rep.hz = Some(n.0 as f64 / secs);
+                    claimed_others.insert(*other);
                 }
             }
             DeviceKind::CtreCancoder if rig.has_cancoders() => {
@@ -657,6 +815,7 @@ pub fn probe(
         }
         devices.push(rep);
     }
+    probe_frc_locks(rig, &mut devices, &mut problems);
     // Configuration drift: what the present motor controllers hold that would change the
     // meaning of the tool's setpoints (for the kinds this tool can read a configuration from).
     let wants: Vec<Want<'_>> = configure::wants(profile)
@@ -731,6 +890,7 @@ pub fn probe(
             cancoder: None,
             config_drift: None,
             gyro: None,
+            frc_lock: None,
         });
         problems.push(format!("SPARK {id}: unexpected (not in the profile)"));
     }
@@ -760,6 +920,7 @@ pub fn probe(
             cancoder: None,
             config_drift: None,
             gyro: None,
+            frc_lock: None,
         });
         if swerve_kind {
             problems.push(format!("{r}: unexpected (not in the profile)"));

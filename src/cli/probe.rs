@@ -121,6 +121,19 @@ pub fn run(args: &ProbeArgs) -> Result<u8> {
                 );
             }
         }
+        // Talon FXs: the FRC lock (a locked Talon obeys only a Driver Station).
+        for d in &report.devices {
+            if let Some(l) = &d.frc_lock {
+                println!(
+                    "{}: FRC lock: {} (by {}): {}{}",
+                    d.role.as_deref().unwrap_or("-"),
+                    l.state,
+                    l.by,
+                    l.detail,
+                    l.fix.map(|f| format!("\n  fix: {f}")).unwrap_or_default()
+                );
+            }
+        }
         let all_present = report
             .devices
             .iter()

@@ -944,6 +944,7 @@ mod tests {
                 cancoder: None,
                 config_drift: None,
                 gyro: None,
+                frc_lock: None,
             };
         s.probe = Some(ProbeReport {
             schema: 1,
