@@ -417,3 +417,129 @@ fn cli_check_watches_the_gyro_it_measures_by() {
         "{checks:#?}"
     );
 }
+
+/// A CANcoder backend that answers like the simulator's until `fail` is set, then every read
+/// fails (a CANcoder unplugged mid-run: CTRE's runtime says `NotResponding`).
+struct Failing<'a> {
+    inner: &'a mut dyn swerve_bringup::devices::ctre_phoenix::CancoderBackend,
+    fail: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl swerve_bringup::devices::ctre_phoenix::CancoderBackend for Failing<'_> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn now(&self) -> Duration {
+        self.inner.now()
+    }
+    fn read(
+        &mut self,
+        id: u8,
+    ) -> Result<
+        swerve_bringup::devices::ctre_phoenix::CancoderReading,
+        swerve_bringup::devices::ctre_phoenix::CtreError,
+    > {
+        if self.fail.load(std::sync::atomic::Ordering::SeqCst) {
+            return Err(
+                swerve_bringup::devices::ctre_phoenix::CtreError::NotResponding {
+                    device: "CANcoder",
+                    id,
+                    bus: "sim".into(),
+                    detail: "unplugged by the test".into(),
+                },
+            );
+        }
+        self.inner.read(id)
+    }
+    fn config(
+        &mut self,
+        id: u8,
+    ) -> Result<
+        swerve_bringup::devices::ctre_phoenix::MagnetConfig,
+        swerve_bringup::devices::ctre_phoenix::CtreError,
+    > {
+        self.inner.config(id)
+    }
+    fn write_config(
+        &mut self,
+        id: u8,
+        c: &swerve_bringup::devices::ctre_phoenix::MagnetConfig,
+    ) -> Result<(), swerve_bringup::devices::ctre_phoenix::CtreError> {
+        self.inner.write_config(id, c)
+    }
+    fn firmware(
+        &mut self,
+        id: u8,
+    ) -> Result<
+        swerve_bringup::devices::ctre_phoenix::FirmwareVersion,
+        swerve_bringup::devices::ctre_phoenix::CtreError,
+    > {
+        self.inner.firmware(id)
+    }
+}
+
+/// Issue 12 review: an absolute encoder whose reads start failing was heard before, so it is
+/// judged like every device — silent for its time since the last good sample, at its stale
+/// limit — not as "nothing heard from it" the moment one read fails.
+#[test]
+fn a_failing_encoder_read_is_silence_since_its_last_good_sample() {
+    let p = seed_profile();
+    assert!(
+        p.corners
+            .iter()
+            .any(|c| matches!(c.encoder, profile::Encoder::Cancoder { .. })),
+        "the seed robot has CANcoders"
+    );
+    let mut s = robot(&p, "seed = 6");
+    let mut cc = s.sim.cancoders();
+    let fail = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let mut failing = Failing {
+        inner: &mut cc,
+        fail: fail.clone(),
+    };
+    let guard = ArmGuard::new(&mut s.bus, &Rig::profile_sparks(&p), StopFlag::new());
+    let mut rig = Rig::new(guard, &p, Some(&mut failing));
+    rig.enable_telemetry().unwrap();
+    rig.pump(Duration::from_millis(100)).unwrap();
+    let corners: Vec<_> = p.corners.iter().collect();
+    assert!(rig.watch(&corners, false).is_empty());
+    let limit = rig.stale_limit_of("front_left.encoder").unwrap();
+    // Sample once more, then unplug.
+    assert!(rig.silent_devices().is_empty());
+    let unplugged = rig.now();
+    fail.store(true, std::sync::atomic::Ordering::SeqCst);
+    // One failing read is not silence yet.
+    rig.pump(Duration::from_millis(20)).unwrap();
+    let early: Vec<_> = rig
+        .silent_devices()
+        .into_iter()
+        .filter(|d| d.device.contains("encoder"))
+        .collect();
+    assert!(early.is_empty(), "judged before its stale limit: {early:?}");
+    let silent = loop {
+        rig.pump(Duration::from_millis(10)).unwrap();
+        let s: Vec<_> = rig
+            .silent_devices()
+            .into_iter()
+            .filter(|d| d.device.contains("encoder"))
+            .collect();
+        if !s.is_empty() {
+            break s;
+        }
+        assert!(
+            rig.now().saturating_sub(unplugged) < limit * 4,
+            "a failing encoder was never judged silent"
+        );
+    };
+    assert!(silent.iter().all(|d| d.heard), "{silent:?}");
+    assert!(
+        silent.iter().all(|d| d.silent_ms > d.limit_ms),
+        "{silent:?}"
+    );
+    assert!(rig.now().saturating_sub(unplugged) >= limit.saturating_sub(Duration::from_millis(20)));
+    assert!(
+        silent[0].to_string().contains("silent for"),
+        "{}",
+        silent[0]
+    );
+}

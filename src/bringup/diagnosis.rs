@@ -163,6 +163,12 @@ pub fn judge_wiring(
     tolerance_deg: f64,
 ) -> Vec<Verdict> {
     let ratio = ratio_finding(profile, map);
+    // The controllers as the user knows them (`SPARK 7`, `Talon FX 7`): the profile's kinds.
+    let word = |c: crate::profile::MotorController| if c.is_spark() { "SPARK" } else { "Talon FX" };
+    let (dw, sw) = (
+        word(profile.drivetrain.drive_controller),
+        word(profile.drivetrain.spin_controller),
+    );
     let mut out = Vec::new();
     for c in &profile.corners {
         let name = c.name.as_str();
@@ -193,8 +199,8 @@ pub fn judge_wiring(
                 if let Some(dl) = d.filter(|dl| dl.steers.as_deref() == Some(name)) {
                     out.push(fail(
                         format!(
-                            "swapped_ids at {name}: its drive and spin IDs are crossed — SPARK {} \
-                             (the profile's drive motor) steers the {name} module, and SPARK {} \
+                            "swapped_ids at {name}: its drive and spin IDs are crossed — {dw} {} \
+                             (the profile's drive motor) steers the {name} module, and {sw} {} \
                              (the profile's spin motor) turned {motor:+.2} rotations without \
                              moving any absolute encoder",
                             dl.spark, s.spark
@@ -206,7 +212,7 @@ pub fn judge_wiring(
                             ],
                             advice: format!(
                                 "Swap {name}'s drive_id and spin_id in the profile (or swap the \
-                                 two SPARKs' CAN IDs)."
+                                 two {sw}s' CAN IDs)."
                             ),
                         }),
                     ));
@@ -217,16 +223,17 @@ pub fn judge_wiring(
                 {
                     out.push(fail(
                         format!(
-                            "{name}'s module is steered by SPARK {}, which the profile calls \
-                             {}'s drive motor; SPARK {} (the profile's spin motor here) moved no \
+                            "{name}'s module is steered by {dw} {}, which the profile calls \
+                             {}'s drive motor; {sw} {} (the profile's spin motor here) moved no \
                              encoder",
                             dl.spark, dl.profile_corner, s.spark
                         ),
                         Some(Fix {
                             edits: Vec::new(),
-                            advice: "Trace the two SPARKs' cables; the profile cannot say this \
-                                     layout until each module's two motors are known."
-                                .into(),
+                            advice: format!(
+                                "Trace the two {sw}s' cables; the profile cannot say this layout \
+                                 until each module's two motors are known."
+                            ),
                         }),
                     ));
                 } else {
@@ -255,7 +262,7 @@ pub fn judge_wiring(
                 let Some(p) = partner else {
                     out.push(fail(
                         format!(
-                            "{name}'s spin motor (SPARK {}) turns the module whose encoder the \
+                            "{name}'s spin motor ({sw} {}) turns the module whose encoder the \
                              profile gives {other}",
                             s.spark
                         ),
@@ -289,8 +296,8 @@ pub fn judge_wiring(
                         && n.change_deg.is_some_and(|x| x.abs() <= tolerance_deg)
                 });
                 let what = format!(
-                    "{name}'s spin motor (SPARK {}) turns the module whose encoder the profile \
-                     gives {other}, and {other}'s (SPARK {}) the one it gives {name}",
+                    "{name}'s spin motor ({sw} {}) turns the module whose encoder the profile \
+                     gives {other}, and {other}'s ({sw} {}) the one it gives {name}",
                     s.spark, p.spark
                 );
                 if crossed_offsets {
@@ -480,7 +487,7 @@ pub fn judge_wiring(
                 }
                 match d {
                     Some(dl) if dl.steers.is_some() => problems.push(format!(
-                        "drive SPARK {} steers the {} module",
+                        "drive {dw} {} steers the {} module",
                         dl.spark,
                         dl.steers.as_deref().unwrap_or("")
                     )),

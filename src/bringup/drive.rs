@@ -832,8 +832,9 @@ impl DriveLoop {
                 .map_err(|e| format!("{}: {e}", corner.name))?;
             let (spin_pos, _) = rig.spin_position(&corner).ok_or_else(|| {
                 format!(
-                    "{}: spin SPARK {} reports no position",
-                    corner.name, corner.spin_id
+                    "{}: spin {} reports no position",
+                    corner.name,
+                    rig.motor_label(MotorRef::spin(corner.spin_id))
                 )
             })?;
             let steer = self.corners[i].spin.steer_ratio();
