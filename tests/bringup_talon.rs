@@ -54,6 +54,8 @@ struct State {
     applied: u32,
     /// What the lock signal says (`None`: unreadable, as from CTRE's runtime today).
     lock_signal: Option<bool>,
+    /// Status reads asked of each ID.
+    status_reads: std::collections::BTreeMap<u8, u32>,
 }
 
 #[derive(Clone)]
@@ -157,7 +159,8 @@ impl TalonFxBackend for Fake {
     }
     fn status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
         let enabled = self.enabled();
-        let s = self.state();
+        let mut s = self.state();
+        *s.status_reads.entry(id).or_default() += 1;
         if s.silent.contains(&id) {
             return Err(not_responding(id));
         }
@@ -667,6 +670,37 @@ fn probe_reports_each_talons_frc_lock_and_the_fix() {
         assert_eq!(states.len(), 8, "{what}: {json}");
         drop(rig);
     }
+}
+
+/// A Talon that does not answer is asked again only every `TALON_RETRY` while the rig pumps
+/// (CTRE's runtime waits its first-read timeout for a device never heard: asking it every 5 ms
+/// would stall every loop that reads the bus).
+#[test]
+fn a_talon_that_does_not_answer_is_not_asked_every_pump() {
+    use swerve_bringup::bringup::motor::TALON_RETRY;
+    let p = kraken();
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let gone = p.corners[1].drive_id;
+    let alive = p.corners[0].drive_id;
+    probe.state().silent.push(gone);
+    let guard = ArmGuard::new(&mut bus, &[], StopFlag::new())
+        .with_talons(&mut fake, &Rig::profile_talons(&p));
+    let mut rig = Rig::new(guard, &p, None);
+    rig.enable_telemetry().unwrap();
+    for _ in 0..100 {
+        rig.pump(Duration::from_millis(10)).unwrap();
+    }
+    // One second of pumping: the answering Talon is read every service period, the silent one
+    // once per retry period.
+    let reads = probe.state().status_reads.clone();
+    let per_second = (Duration::from_secs(1).as_millis() / TALON_RETRY.as_millis()) as u32;
+    assert!(reads[&gone] <= per_second + 1, "{reads:?}");
+    assert!(reads[&gone] >= 1, "{reads:?}");
+    assert!(reads[&alive] > 10 * reads[&gone], "{reads:?}");
+    assert!(!rig.motor_heard(MotorRef::drive(gone)));
+    assert!(rig.motor_heard(MotorRef::drive(alive)));
 }
 
 static BACKEND: OnceLock<Result<Mutex<PhoenixBackend>, String>> = OnceLock::new();

@@ -25,7 +25,7 @@
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-use crate::devices::ctre_phoenix::talonfx::Control;
+use crate::devices::ctre_phoenix::talonfx::{Control, TalonFxStatus};
 use crate::devices::rev::{SetpointKind, SparkMessage};
 use crate::profile::{Encoder, Profile, SpinFeedback};
 
@@ -182,6 +182,7 @@ pub fn family_for(profile: &Profile, role: MotorRole) -> Box<dyn MotorFamily> {
         device_inverted,
         fused: dt.spin_feedback == SpinFeedback::FusedCancoder && role == MotorRole::Spin,
         status: BTreeMap::new(),
+        failed: BTreeMap::new(),
     })
 }
 
@@ -307,14 +308,15 @@ pub struct TalonMotors {
     device_inverted: BTreeMap<u8, bool>,
     fused: bool,
     /// Latest status per ID, with its time on the bus clock.
-    status: BTreeMap<
-        u8,
-        (
-            crate::devices::ctre_phoenix::talonfx::TalonFxStatus,
-            Duration,
-        ),
-    >,
+    status: BTreeMap<u8, (TalonFxStatus, Duration)>,
+    /// IDs whose last read failed, and when (bus clock): not asked again before
+    /// [`TALON_RETRY`] (a Talon that was never heard makes Phoenix 6 wait its first-read
+    /// timeout, which must not stall the loop that pumps the bus).
+    failed: BTreeMap<u8, Duration>,
 }
+
+/// How long a Talon FX whose status read failed is left alone before it is asked again.
+pub const TALON_RETRY: Duration = Duration::from_millis(500);
 
 impl TalonMotors {
     fn scale(&self, id: u8) -> f64 {
@@ -364,12 +366,25 @@ impl MotorFamily for TalonMotors {
             return;
         };
         for &id in ids {
-            if let Ok(st) = port.status(id) {
-                // Stamped on the backend's clock: its age is measured there.
-                let age = port.now().saturating_sub(st.timestamp);
-                let at = now.saturating_sub(age);
-                if self.status.get(&id).is_none_or(|(_, t)| at >= *t) {
-                    self.status.insert(id, (st, at));
+            if self
+                .failed
+                .get(&id)
+                .is_some_and(|&t| now.saturating_sub(t) < TALON_RETRY)
+            {
+                continue;
+            }
+            match port.status(id) {
+                Ok(st) => {
+                    self.failed.remove(&id);
+                    // Stamped on the backend's clock: its age is measured there.
+                    let age = port.now().saturating_sub(st.timestamp);
+                    let at = now.saturating_sub(age);
+                    if self.status.get(&id).is_none_or(|(_, t)| at >= *t) {
+                        self.status.insert(id, (st, at));
+                    }
+                }
+                Err(_) => {
+                    self.failed.insert(id, now);
                 }
             }
         }
