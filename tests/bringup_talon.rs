@@ -56,6 +56,47 @@ struct State {
     lock_signal: Option<bool>,
     /// Status reads asked of each ID.
     status_reads: std::collections::BTreeMap<u8, u32>,
+    /// A module per spin Talon, when the test plays the physics ([`Fake::with_modules`]).
+    modules: std::collections::BTreeMap<u8, Module>,
+    last_step: Duration,
+}
+
+/// One module as the fake plays it: its angle (module rotations, counter-clockwise), how its
+/// spin motor is mounted, its CANcoder (reading `angle + raw_at_forward`, counter-clockwise),
+/// and the spin Talon's position target (the CANcoder's frame: the loop closes on it).
+#[derive(Debug, Clone)]
+struct Module {
+    angle: f64,
+    /// Positive output with a factory-configured Talon turns the module clockwise.
+    mounted_cw: bool,
+    cancoder: u8,
+    raw_at_forward: f64,
+    target: Option<f64>,
+}
+
+/// How fast a fake module follows its position loop (first order).
+const MODULE_TAU_S: f64 = 0.04;
+
+impl State {
+    /// Moves every module up to `now`: a module follows its spin Talon's position target only
+    /// while the enable is fed, towards it when the configured inversion and the mounting agree
+    /// (then positive output turns it counter-clockwise, the way its CANcoder counts) and away
+    /// from it when they do not — a wrong inversion runs away, as on a robot.
+    fn step(&mut self, now: Duration, enabled: bool) {
+        let dt = now.saturating_sub(self.last_step).as_secs_f64();
+        self.last_step = self.last_step.max(now);
+        if !enabled || dt <= 0.0 {
+            return;
+        }
+        let k = 1.0 - (-dt / MODULE_TAU_S).exp();
+        for (id, m) in &mut self.modules {
+            let Some(target) = m.target else { continue };
+            let cw = self.config.get(id).is_some_and(|c| c.clockwise_positive);
+            let s = if cw == m.mounted_cw { 1.0 } else { -1.0 };
+            let pos = m.angle + m.raw_at_forward;
+            m.angle += s * (target - pos) * k;
+        }
+    }
 }
 
 #[derive(Clone)]
@@ -150,7 +191,16 @@ impl TalonFxBackend for Fake {
     }
     fn set_control(&mut self, id: u8, control: Control) -> Result<(), CtreError> {
         let now = self.clock.now();
-        self.state().calls.push(Call::Control(id, control, now));
+        let enabled = self.enabled();
+        let mut s = self.state();
+        s.step(now, enabled);
+        s.calls.push(Call::Control(id, control, now));
+        if let Some(m) = s.modules.get_mut(&id) {
+            m.target = match control {
+                Control::PositionVoltage { position_rot, .. } => Some(position_rot),
+                _ => None,
+            };
+        }
         Ok(())
     }
     fn set_position(&mut self, id: u8, p: f64) -> Result<(), CtreError> {
@@ -160,12 +210,17 @@ impl TalonFxBackend for Fake {
     fn status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
         let enabled = self.enabled();
         let mut s = self.state();
+        s.step(self.clock.now(), enabled);
         *s.status_reads.entry(id).or_default() += 1;
         if s.silent.contains(&id) {
             return Err(not_responding(id));
         }
+        let position = s.modules.get(&id).map_or_else(
+            || s.position.get(&id).copied().unwrap_or(0.0),
+            |m| m.angle + m.raw_at_forward,
+        );
         Ok(TalonFxStatus {
-            position_rot: s.position.get(&id).copied().unwrap_or(0.0),
+            position_rot: position,
             velocity_rps: 0.0,
             motor_voltage_v: 0.0,
             supply_current_a: 0.0,
@@ -200,6 +255,81 @@ impl TalonFxBackend for Fake {
     }
     fn enable_fed(&self) -> bool {
         self.enabled()
+    }
+}
+
+impl Fake {
+    /// The fake plays `p`'s modules: each starts at `start` (module rotations), its spin motor
+    /// mounted as `mounted_cw(corner)` says.
+    fn with_modules(self, p: &Profile, start: f64, mounted_cw: impl Fn(&str) -> bool) -> Self {
+        {
+            let mut s = self.state();
+            for c in &p.corners {
+                let profile::Encoder::Cancoder { id } = c.encoder else {
+                    panic!("a CANcoder robot")
+                };
+                s.modules.insert(
+                    c.spin_id,
+                    Module {
+                        angle: start,
+                        mounted_cw: mounted_cw(&c.name),
+                        cancoder: id,
+                        raw_at_forward: c.calibration.offset_rotations().unwrap(),
+                        target: None,
+                    },
+                );
+            }
+        }
+        self
+    }
+}
+
+/// The fake's CANcoders: each reads its module's angle plus its raw reading at forward, in
+/// `[0, 1)` (the profile's offset convention: nothing stored in the device).
+struct FakeCancoders(Fake);
+
+impl swerve_bringup::devices::ctre_phoenix::CancoderBackend for FakeCancoders {
+    fn name(&self) -> &'static str {
+        "fake CANcoders"
+    }
+    fn now(&self) -> Duration {
+        self.0.clock.now()
+    }
+    fn read(
+        &mut self,
+        id: u8,
+    ) -> Result<swerve_bringup::devices::ctre_phoenix::CancoderReading, CtreError> {
+        let enabled = self.0.enabled();
+        let now = self.0.clock.now();
+        let mut s = self.0.state();
+        s.step(now, enabled);
+        let m = s
+            .modules
+            .values()
+            .find(|m| m.cancoder == id)
+            .ok_or_else(|| not_responding(id))?;
+        Ok(swerve_bringup::devices::ctre_phoenix::CancoderReading {
+            absolute_position_rotations: (m.angle + m.raw_at_forward).rem_euclid(1.0),
+            velocity_rps: 0.0,
+            magnet_health: swerve_bringup::devices::ctre_phoenix::MagnetHealth::Green,
+            timestamp: now,
+        })
+    }
+    fn config(
+        &mut self,
+        _: u8,
+    ) -> Result<swerve_bringup::devices::ctre_phoenix::MagnetConfig, CtreError> {
+        Ok(swerve_bringup::devices::ctre_phoenix::MagnetConfig::default())
+    }
+    fn write_config(
+        &mut self,
+        _: u8,
+        _: &swerve_bringup::devices::ctre_phoenix::MagnetConfig,
+    ) -> Result<(), CtreError> {
+        Ok(())
+    }
+    fn firmware(&mut self, _: u8) -> Result<FirmwareVersion, CtreError> {
+        Ok(FirmwareVersion::from_packed(0x1A03_0000))
     }
 }
 
@@ -701,6 +831,63 @@ fn a_talon_that_does_not_answer_is_not_asked_every_pump() {
     assert!(reads[&alive] > 10 * reads[&gone], "{reads:?}");
     assert!(!rig.motor_heard(MotorRef::drive(gone)));
     assert!(rig.motor_heard(MotorRef::drive(alive)));
+}
+
+/// `step` on a Talon FX robot, unchanged: the procedure configures the Talons (the spin loop on
+/// the CANcoder, the device inverted as the `MK4i`'s mounting needs), seeds from the CANcoders,
+/// steps every module through the seam and measures it; a module whose motor is mounted the
+/// other way than the profile says runs away and fails, by name. Against the fake's physics.
+#[test]
+fn step_runs_unchanged_on_talons_and_names_a_mis_inverted_corner() {
+    use swerve_bringup::bringup::step::{self, StepOptions};
+    let p = kraken();
+    for wrong in [None, Some("back_left")] {
+        let (_hub, mut bus, clock) = hub();
+        let mounted = |c: &str| {
+            let sp = p.corner(c).unwrap().calibration.spin_inverted;
+            if Some(c) == wrong { !sp } else { sp }
+        };
+        let mut fake = Fake::new(&clock).with_modules(&p, 0.1, mounted);
+        let probe = fake.clone();
+        let mut cc = FakeCancoders(fake.clone());
+        let guard = ArmGuard::new(&mut bus, &[], StopFlag::new())
+            .with_talons(&mut fake, &Rig::profile_talons(&p));
+        let mut rig = Rig::new(guard, &p, Some(&mut cc));
+        let opts = StepOptions {
+            arm: true,
+            ..StepOptions::default()
+        };
+        let r = step::step(&mut rig, &opts, &mut swerve_bringup::bringup::Quiet).unwrap();
+        drop(rig);
+        assert!(r.configuration.applied, "{:?}", r.configuration);
+        for c in &r.corners {
+            if Some(c.corner.as_str()) == wrong {
+                assert!(!c.passed, "{c:#?}");
+            } else {
+                assert!(c.passed, "{wrong:?}: {c:#?}");
+                assert_eq!(c.direction_ok, Some(true), "{c:#?}");
+                let ratio = c.measured_ratio.unwrap();
+                assert!(
+                    (ratio - p.drivetrain.steer_ratio).abs() < 0.05 * p.drivetrain.steer_ratio,
+                    "{ratio}"
+                );
+            }
+        }
+        assert_eq!(r.ok(), wrong.is_none());
+        // The spin Talons were driven by the position loop on the CANcoder, and it all ended
+        // disabled.
+        let spin = p.corners[0].spin_id;
+        assert!(
+            probe
+                .controls()
+                .iter()
+                .any(|(id, c)| *id == spin && matches!(c, Control::PositionVoltage { .. })),
+            "{:?}",
+            probe.controls()
+        );
+        assert!(!probe.enabled());
+        assert_eq!(probe.feeds().last().unwrap().0, Duration::ZERO);
+    }
 }
 
 static BACKEND: OnceLock<Result<Mutex<PhoenixBackend>, String>> = OnceLock::new();
