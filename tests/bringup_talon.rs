@@ -526,6 +526,10 @@ fn the_frc_lock_check_feeds_the_enable_with_neutral_only_and_ends_disabled() {
         fake.state().silent.push(12);
         let probe = fake.clone();
         let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
+        let seen = g.probe_talon_enable(&IDS[..1]).unwrap();
+        assert_eq!(seen, vec![Some(!locked)], "locked = {locked}");
+        // The enable is process-wide: the Talon not tested is held in neutral too.
+        assert!(probe.controls().contains(&(IDS[1], Control::Neutral)));
         let seen = g.probe_talon_enable(&IDS).unwrap();
         assert_eq!(seen, vec![Some(!locked), None], "locked = {locked}");
         assert!(

@@ -404,7 +404,9 @@ impl<'a> ArmGuard<'a> {
             let Some(b) = self.talons.as_deref_mut() else {
                 break Ok(());
             };
-            for &id in ids {
+            // The enable is process-wide: every Talon this guard knows is held in neutral, not
+            // only the ones tested.
+            for &id in self.talon_ids.iter().chain(ids) {
                 let _ = b.set_control(id, Control::Neutral);
             }
             if let Err(e) = b.feed_enable(TALON_ENABLE_TIMEOUT) {
