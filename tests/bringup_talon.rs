@@ -59,7 +59,14 @@ struct State {
     /// A module per spin Talon, when the test plays the physics ([`Fake::with_modules`]).
     modules: std::collections::BTreeMap<u8, Module>,
     last_step: Duration,
+    /// Each drive Talon's speed while enabled, rotor rotations per second (from its request).
+    drive_rps: std::collections::BTreeMap<u8, f64>,
+    /// Drive Talons mounted the other way round (their rotor turns against the request).
+    drive_reversed: Vec<u8>,
 }
+
+/// A Kraken X60's free speed, rotations per second (CTRE: 6000 rpm).
+const FREE_RPS: f64 = 100.0;
 
 /// One module as the fake plays it: its angle (module rotations, counter-clockwise), how its
 /// spin motor is mounted, its CANcoder (reading `angle + raw_at_forward`, counter-clockwise),
@@ -87,6 +94,9 @@ impl State {
         self.last_step = self.last_step.max(now);
         if !enabled || dt <= 0.0 {
             return;
+        }
+        for (id, rps) in &self.drive_rps {
+            *self.position.entry(*id).or_default() += rps * dt;
         }
         let k = 1.0 - (-dt / MODULE_TAU_S).exp();
         for (id, m) in &mut self.modules {
@@ -200,6 +210,20 @@ impl TalonFxBackend for Fake {
                 Control::PositionVoltage { position_rot, .. } => Some(position_rot),
                 _ => None,
             };
+        } else if !s.modules.is_empty() {
+            // A drive Talon (when the fake plays the physics): it turns at its request.
+            let rps = match control {
+                Control::DutyCycle { output } => output * FREE_RPS,
+                Control::Voltage { volts } => volts / 12.0 * FREE_RPS,
+                Control::VelocityVoltage { velocity_rps, .. } => velocity_rps,
+                Control::PositionVoltage { .. } | Control::Neutral => 0.0,
+            };
+            let sign = if s.drive_reversed.contains(&id) {
+                -1.0
+            } else {
+                1.0
+            };
+            s.drive_rps.insert(id, sign * rps);
         }
         Ok(())
     }
@@ -890,6 +914,119 @@ fn step_runs_unchanged_on_talons_and_names_a_mis_inverted_corner() {
             probe.controls()
         );
         assert!(!probe.enabled());
+        assert_eq!(probe.feeds().last().unwrap().0, Duration::ZERO);
+    }
+}
+
+/// `check --arm` on a Talon FX robot, unchanged, including the wiring map (motors moved one at a
+/// time by ID in their own sense): a healthy robot passes every wiring, step and drive-direction
+/// check; a spin motor mounted the other way fails at its corner (`inverted_spin`; named, though
+/// diagnosed as a noisy encoder: see below), a drive motor
+/// mounted the other way fails its drive check (`inverted_drive`). The profile's Pigeon 2 is not
+/// played here: its checks fail for want of a reading, which is what they should do.
+#[test]
+fn check_runs_unchanged_on_talons_and_names_the_corner() {
+    use swerve_bringup::bringup::check::{self, CheckStatus};
+    let p = kraken();
+    let spin_inv = |c: &str| p.corner(c).unwrap().calibration.spin_inverted;
+    for fault in [None, Some("inverted_spin"), Some("inverted_drive")] {
+        let (_hub, mut bus, clock) = hub();
+        let bad = "back_left";
+        let mut fake = Fake::new(&clock).with_modules(&p, 0.1, |c| {
+            let m = spin_inv(c);
+            if fault == Some("inverted_spin") && c == bad {
+                !m
+            } else {
+                m
+            }
+        });
+        if fault == Some("inverted_drive") {
+            fake.state()
+                .drive_reversed
+                .push(p.corner(bad).unwrap().drive_id);
+        }
+        let probe = fake.clone();
+        let mut cc = FakeCancoders(fake.clone());
+        let guard = ArmGuard::new(&mut bus, &[], StopFlag::new())
+            .with_talons(&mut fake, &Rig::profile_talons(&p));
+        let mut rig = Rig::new(guard, &p, Some(&mut cc));
+        let opts = check::CheckOptions {
+            arm: true,
+            ..check::CheckOptions::default()
+        };
+        let r = check::check(&mut rig, &opts, &mut swerve_bringup::bringup::Quiet).unwrap();
+        drop(rig);
+        let status = |name: &str| {
+            r.checks
+                .iter()
+                .find(|c| c.name == name)
+                .unwrap_or_else(|| panic!("no check {name}: {:?}", r.checks))
+                .status
+        };
+        let what = format!("{fault:?}: {:#?}", r.checks);
+        assert_eq!(status("configure"), CheckStatus::Pass, "{what}");
+        if fault.is_none() {
+            assert_eq!(status("module_order"), CheckStatus::Pass, "{what}");
+        }
+        for c in &p.corners {
+            let n = c.name.as_str();
+            let faulty = fault.is_some() && n == bad;
+            let want = |hit: bool| {
+                if faulty && hit {
+                    CheckStatus::Fail
+                } else {
+                    CheckStatus::Pass
+                }
+            };
+            assert_eq!(
+                status(&format!("wiring.{n}")),
+                want(fault == Some("inverted_spin")),
+                "wiring.{n} {what}"
+            );
+            if fault != Some("inverted_spin") {
+                assert_eq!(
+                    status(&format!("step.{n}")),
+                    CheckStatus::Pass,
+                    "step.{n} {what}"
+                );
+            }
+            assert_eq!(
+                status(&format!("drive_direction.{n}")),
+                want(fault == Some("inverted_drive")),
+                "drive_direction.{n} {what}"
+            );
+        }
+        if let Some(f) = fault {
+            let failing = if f == "inverted_spin" {
+                "wiring"
+            } else {
+                "drive_direction"
+            };
+            let w = r
+                .checks
+                .iter()
+                .find(|c| c.name == format!("{failing}.{bad}"))
+                .unwrap();
+            let detail = format!("{:?}", w.detail);
+            // The failing check is the corner's own (`wiring.back_left`,
+            // `drive_direction.back_left`); the spin finding names it in words too.
+            if f == "inverted_spin" {
+                assert!(detail.contains(bad), "{detail}");
+            } else {
+                assert!(detail.contains("drive_inverted"), "{detail}");
+            }
+            // A spin loop closed on the CANcoder runs away when the motor is mounted the other
+            // way (positive feedback), so the map sees a wildly moving encoder rather than a
+            // sign disagreement: the corner is named, not yet the cause (the map would need
+            // the rotor's own position, which the Talon backend does not read).
+            if f == "inverted_spin" {
+                assert!(
+                    detail.contains("inverted_spin") || detail.contains("noisy_encoder"),
+                    "{detail}"
+                );
+            }
+        }
+        assert!(!probe.enabled(), "ends disabled");
         assert_eq!(probe.feeds().last().unwrap().0, Duration::ZERO);
     }
 }

@@ -819,12 +819,28 @@ impl<'a> Rig<'a> {
         )
     }
 
+    /// The sign that turns motor `m`'s device sense into its own (physical) sense: -1 for a
+    /// controller that applies the profile's inversion itself (a Talon FX whose spin loop closes
+    /// on the CANcoder) and was configured inverted, else 1. So "own sense" means the same for
+    /// every vendor: the motor as mounted, before any inversion.
+    fn own_sign(&self, m: MotorRef) -> f64 {
+        if !self.family(m.role).inverts_in_device(m.id) {
+            return 1.0;
+        }
+        let inverted = self.profile.corners.iter().any(|c| match m.role {
+            MotorRole::Spin => c.spin_id == m.id && c.calibration.spin_inverted,
+            MotorRole::Drive => c.drive_id == m.id && c.calibration.drive_inverted,
+        });
+        if inverted { -1.0 } else { 1.0 }
+    }
+
     /// Commands motor `m` directly, in its own sense (no corner, no inversion): the wiring map
     /// moves one motor at a time before it knows which module a motor really turns. Armed only.
     pub fn command_motor(&mut self, m: MotorRef, command: MotorCommand) -> Result<(), RigError> {
+        let k = self.own_sign(m);
         let request = match command {
-            MotorCommand::Duty(x) => MotorRequest::Duty(x),
-            MotorCommand::Position(rot) => MotorRequest::Position(rot),
+            MotorCommand::Duty(x) => MotorRequest::Duty(k * x),
+            MotorCommand::Position(rot) => MotorRequest::Position(k * rot),
         };
         self.request(m, request)
     }
@@ -832,7 +848,8 @@ impl<'a> Rig<'a> {
     /// Motor `m`'s position in its own sense (rotations), if heard.
     #[must_use]
     pub fn motor_position(&self, m: MotorRef) -> Option<f64> {
-        self.motor_sample(m).map(|s| s.position_rot)
+        let k = self.own_sign(m);
+        self.motor_sample(m).map(|s| k * s.position_rot)
     }
 
     /// Blinks motor `m`'s LED where its controller can; says what was done.
