@@ -1031,6 +1031,58 @@ fn check_runs_unchanged_on_talons_and_names_the_corner() {
     }
 }
 
+/// The drive loop on a Talon FX robot, headless: armed by the script, it drives the wheels with
+/// `VelocityVoltage` through the seam, its odometry follows the fake's wheels (2 s forward at
+/// half stick: x grows, y stays), and the run ends with the Talons disabled (a 0 feed and
+/// `NeutralOut`). The Pigeon 2 is not played: the loop drives robot-relative and says so.
+#[test]
+fn the_drive_loop_drives_talons_and_ends_disabled() {
+    use swerve_bringup::bringup::drive::{DriveConfig, DriveLoop, Script};
+    let p = kraken();
+    let (_hub, mut bus, clock) = hub();
+    let mut fake =
+        Fake::new(&clock).with_modules(&p, 0.0, |c| p.corner(c).unwrap().calibration.spin_inverted);
+    let probe = fake.clone();
+    let mut cc = FakeCancoders(fake.clone());
+    let guard = ArmGuard::new(&mut bus, &[], StopFlag::new())
+        .with_talons(&mut fake, &Rig::profile_talons(&p));
+    let mut rig = Rig::new(guard, &p, Some(&mut cc));
+    let cfg = DriveConfig {
+        duration: Some(Duration::from_secs(3)),
+        ..DriveConfig::default()
+    };
+    let mut dl = DriveLoop::new(&p, cfg).unwrap();
+    let mut src = Script::parse("0.2 arm\n0.5 drive 0.5 0 0\n2.5 stop\n", "test").unwrap();
+    let report = dl
+        .run(
+            &mut rig,
+            &mut src,
+            &mut swerve_bringup::bringup::Quiet,
+            &mut |_| {},
+        )
+        .unwrap();
+    drop(rig);
+    assert!(report.arms >= 1, "{report:#?}");
+    assert!(report.heartbeats > 50, "{report:#?}");
+    let pose = report.pose.unwrap_or_else(|| panic!("{report:#?}"));
+    assert!(pose[0] > 0.5, "forward: {pose:?}");
+    assert!(pose[1].abs() < 0.05 * pose[0], "straight: {pose:?}");
+    let forward = probe.controls().iter().any(|(id, c)| {
+        *id == p.corners[0].drive_id
+            && matches!(c, Control::VelocityVoltage { velocity_rps, .. } if *velocity_rps > 1.0)
+    });
+    assert!(forward, "no forward VelocityVoltage");
+    assert!(!probe.enabled());
+    assert_eq!(probe.feeds().last().unwrap().0, Duration::ZERO);
+    for id in Rig::profile_talons(&p) {
+        assert!(probe.since_last_feed().contains(&Call::Control(
+            id,
+            Control::Neutral,
+            probe.feeds().last().unwrap().1
+        )));
+    }
+}
+
 static BACKEND: OnceLock<Result<Mutex<PhoenixBackend>, String>> = OnceLock::new();
 
 /// `configure` against CTRE's simulated Talon FXs: applied, verified through CTRE's own
