@@ -10,7 +10,9 @@
 //!   [`doctor`] — the laptop and the bus before bring-up, each problem with its fix.
 //! * [`rig`] — the robot as procedures see it (telemetry, absolute-encoder reads with the
 //!   fresh-sample wait, commands in the software sense); [`heading`] — the one seam every
-//!   procedure reads the gyro through (Canandgyro, navX, Pigeon 2); [`motion`] — seeding and one control
+//!   procedure reads the gyro through (Canandgyro, navX, Pigeon 2); [`motor`] — the one seam every
+//!   procedure drives "a spin motor" and "a drive motor" through (REV SPARK over the wire, Talon
+//!   FX through Phoenix 6); [`motion`] — seeding and one control
 //!   cycle, shared by everything that moves; [`safety`] — the [`safety::ArmGuard`].
 //!
 //! # Progress: the [`Observer`] trait
