@@ -69,6 +69,14 @@ pub struct BusArgs {
     #[allow(clippy::doc_markdown)] // --help text: no Markdown
     pub cancoders: Option<SimCancoderChoice>,
 
+    /// With --sim: every CTRE device of the profile (CANcoders, Pigeon 2, Talon FX) on CTRE's
+    /// own simulation (Phoenix 6 simulation runtime, needs phoenix6), the simulator's physics
+    /// turning them; configuration persists in ./ctre_sim/. `--cancoders ctre-sim` is the same
+    /// for the CANcoders alone.
+    #[arg(long, requires = "sim")]
+    #[allow(clippy::doc_markdown)] // --help text: no Markdown
+    pub ctre_sim: bool,
+
     /// Print every profile warning (by default they are shown once per change of the profile,
     /// and a one-line count otherwise).
     #[arg(long)]
@@ -312,6 +320,7 @@ impl Session {
         };
         let mut sim_navx = None;
         let mut sim_clock = None;
+        let mut sim_pigeon2 = None;
         let (bus, cancoders, cancoder_error, sim): Opened = if args.sim {
             let scenario = match &args.scenario {
                 Some(p) => sim::Scenario::load(p).map_err(|e| anyhow!("scenario {e}"))?,
@@ -324,19 +333,9 @@ impl Session {
             let s = sim::in_process(spec, &scenario).map_err(|e| anyhow!("simulator: {e}"))?;
             sim_navx.clone_from(&s.navx);
             sim_clock = Some(s.clock.clone());
-            let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(&profile) {
-                None
-            } else if args.cancoders == Some(SimCancoderChoice::CtreSim) {
-                eprintln!(
-                    "CANcoders: CTRE's simulated CANcoders (Phoenix 6 simulation runtime; \
-                     configuration kept in ./ctre_sim/)"
-                );
-                let c = sim::ctre_cancoders::CtreSimCancoders::open(s.sim.cancoders())
-                    .map_err(|e| anyhow!("--cancoders ctre-sim: {e}"))?;
-                Some(Box::new(c))
-            } else {
-                Some(Box::new(s.sim.cancoders()))
-            };
+            let ctre = sim_ctre_backends(&profile, &s.sim, args)?;
+            sim_pigeon2 = ctre.pigeon2;
+            let cancoders = ctre.cancoders;
             // The scenario's link faults (an unplugged adapter, a frozen laptop) wrap the
             // tool's end of the bus.
             let bus = sim::link::tool_bus(s.bus, &s.clock, &scenario);
@@ -378,15 +377,20 @@ impl Session {
             let t0 = std::time::Instant::now();
             std::sync::Arc::new(move || t0.elapsed())
         };
-        let heading = gyro_source(&GyroContext {
-            profile: &profile,
-            args,
-            simulated: sim.is_some(),
-            sim_navx: sim_navx.as_ref(),
-            cfg: navx,
-            clock: &clock,
-            now: bus.now(),
-        })?;
+        let heading = match (sim_pigeon2, profile.gyro.kind) {
+            (Some(p), GyroKind::Pigeon2 { id }) => {
+                Some(Box::new(Pigeon2Heading::new(id, p)) as Box<dyn HeadingSource>)
+            }
+            _ => gyro_source(&GyroContext {
+                profile: &profile,
+                args,
+                simulated: sim.is_some(),
+                sim_navx: sim_navx.as_ref(),
+                cfg: navx,
+                clock: &clock,
+                now: bus.now(),
+            })?,
+        };
         Ok(Self {
             profile,
             profile_path,
@@ -642,6 +646,72 @@ fn load_profile(args: &BusArgs) -> Result<(Profile, Option<PathBuf>, String)> {
     Ok((profile, choice.path().map(Path::to_path_buf), name))
 }
 
+/// The CTRE devices `--sim` gives a session, each `None` when the profile has none: the
+/// simulator's own models (in-process, CTRE's semantics: `sim::node`), or with `--ctre-sim`
+/// (`--cancoders ctre-sim` for the CANcoders alone) CTRE's simulated devices turned by the
+/// simulator's physics (`sim::ctre_cancoders`, `sim::ctre_devices`; one Phoenix 6 runtime).
+pub struct SimCtreBackends {
+    pub cancoders: Option<Box<dyn CancoderBackend>>,
+    pub talons: Option<Box<dyn crate::devices::ctre_phoenix::talonfx::TalonFxBackend>>,
+    pub pigeon2: Option<Box<dyn crate::devices::ctre_phoenix::pigeon2::Pigeon2Backend>>,
+}
+
+/// [`SimCtreBackends`] for `profile`'s robot simulated as `sim` (see `--ctre-sim`).
+pub fn sim_ctre_backends(
+    profile: &Profile,
+    sim: &SimHandle,
+    args: &BusArgs,
+) -> Result<SimCtreBackends> {
+    let all = args.ctre_sim;
+    let ctre_cancoders = all || args.cancoders == Some(SimCancoderChoice::CtreSim);
+    let flag = if all {
+        "--ctre-sim"
+    } else {
+        "--cancoders ctre-sim"
+    };
+    let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(profile) {
+        None
+    } else if ctre_cancoders {
+        eprintln!(
+            "CANcoders: CTRE's simulated CANcoders (Phoenix 6 simulation runtime; configuration \
+             kept in ./ctre_sim/)"
+        );
+        let c = sim::ctre_cancoders::CtreSimCancoders::open(sim.cancoders())
+            .map_err(|e| anyhow!("{flag}: {e}"))?;
+        Some(Box::new(c))
+    } else {
+        Some(Box::new(sim.cancoders()))
+    };
+    let dt = &profile.drivetrain;
+    let talons: Option<Box<dyn crate::devices::ctre_phoenix::talonfx::TalonFxBackend>> =
+        if dt.drive_controller.is_spark() && dt.spin_controller.is_spark() {
+            None
+        } else if all {
+            eprintln!("Talon FX: CTRE's simulated Talon FXs, turned by the simulator's motors");
+            let t = sim::ctre_devices::CtreSimTalons::open(sim.clone())
+                .map_err(|e| anyhow!("{flag}: {e}"))?;
+            Some(Box::new(t))
+        } else {
+            Some(Box::new(sim.talons()))
+        };
+    let pigeon2: Option<Box<dyn crate::devices::ctre_phoenix::pigeon2::Pigeon2Backend>> =
+        match profile.gyro.kind {
+            GyroKind::Pigeon2 { .. } if all => {
+                eprintln!("Pigeon 2: CTRE's simulated Pigeon 2, turned by the simulator's chassis");
+                let p = sim::ctre_devices::CtreSimPigeon2::open(sim.clone())
+                    .map_err(|e| anyhow!("{flag}: {e}"))?;
+                Some(Box::new(p))
+            }
+            GyroKind::Pigeon2 { .. } => Some(Box::new(sim.pigeon2())),
+            _ => None,
+        };
+    Ok(SimCtreBackends {
+        cancoders,
+        talons,
+        pigeon2,
+    })
+}
+
 /// The one place the procedures that move motors refuse motor controllers they cannot drive yet:
 /// today every procedure speaks REV SPARK frames, and a Talon FX has no public CAN protocol (it is
 /// driven through CTRE's Phoenix 6 runtime, `devices::ctre_phoenix::talonfx`, which the
@@ -813,13 +883,10 @@ fn gyro_source(g: &GyroContext<'_>) -> Result<Option<Box<dyn HeadingSource>>> {
     let (profile, args) = (g.profile, g.args);
     match profile.gyro.kind {
         GyroKind::None | GyroKind::Canandgyro { .. } => Ok(None),
+        // Under --sim the session's Pigeon 2 is the simulator's (`sim_ctre_backends`).
         GyroKind::Pigeon2 { id } if g.simulated => Ok(Some(Box::new(Unavailable {
             kind: "pigeon2",
-            why: format!(
-                "the simulator has no Pigeon 2 (ID {id}): its CAN protocol is not public \
-                 (`tests/ctre_pigeon2_sim.rs` checks the Pigeon 2 path against CTRE's own \
-                 simulated one)"
-            ),
+            why: format!("the simulated robot's Pigeon 2 (ID {id}) has no backend"),
         }))),
         GyroKind::Pigeon2 { id } => {
             let iface = args

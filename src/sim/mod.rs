@@ -51,7 +51,10 @@
 //! ```
 //!
 //! The tool reads CTRE CANcoders through [`SimHandle::cancoders`] (a
-//! [`CancoderBackend`](crate::devices::ctre_phoenix::CancoderBackend)) and the navX over its
+//! [`CancoderBackend`](crate::devices::ctre_phoenix::CancoderBackend)), drives Talon FX motors
+//! through [`SimHandle::talons`] (a
+//! [`TalonFxBackend`](crate::devices::ctre_phoenix::talonfx::TalonFxBackend): [`talonfx`]), reads
+//! a Pigeon 2 through [`SimHandle::pigeon2`] ([`pigeon2`]), and reads the navX over its
 //! real serial protocol on a pseudo-terminal ([`navx`]: [`InProcessSim::navx`] is where to open
 //! it); [`SimHandle::navx`] is what the navX should read, and tests compare odometry with
 //! [`SimHandle::truth`].
@@ -78,22 +81,25 @@
 pub mod bits;
 pub mod chassis;
 pub mod ctre_cancoders;
+pub mod ctre_devices;
 pub mod encoder;
 pub mod gyro;
 pub mod link;
 pub mod motor;
 pub mod navx;
 pub mod node;
+pub mod pigeon2;
 pub mod rng;
 pub mod robot;
 pub mod scenario;
 pub mod spark;
 pub mod spec;
+pub mod talonfx;
 
 pub use node::{
-    InProcessSim, RealtimeSim, SetupError, SimCancoders, SimHandle, SimNode, build, in_process,
-    in_process_for, run_realtime, spec_for,
+    InProcessSim, RealtimeSim, SetupError, SimCancoders, SimHandle, SimNode, SimPigeon2, SimTalons,
+    build, in_process, in_process_for, run_realtime, spec_for,
 };
 pub use robot::{ModuleTruth, SimError, SimEvent, SimRobot, Truth};
 pub use scenario::{Scenario, ScenarioError};
-pub use spec::{Corner, EncoderSpec, GyroSpec, ModuleSpec, SimSpec};
+pub use spec::{ControllerSpec, Corner, EncoderSpec, GyroSpec, ModuleSpec, SimSpec};

@@ -9,6 +9,12 @@ use std::time::Duration;
 use crate::can::clock::ManualClock;
 use crate::can::mem::{MemBus, MemHub, Ticker};
 use crate::can::{Bus, BusError, Frame};
+use crate::devices::ctre_phoenix::pigeon2::{
+    MountPose, Pigeon2Backend, Pigeon2Faults, Pigeon2Reading,
+};
+use crate::devices::ctre_phoenix::talonfx::{
+    Control, FrcLock, TalonFxBackend, TalonFxConfig, TalonFxFaults, TalonFxStatus,
+};
 use crate::devices::ctre_phoenix::{
     CancoderBackend, CancoderReading, CtreError, FirmwareVersion, MagnetConfig,
 };
@@ -87,6 +93,133 @@ impl SimHandle {
         SimCancoders {
             robot: self.clone(),
         }
+    }
+
+    /// The robot's Talon FXs, as a [`TalonFxBackend`] (the project's model, in-process:
+    /// [`super::talonfx`]).
+    #[must_use]
+    pub fn talons(&self) -> SimTalons {
+        SimTalons {
+            robot: self.clone(),
+        }
+    }
+
+    /// The robot's Pigeon 2, as a [`Pigeon2Backend`] (in-process: [`super::pigeon2`]).
+    #[must_use]
+    pub fn pigeon2(&self) -> SimPigeon2 {
+        SimPigeon2 {
+            robot: self.clone(),
+        }
+    }
+}
+
+/// The simulated robot's Talon FXs behind the same trait as the Phoenix 6 backend. The non-FRC
+/// enable is the robot's, one for every Talon (as the runtime's is one per process).
+#[derive(Debug, Clone)]
+pub struct SimTalons {
+    robot: SimHandle,
+}
+
+impl TalonFxBackend for SimTalons {
+    fn name(&self) -> &'static str {
+        "sim"
+    }
+    fn now(&self) -> Duration {
+        self.robot.lock().now()
+    }
+    fn apply_config(&mut self, id: u8, config: &TalonFxConfig) -> Result<(), CtreError> {
+        let mut robot = self.robot.lock();
+        robot.talon_apply_config(id, config)?;
+        let read = robot.talon_read_config(id)?;
+        let diff = config.differences(&read);
+        if diff.is_empty() {
+            Ok(())
+        } else {
+            Err(CtreError::NotTaken {
+                device: crate::devices::ctre_phoenix::TALONFX,
+                id,
+                bus: "sim".into(),
+                differences: diff.join("; "),
+            })
+        }
+    }
+    fn read_config(&mut self, id: u8) -> Result<TalonFxConfig, CtreError> {
+        self.robot.lock().talon_read_config(id)
+    }
+    fn set_control(&mut self, id: u8, control: Control) -> Result<(), CtreError> {
+        self.robot.lock().talon_set_control(id, control)
+    }
+    fn set_position(&mut self, id: u8, position_rot: f64) -> Result<(), CtreError> {
+        self.robot.lock().talon_set_position(id, position_rot)
+    }
+    fn status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
+        self.robot.lock().talon_status(id)
+    }
+    fn faults(&mut self, id: u8) -> Result<TalonFxFaults, CtreError> {
+        self.robot.lock().talon_faults(id)
+    }
+    fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
+        self.robot.lock().talon_firmware(id)
+    }
+    /// As CTRE's simulated Talon (26.3.0) does: it never answers `FrcLock` (SPN 830), locked or
+    /// not, so the lock is found by behaviour (fed, and `DeviceEnable` stays off).
+    fn frc_lock(&mut self, id: u8) -> FrcLock {
+        match self.robot.lock().talon_firmware(id) {
+            Ok(_) => FrcLock::Unknown(
+                "the device does not publish FrcLock, SPN 830 (as CTRE's simulated Talon FX)"
+                    .into(),
+            ),
+            Err(e) => FrcLock::Unknown(e.to_string()),
+        }
+    }
+    fn feed_enable(&mut self, timeout: Duration) -> Result<(), CtreError> {
+        self.robot.lock().talon_feed_enable(timeout);
+        Ok(())
+    }
+    fn enable_fed(&self) -> bool {
+        self.robot.lock().talon_enable_fed()
+    }
+}
+
+/// The simulated robot's Pigeon 2 behind the same trait as the Phoenix 6 backend.
+#[derive(Debug, Clone)]
+pub struct SimPigeon2 {
+    robot: SimHandle,
+}
+
+impl Pigeon2Backend for SimPigeon2 {
+    fn name(&self) -> &'static str {
+        "sim"
+    }
+    fn now(&self) -> Duration {
+        self.robot.lock().now()
+    }
+    fn read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError> {
+        self.robot.lock().pigeon_read(id)
+    }
+    fn mount_pose(&mut self, id: u8) -> Result<MountPose, CtreError> {
+        self.robot.lock().pigeon_mount_pose(id)
+    }
+    fn set_mount_pose(&mut self, id: u8, pose: MountPose) -> Result<(), CtreError> {
+        let mut robot = self.robot.lock();
+        robot.pigeon_set_mount_pose(id, pose)?;
+        let read = robot.pigeon_mount_pose(id)?;
+        if read == pose {
+            Ok(())
+        } else {
+            Err(CtreError::NotTaken {
+                device: crate::devices::ctre_phoenix::PIGEON2,
+                id,
+                bus: "sim".into(),
+                differences: format!("wrote {pose:?}, holds {read:?}"),
+            })
+        }
+    }
+    fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
+        self.robot.lock().pigeon_firmware(id)
+    }
+    fn faults(&mut self, id: u8) -> Result<Pigeon2Faults, CtreError> {
+        self.robot.lock().pigeon_faults(id)
     }
 }
 

@@ -19,12 +19,16 @@ use crate::devices::roborio::{Heartbeat, sim_only};
 use super::chassis::{ChassisSpeeds, Pose};
 use super::encoder::{AbsEncoder, CanandmagSim, EncoderFaults};
 use super::gyro::{CanandgyroSim, NavxReading};
-use super::motor::NeoParams;
+use super::motor::{Neo, NeoParams};
 use super::navx::{NavxFaults, NavxSim};
+use super::pigeon2::Pigeon2Sim;
 use super::rng::Rng;
 use super::scenario::{DeviceRef, FaultKind, Scenario, Target};
 use super::spark::{Firmware, SparkEvent, SparkSim, param};
-use super::spec::{Corner, EncoderSpec, GyroSpec, SimSpec};
+use super::spec::{ControllerSpec, Corner, EncoderSpec, GyroSpec, SimSpec};
+use super::talonfx::{MotorFigures, TalonFxSim};
+use crate::devices::ctre_phoenix::pigeon2::{MountPose, Pigeon2Faults, Pigeon2Reading};
+use crate::devices::ctre_phoenix::talonfx::{Control, TalonFxConfig, TalonFxFaults, TalonFxStatus};
 use crate::swerve::{Rotation2d, SwerveKinematics, SwerveModuleState, Translation2d};
 
 /// Physics step.
@@ -143,12 +147,28 @@ struct SparkSlot {
     sensor_kind: Option<EncoderSpec>,
 }
 
-/// The physical module and which SPARK motors actually turn it.
+/// One simulated Talon FX and the motor it turns (in-process: a Talon FX has no public CAN
+/// protocol).
+#[derive(Debug, Clone)]
+struct TalonSlot {
+    talon: TalonFxSim,
+    /// The rotor, counter-clockwise positive seen from the front of the motor.
+    motor: Neo,
+    present: bool,
+    silent_after: Option<Duration>,
+    /// Under `--ctre-sim`: the bridge voltage CTRE's simulated Talon applies (physics frame),
+    /// which then replaces the model's own.
+    external_volts: Option<f64>,
+}
+
+/// The physical module and which motors actually turn it (SPARK slots or Talon FX slots).
 #[derive(Debug, Clone)]
 struct ModuleSim {
     corner: Corner,
     drive_slot: Option<usize>,
     spin_slot: Option<usize>,
+    drive_talon: Option<usize>,
+    spin_talon: Option<usize>,
     spin_sign: f64,
     drive_sign: f64,
     /// Spin-motor rotations per module rotation, as built (`wrong_steer_ratio`).
@@ -197,8 +217,12 @@ pub struct SimRobot {
     scenario: Scenario,
     now: Duration,
     slots: Vec<SparkSlot>,
+    talons: Vec<TalonSlot>,
+    /// The process's non-FRC enable, robot clock.
+    talon_enable: super::talonfx::EnableLine,
     modules: Vec<ModuleSim>,
     canandgyro: Option<CanandgyroSim>,
+    pigeon: Option<Pigeon2Sim>,
     /// The navX on its USB serial port (a robot whose gyro is a navX, unless it is missing).
     navx: Option<NavxSim>,
     navx_faults: NavxFaults,
@@ -422,10 +446,38 @@ impl SimRobot {
         let seed = scenario.seed;
         let built = Built::of(&spec, scenario)?;
         let mut slots: Vec<SparkSlot> = Vec::new();
+        let mut talons: Vec<TalonSlot> = Vec::new();
         let mut modules = Vec::new();
         for (mi, m) in spec.modules.iter().enumerate() {
             let b = built.0[mi];
             let stream = mi as u64 * 16;
+            let mut mk_talon = |id: u8, steer: bool| {
+                let (motor, params) = if steer {
+                    (spec.spin_motor, NeoParams::STEER)
+                } else {
+                    (spec.drive_motor, NeoParams::DRIVE)
+                };
+                let params = params.with_motor(motor.free_speed_rpm, motor.stall_current);
+                let params = truth_params(params, steer, &scenario.truth, &spec);
+                let figures = MotorFigures {
+                    free_speed_rpm: motor.free_speed_rpm,
+                    stall_current_a: motor.stall_current,
+                };
+                // Out of the box: Phoenix 6's factory configuration (a scenario's
+                // `persisted_config` says what earlier robot code left instead).
+                talons.push(TalonSlot {
+                    talon: TalonFxSim::new(id, figures, spec.bus_voltage),
+                    motor: Neo::new(params),
+                    present: true,
+                    silent_after: None,
+                    external_volts: None,
+                });
+                talons.len() - 1
+            };
+            let drive_talon = (spec.drive_controller == ControllerSpec::TalonFx)
+                .then(|| mk_talon(b.drive_id, false));
+            let spin_talon = (spec.spin_controller == ControllerSpec::TalonFx)
+                .then(|| mk_talon(b.spin_id, true));
             let mut mk = |id: u8, steer: bool, k: u64| {
                 let mut rng = Rng::stream(seed, stream + k);
                 let phase = Duration::from_micros(rng.next_u64() % 10_000);
@@ -452,12 +504,16 @@ impl SimRobot {
                 });
                 slots.len() - 1
             };
-            let drive = mk(b.drive_id, false, 1);
-            let spin = mk(b.spin_id, true, 2);
-            if matches!(
-                m.encoder,
-                EncoderSpec::SparkDutyCycle | EncoderSpec::SparkAnalog
-            ) {
+            let drive =
+                (spec.drive_controller == ControllerSpec::Spark).then(|| mk(b.drive_id, false, 1));
+            let spin =
+                (spec.spin_controller == ControllerSpec::Spark).then(|| mk(b.spin_id, true, 2));
+            if let Some(spin) = spin
+                && matches!(
+                    m.encoder,
+                    EncoderSpec::SparkDutyCycle | EncoderSpec::SparkAnalog
+                )
+            {
                 slots[spin].sensor_of = Some(b.sensor_module);
                 slots[spin].sensor_kind = Some(m.encoder);
             }
@@ -488,6 +544,12 @@ impl SimRobot {
                             model::device_offset_for_forward_reading(base);
                     }
                     EncoderSpec::SparkDutyCycle => {
+                        let Some(spin) = spin else {
+                            return Err(fault_err(
+                                "robot description",
+                                "a duty-cycle encoder on the spin motor's data port needs a SPARK",
+                            ));
+                        };
                         slots[spin].spark.left_persisted_f32(
                             param::DUTY_CYCLE_OFFSET,
                             base.rem_euclid(1.0) as f32,
@@ -514,8 +576,10 @@ impl SimRobot {
             };
             modules.push(ModuleSim {
                 corner: m.corner,
-                drive_slot: Some(drive),
-                spin_slot: Some(spin),
+                drive_slot: drive,
+                spin_slot: spin,
+                drive_talon,
+                spin_talon,
                 spin_sign: if m.spin_inverted { -1.0 } else { 1.0 },
                 drive_sign: if m.drive_inverted { -1.0 } else { 1.0 },
                 steer_ratio: spec.steer_ratio,
@@ -542,6 +606,10 @@ impl SimRobot {
             )),
             _ => None,
         };
+        let pigeon = match spec.gyro {
+            GyroSpec::Pigeon2 { id } => Some(Pigeon2Sim::new(id, 0.0)),
+            _ => None,
+        };
         let positions: Vec<Translation2d> = spec
             .modules
             .iter()
@@ -555,8 +623,11 @@ impl SimRobot {
             scenario: scenario.clone(),
             now,
             slots,
+            talons,
+            talon_enable: super::talonfx::EnableLine::default(),
             modules,
             canandgyro,
+            pigeon,
             navx: None,
             navx_faults: NavxFaults::default(),
             gyro_present: true,
@@ -654,10 +725,84 @@ impl SimRobot {
                     )
                 })
             }
+            Target::Device(DeviceRef::TalonFx(id)) => {
+                let slot = self.talon_slot(*id, at)?;
+                let found = self.modules.iter().position(|m| match spin {
+                    Some(true) => m.spin_talon == Some(slot),
+                    Some(false) => m.drive_talon == Some(slot),
+                    None => m.spin_talon == Some(slot) || m.drive_talon == Some(slot),
+                });
+                found.map(|i| vec![i]).ok_or_else(|| {
+                    let role = if spin == Some(true) { "spin" } else { "drive" };
+                    fault_err(
+                        at,
+                        format!("Talon FX {id} is not a {role} motor on this robot"),
+                    )
+                })
+            }
             Target::Device(DeviceRef::Gyro) | Target::Robot => {
                 Err(fault_err(at, "this fault needs corners or a module device"))
             }
         }
+    }
+
+    fn talon_slot(&self, id: u8, at: &str) -> Result<usize, SimError> {
+        self.talons
+            .iter()
+            .position(|t| t.talon.id == id)
+            .ok_or_else(|| {
+                let mut ids: Vec<u8> = self.talons.iter().map(|t| t.talon.id).collect();
+                ids.sort_unstable();
+                let ids: Vec<String> = ids.iter().map(ToString::to_string).collect();
+                fault_err(
+                    at,
+                    if ids.is_empty() {
+                        format!(
+                            "this robot has no Talon FX (CAN ID {id} or any): its motor \
+                             controllers are SPARKs; use `device = \"spark:N\"` or `corners`"
+                        )
+                    } else {
+                        format!(
+                            "this robot has no Talon FX with CAN ID {id} (its Talons: {}): adapt \
+                             the scenario with `device = \"talonfx:N\"`, or name the module \
+                             with `corners = [...]`",
+                            ids.join(", ")
+                        )
+                    },
+                )
+            })
+    }
+
+    /// The Talon slots a fault of a Talon kind names (`device`, or `corners` with a role).
+    fn talon_slots_of(
+        &self,
+        target: &Target,
+        at: &str,
+        spin: Option<bool>,
+    ) -> Result<Vec<usize>, SimError> {
+        if let Target::Device(DeviceRef::TalonFx(id)) = target {
+            return Ok(vec![self.talon_slot(*id, at)?]);
+        }
+        let slots: Vec<usize> = self
+            .fault_corners(target, at, None)?
+            .into_iter()
+            .flat_map(|mi| {
+                let m = &self.modules[mi];
+                match spin {
+                    Some(true) => [m.spin_talon, None],
+                    Some(false) => [m.drive_talon, None],
+                    None => [m.drive_talon, m.spin_talon],
+                }
+            })
+            .flatten()
+            .collect();
+        if slots.is_empty() {
+            return Err(fault_err(
+                at,
+                "this fault is for Talon FX motors, and these corners have none",
+            ));
+        }
+        Ok(slots)
     }
 
     #[allow(clippy::too_many_lines)] // one arm per fault kind
@@ -673,16 +818,21 @@ impl SimRobot {
                     let s = self.spark_slot(*id, at)?;
                     self.slots[s].present = false;
                 }
+                Target::Device(DeviceRef::TalonFx(id)) => {
+                    let t = self.talon_slot(*id, at)?;
+                    self.talons[t].present = false;
+                }
                 Target::Device(DeviceRef::Gyro) => self.gyro_present = false,
                 t => {
                     for mi in self.fault_corners(t, at, None)? {
                         self.modules[mi].encoder.faults.missing = true;
                         if matches!(t, Target::Corners(_)) {
-                            for s in [self.modules[mi].drive_slot, self.modules[mi].spin_slot]
-                                .into_iter()
-                                .flatten()
-                            {
+                            let m = &self.modules[mi];
+                            for s in [m.drive_slot, m.spin_slot].into_iter().flatten() {
                                 self.slots[s].present = false;
+                            }
+                            for t in [m.drive_talon, m.spin_talon].into_iter().flatten() {
+                                self.talons[t].present = false;
                             }
                         }
                     }
@@ -783,6 +933,10 @@ impl SimRobot {
                             }
                         }
                     }
+                    Target::Device(DeviceRef::TalonFx(id)) => {
+                        let s = self.talon_slot(*id, at)?;
+                        self.talons[s].silent_after = Some(t);
+                    }
                     Target::Device(DeviceRef::Gyro) => self.gyro_silent_after = Some(t),
                     Target::Device(DeviceRef::Encoder(c)) => {
                         let mi = self.module_index(*c, at)?;
@@ -797,6 +951,12 @@ impl SimRobot {
                                 .flatten()
                             {
                                 self.slots[s].silent_after = Some(t);
+                            }
+                            for s in [self.modules[mi].drive_talon, self.modules[mi].spin_talon]
+                                .into_iter()
+                                .flatten()
+                            {
+                                self.talons[s].silent_after = Some(t);
                             }
                         }
                     }
@@ -849,6 +1009,16 @@ impl SimRobot {
                     for (p, v) in params {
                         self.slots[s].spark.left_persisted(p.id(), v.to_bits());
                     }
+                }
+            }
+            FaultKind::PersistedConfig { config, spin } => {
+                for t in self.talon_slots_of(&fault.target, at, *spin)? {
+                    self.talons[t].talon.left_config(*config);
+                }
+            }
+            FaultKind::FrcLocked { spin } => {
+                for t in self.talon_slots_of(&fault.target, at, *spin)? {
+                    self.talons[t].talon.frc_locked = true;
                 }
             }
             // Faults of the tool's end of the bus: applied there (`sim::link`), not here.
@@ -936,11 +1106,32 @@ impl SimRobot {
             };
             ev.push(SimEvent::DeviceUp(d));
         }
+        for t in &self.talons {
+            if t.present {
+                let fw = super::talonfx::FIRMWARE;
+                ev.push(SimEvent::DeviceUp(format!(
+                    "talonfx:{} (Talon FX, fw {}.{}.{}.{}, in-process{})",
+                    t.talon.id,
+                    fw.major,
+                    fw.minor,
+                    fw.bugfix,
+                    fw.build,
+                    if t.talon.frc_locked {
+                        ", FRC-locked"
+                    } else {
+                        ""
+                    }
+                )));
+            }
+        }
         if self.gyro_present {
             match self.spec.gyro {
                 GyroSpec::NavX => ev.push(SimEvent::DeviceUp("navx (USB serial)".into())),
                 GyroSpec::Canandgyro { id } => {
                     ev.push(SimEvent::DeviceUp(format!("canandgyro:{id}")));
+                }
+                GyroSpec::Pigeon2 { id } => {
+                    ev.push(SimEvent::DeviceUp(format!("pigeon2:{id} (in-process)")));
                 }
                 GyroSpec::None => {}
             }
@@ -1050,6 +1241,12 @@ impl SimRobot {
         if let Some(n) = &self.navx {
             due = due.min(n.next_due());
         }
+        // In-process CTRE devices send no frames, but their status signals are CAN frames on a
+        // real bus (Talon FX position 50 Hz, Pigeon 2 yaw 100 Hz, TALONFX.md §1(c)): wake at
+        // least every 10 ms so a reader on the real-time runner sees them move.
+        if self.talons.iter().any(|t| t.present) || (self.pigeon.is_some() && self.gyro_present) {
+            due = due.min(self.now + Duration::from_millis(10));
+        }
         if let Some(from) = self.roborio_from {
             due = due.min(from.max(self.roborio_next));
         }
@@ -1060,18 +1257,29 @@ impl SimRobot {
         u32::try_from(ticks).map_or(Duration::MAX, |k| self.now + TICK * k)
     }
 
+    /// The motor turning the module's steering (a SPARK's or a Talon's), if any.
+    fn spin_motor(&self, m: &ModuleSim) -> Option<&Neo> {
+        m.spin_slot
+            .map(|s| &self.slots[s].spark.motor)
+            .or_else(|| m.spin_talon.map(|t| &self.talons[t].motor))
+    }
+
+    /// The motor driving the module's wheel, if any.
+    fn drive_motor(&self, m: &ModuleSim) -> Option<&Neo> {
+        m.drive_slot
+            .map(|s| &self.slots[s].spark.motor)
+            .or_else(|| m.drive_talon.map(|t| &self.talons[t].motor))
+    }
+
     fn module_rot(&self, m: &ModuleSim) -> f64 {
-        let spin = m
-            .spin_slot
-            .map_or(0.0, |s| self.slots[s].spark.motor.position_rot);
+        let spin = self.spin_motor(m).map_or(0.0, |n| n.position_rot);
         m.angle0_rot + m.spin_sign * spin / m.steer_ratio
     }
 
     fn module_state(&self, m: &ModuleSim) -> (SwerveModuleState, f64) {
-        let (rpm, pos) = m.drive_slot.map_or((0.0, 0.0), |s| {
-            let motor = &self.slots[s].spark.motor;
-            (motor.velocity_rpm, motor.position_rot)
-        });
+        let (rpm, pos) = self
+            .drive_motor(m)
+            .map_or((0.0, 0.0), |n| (n.velocity_rpm, n.position_rot));
         let per_rot = self.spec.metres_per_drive_rotation();
         let speed = m.drive_sign * rpm / 60.0 * per_rot;
         let distance = m.drive_sign * (pos - m.drive0_rot) * per_rot;
@@ -1096,6 +1304,7 @@ impl SimRobot {
                 s.spark.control_step(now, dt, vbus);
             }
         }
+        self.talon_step(now, dt);
         // 2. Modules, encoders, chassis.
         let mut states = Vec::with_capacity(self.modules.len());
         for i in 0..self.modules.len() {
@@ -1141,6 +1350,55 @@ impl SimRobot {
         if live != self.live {
             self.events.push(SimEvent::OutputsEnabled(live.clone()));
             self.live = live;
+        }
+    }
+
+    /// What a remote CANcoder with CAN ID `id` reads over CAN now (absolute position and
+    /// velocity, with its own configuration), or `None` if no CANcoder answers on that ID.
+    fn cancoder_on_can(&mut self, id: u8) -> Option<(f64, f64)> {
+        let now = self.now;
+        let silent = self.silent(None);
+        let m = self.modules.iter_mut().find(|m| {
+            m.encoder_spec == EncoderSpec::Cancoder { id } && !m.encoder.faults.missing
+        })?;
+        if silent || m.encoder_silent_after.is_some_and(|t| now >= t) {
+            return None;
+        }
+        let raw = m.encoder.sample()?;
+        let vel = m.encoder.sample_velocity();
+        let cfg = m.cancoder_config;
+        Some((
+            cfg.absolute_position(raw),
+            model::velocity(vel, cfg.sensor_direction),
+        ))
+    }
+
+    /// One control period of every Talon FX and one step of its motor.
+    fn talon_step(&mut self, now: Duration, dt: f64) {
+        let fed = self.talon_enable.device_on(now);
+        for i in 0..self.talons.len() {
+            if !self.talons[i].present {
+                continue;
+            }
+            let remote = match self.talons[i].talon.config().feedback {
+                crate::devices::ctre_phoenix::talonfx::FeedbackSource::Rotor => None,
+                crate::devices::ctre_phoenix::talonfx::FeedbackSource::RemoteCancoder { id }
+                | crate::devices::ctre_phoenix::talonfx::FeedbackSource::FusedCancoder { id } => {
+                    self.cancoder_on_can(id)
+                }
+            };
+            let t = &mut self.talons[i];
+            t.talon
+                .observe(t.motor.position_rot, t.motor.velocity_rpm / 60.0, remote);
+            let (volts, brake) = t.talon.step(dt, fed);
+            match t.external_volts {
+                // CTRE's simulated Talon decides the bridge voltage; 0 V is a shorted (braking)
+                // bridge, as CTRE's own DC-motor sim treats it.
+                Some(v) => t.motor.step(dt, Some(v), true),
+                None => t.motor.step(dt, volts, brake),
+            }
+            t.talon
+                .observe(t.motor.position_rot, t.motor.velocity_rpm / 60.0, remote);
         }
     }
 
@@ -1341,6 +1599,14 @@ impl SimRobot {
         for s in &mut self.slots {
             s.spark.power_cycle(now);
         }
+        // Talon FXs keep their configuration (it is in the device) and restart their position.
+        for t in &mut self.talons {
+            t.talon.power_cycle();
+        }
+        let heading = self.pose.heading;
+        if let Some(p) = &mut self.pigeon {
+            p.power_cycle(heading);
+        }
     }
 
     /// Moves the robot by hand (a person turning a wheel on the bench): turns the module at
@@ -1411,6 +1677,9 @@ impl SimRobot {
     /// Zeroes the gyro (NavX `zeroYaw()`; the Canandgyro's yaw likewise).
     pub fn zero_gyro(&mut self) {
         self.gyro_zero = self.pose.heading;
+        if let Some(p) = &mut self.pigeon {
+            p.zero(self.pose.heading);
+        }
     }
 
     fn cancoder_module(&mut self, id: u8) -> Result<&mut ModuleSim, CtreError> {
@@ -1429,8 +1698,9 @@ impl SimRobot {
     /// A simulated CANcoder's reading, by CTRE's semantics ([`model`]).
     pub fn cancoder_read(&mut self, id: u8) -> Result<CancoderReading, CtreError> {
         let now = self.now;
+        let robot_silent = self.silent(None);
         let m = self.cancoder_module(id)?;
-        if m.encoder_silent_after.is_some_and(|t| now >= t) {
+        if robot_silent || m.encoder_silent_after.is_some_and(|t| now >= t) {
             return Err(CtreError::NotResponding {
                 device: crate::devices::ctre_phoenix::CANCODER,
                 id,
@@ -1449,9 +1719,27 @@ impl SimRobot {
         })
     }
 
-    /// A simulated CANcoder's stored configuration.
+    /// A simulated CANcoder's stored configuration (read over CAN: a silent one does not answer).
     pub fn cancoder_config(&mut self, id: u8) -> Result<MagnetConfig, CtreError> {
+        self.cancoder_answering(id)?;
         Ok(self.cancoder_module(id)?.cancoder_config.to_config())
+    }
+
+    /// `Ok` when CANcoder `id` exists and is not silent (the scenario's `bus_silent_after_ms`,
+    /// robot-wide or its own).
+    fn cancoder_answering(&mut self, id: u8) -> Result<(), CtreError> {
+        let now = self.now;
+        let robot_silent = self.silent(None);
+        let m = self.cancoder_module(id)?;
+        if robot_silent || m.encoder_silent_after.is_some_and(|t| now >= t) {
+            return Err(CtreError::NotResponding {
+                device: crate::devices::ctre_phoenix::CANCODER,
+                id,
+                bus: "sim".into(),
+                detail: "CANcoder went silent".into(),
+            });
+        }
+        Ok(())
     }
 
     /// Writes a simulated CANcoder's configuration (validated, stored quantised as CTRE does).
@@ -1461,6 +1749,7 @@ impl SimRobot {
         config: &MagnetConfig,
     ) -> Result<(), CtreError> {
         config.validate()?;
+        self.cancoder_answering(id)?;
         let m = self.cancoder_module(id)?;
         m.cancoder_config = StoredMagnetConfig::from_written(config);
         let offset = m.cancoder_config.to_config().magnet_offset_rotations;
@@ -1473,12 +1762,217 @@ impl SimRobot {
 
     /// The simulated CANcoders' firmware version.
     pub fn cancoder_firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
-        self.cancoder_module(id)?;
+        self.cancoder_answering(id)?;
         Ok(FirmwareVersion {
             major: 26,
             minor: 1,
             bugfix: 0,
             build: 0,
         })
+    }
+
+    /// The Talon FX with CAN ID `id` if it answers now (present, not silent).
+    fn talon_answering(&mut self, id: u8) -> Result<&mut TalonSlot, CtreError> {
+        let i = self.talon_heard(id)?;
+        let now = self.now;
+        let robot_silent = self.silent(None);
+        let t = &mut self.talons[i];
+        if robot_silent || t.silent_after.is_some_and(|s| now >= s) {
+            return Err(CtreError::NotResponding {
+                device: crate::devices::ctre_phoenix::TALONFX,
+                id,
+                bus: "sim".into(),
+                detail: "Talon FX went silent".into(),
+            });
+        }
+        Ok(t)
+    }
+
+    /// The slot of the present Talon FX `id` (it hears the bus, whether or not it answers).
+    fn talon_heard(&self, id: u8) -> Result<usize, CtreError> {
+        check_id(id)?;
+        self.talons
+            .iter()
+            .position(|t| t.present && t.talon.id == id)
+            .ok_or_else(|| CtreError::NotResponding {
+                device: crate::devices::ctre_phoenix::TALONFX,
+                id,
+                bus: "sim".into(),
+                detail: "no simulated Talon FX with this ID".into(),
+            })
+    }
+
+    /// Every Talon FX CAN ID on the robot (present or not).
+    #[must_use]
+    pub fn talon_ids(&self) -> Vec<u8> {
+        self.talons.iter().map(|t| t.talon.id).collect()
+    }
+
+    /// Writes a Talon FX's configuration into the device (validated; CTRE's `set_configs`).
+    pub fn talon_apply_config(&mut self, id: u8, config: &TalonFxConfig) -> Result<(), CtreError> {
+        config.validate()?;
+        self.talon_answering(id)?.talon.store_config(config);
+        Ok(())
+    }
+
+    /// What a Talon FX's configuration holds.
+    pub fn talon_read_config(&mut self, id: u8) -> Result<TalonFxConfig, CtreError> {
+        Ok(*self.talon_answering(id)?.talon.config())
+    }
+
+    /// The runtime's control request reaches the device if it is on the bus (a silent one still
+    /// hears it); as with CTRE's runtime, sending it does not wait for an answer.
+    pub fn talon_set_control(&mut self, id: u8, control: Control) -> Result<(), CtreError> {
+        control.validate()?;
+        check_id(id)?;
+        if let Some(t) = self
+            .talons
+            .iter_mut()
+            .find(|t| t.present && t.talon.id == id)
+        {
+            t.talon.set_control(control);
+        }
+        Ok(())
+    }
+
+    /// `set_position` (a configuration write: the device must answer).
+    pub fn talon_set_position(&mut self, id: u8, position_rot: f64) -> Result<(), CtreError> {
+        if !position_rot.is_finite() {
+            return Err(CtreError::InvalidConfig(format!(
+                "Talon FX position {position_rot} is not a number"
+            )));
+        }
+        self.talon_answering(id)?.talon.set_position(position_rot);
+        Ok(())
+    }
+
+    /// A Talon FX's status signals now.
+    pub fn talon_status(&mut self, id: u8) -> Result<TalonFxStatus, CtreError> {
+        let now = self.now;
+        Ok(self.talon_answering(id)?.talon.status(now))
+    }
+
+    /// A Talon FX's faults.
+    pub fn talon_faults(&mut self, id: u8) -> Result<TalonFxFaults, CtreError> {
+        Ok(self.talon_answering(id)?.talon.faults())
+    }
+
+    /// A Talon FX's firmware version.
+    pub fn talon_firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
+        self.talon_answering(id)?;
+        Ok(super::talonfx::FIRMWARE)
+    }
+
+    /// Whether Talon FX `id` is FRC-locked (the truth, for tests; the device does not say).
+    #[must_use]
+    pub fn talon_frc_locked(&self, id: u8) -> Option<bool> {
+        self.talons
+            .iter()
+            .find(|t| t.talon.id == id)
+            .map(|t| t.talon.frc_locked)
+    }
+
+    /// Feeds the process's non-FRC enable for `timeout` from now (zero: disabled at once).
+    pub fn talon_feed_enable(&mut self, timeout: Duration) {
+        self.talon_enable.feed(self.now, timeout);
+    }
+
+    /// Whether the non-FRC enable is on now.
+    #[must_use]
+    pub fn talon_enable_fed(&self) -> bool {
+        self.talon_enable.runtime_on(self.now)
+    }
+
+    /// The rotor of Talon FX `id` as the physics has it: position (rotations) and velocity
+    /// (rotations per second), counter-clockwise positive; what CTRE's simulated Talon is fed
+    /// under `--ctre-sim`.
+    pub fn talon_rotor(&self, id: u8) -> Result<(f64, f64), CtreError> {
+        let i = self.talon_heard(id)?;
+        let m = &self.talons[i].motor;
+        Ok((m.position_rot, m.velocity_rpm / 60.0))
+    }
+
+    /// Under `--ctre-sim`: the bridge voltage CTRE's simulated Talon `id` applies (physics
+    /// frame); the model's own controller no longer drives that motor.
+    pub fn talon_drive_externally(&mut self, id: u8, volts: f64) -> Result<(), CtreError> {
+        let i = self.talon_heard(id)?;
+        self.talons[i].external_volts = Some(volts);
+        Ok(())
+    }
+
+    fn pigeon_answering(&mut self, id: u8) -> Result<&mut Pigeon2Sim, CtreError> {
+        check_id(id)?;
+        let silent = self.silent(self.gyro_silent_after);
+        let present = self.gyro_present;
+        let not = |detail: &str| CtreError::NotResponding {
+            device: crate::devices::ctre_phoenix::PIGEON2,
+            id,
+            bus: "sim".into(),
+            detail: detail.into(),
+        };
+        match &mut self.pigeon {
+            Some(p) if p.id == id && present => {
+                if silent {
+                    Err(not("Pigeon 2 went silent"))
+                } else {
+                    Ok(p)
+                }
+            }
+            _ => Err(not("no simulated Pigeon 2 with this ID")),
+        }
+    }
+
+    /// The simulated Pigeon 2's yaw and rate now (CTRE's conventions: [`super::pigeon2`]).
+    pub fn pigeon_read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError> {
+        let (heading, omega, now) = (self.pose.heading, self.speeds.omega, self.now);
+        let p = self.pigeon_answering(id)?;
+        let (yaw_deg, yaw_rate_dps) = p.yaw(heading, omega);
+        Ok(Pigeon2Reading {
+            yaw_deg,
+            yaw_rate_dps,
+            timestamp: now,
+        })
+    }
+
+    /// The chassis yaw since the Pigeon 2 booted (degrees, counter-clockwise positive,
+    /// continuous) and its rate (degrees per second), whatever mount pose it holds: CTRE's
+    /// `RawYaw` / `AngularVelocityZ` inputs under `--ctre-sim`. Fails as the device would when
+    /// the scenario makes it missing or silent.
+    pub fn pigeon_raw_yaw(&mut self, id: u8) -> Result<(f64, f64), CtreError> {
+        let (heading, omega) = (self.pose.heading, self.speeds.omega);
+        let p = self.pigeon_answering(id)?;
+        let mut flat = p.clone();
+        flat.mount = MountPose::default();
+        Ok(flat.yaw(heading, omega))
+    }
+
+    /// The mount pose the simulated Pigeon 2 holds.
+    pub fn pigeon_mount_pose(&mut self, id: u8) -> Result<MountPose, CtreError> {
+        Ok(self.pigeon_answering(id)?.mount)
+    }
+
+    /// Writes the simulated Pigeon 2's mount pose (CTRE's range: −360..360 degrees).
+    pub fn pigeon_set_mount_pose(&mut self, id: u8, pose: MountPose) -> Result<(), CtreError> {
+        for v in [pose.yaw_deg, pose.pitch_deg, pose.roll_deg] {
+            if !(v.is_finite() && (-360.0..=360.0).contains(&v)) {
+                return Err(CtreError::InvalidConfig(format!(
+                    "Pigeon 2 mount pose {pose:?}: each angle must be within -360..360 degrees"
+                )));
+            }
+        }
+        self.pigeon_answering(id)?.mount = pose;
+        Ok(())
+    }
+
+    /// The simulated Pigeon 2's firmware.
+    pub fn pigeon_firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
+        self.pigeon_answering(id)?;
+        Ok(super::pigeon2::FIRMWARE)
+    }
+
+    /// The simulated Pigeon 2's faults (none: a healthy device).
+    pub fn pigeon_faults(&mut self, id: u8) -> Result<Pigeon2Faults, CtreError> {
+        self.pigeon_answering(id)?;
+        Ok(Pigeon2Faults::default())
     }
 }

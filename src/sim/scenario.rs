@@ -34,6 +34,8 @@
 //! | `bus_silent_after_ms` | none (every device) or `device`/`corners` | `ms` (required) |
 //! | `legacy_firmware` | `device = "spark:N"` or `corners` (fw 24.x frame set) | |
 //! | `persisted_params` | `device = "spark:N"`, or `corners` with optional `role` (`"spin"`, `"drive"`; default both) | `params` (required) |
+//! | `persisted_config` | `device = "talonfx:N"`, or `corners` with optional `role` | `config` (required) |
+//! | `frc_locked` | `device = "talonfx:N"`, or `corners` with optional `role` (the Talon has seen a roboRIO: it never enables outside FRC) | |
 //! | `adapter_unplugged` | none (the tool's CAN adapter goes away: every send and receive fails with `ENODEV`) | `after_ms` (required) |
 //! | `laptop_freeze` | none (the tool's process stops running for a while: the bus clock moves on without it) | `after_ms`, `ms` (both required) |
 //!
@@ -44,6 +46,16 @@
 //! `position_conversion_factor`, `Closed Loop Control Sensor` → `closed_loop_control_sensor`);
 //! a float parameter takes a number, a uint an integer (an enumerated one also REV's value name,
 //! `idle_mode = "brake"`), a bool `true`/`false`.
+//!
+//! `persisted_config` is the Talon FX's counterpart: what earlier robot code (or Tuner X) left in
+//! the device instead of Phoenix 6's factory configuration. `config` is an inline table of
+//! [`TalonFxConfig`]'s fields: `clockwise_positive`, `brake`, `continuous_wrap` (booleans),
+//! `kp`, `ki`, `kd`, `ks`, `kv`, `ka`, `peak_voltage_v`, `sensor_to_mechanism_ratio`,
+//! `rotor_to_sensor_ratio` (numbers), `stator_current_limit_a`, `supply_current_limit_a`
+//! (a number, or `false` for disabled) and `remote_cancoder_id` (the feedback sensor; the rotor
+//! when left out); unnamed fields keep the factory value. The motor faults (`missing`,
+//! `inverted_spin`, `inverted_drive`, `swapped_corners`, `swapped_ids`, `bus_silent_after_ms`)
+//! work for Talon FX motors as for SPARKs, with `device = "talonfx:N"`.
 //!
 //! `adapter_unplugged` and `laptop_freeze` are faults of the link between the tool and the
 //! robot, not of the robot: the in-process simulator applies them to the tool's end of the bus
@@ -82,6 +94,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use super::spec::Corner;
+use crate::devices::ctre_phoenix::talonfx::{FeedbackSource, Slot0, TalonFxConfig};
 use crate::devices::rev::{Access, ParamValue, Parameter, ParameterType};
 use crate::input::{Limit, LineIndex, excerpt_n, limits};
 
@@ -90,6 +103,8 @@ use crate::input::{Limit, LineIndex, excerpt_n, limits};
 pub enum DeviceRef {
     /// A SPARK by CAN ID: `spark:7`.
     Spark(u8),
+    /// A Talon FX by CAN ID: `talonfx:7`.
+    TalonFx(u8),
     /// The absolute encoder of a corner: `encoder:front_left`.
     Encoder(Corner),
     /// The gyro: `gyro`.
@@ -100,6 +115,7 @@ impl std::fmt::Display for DeviceRef {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Spark(id) => write!(f, "spark:{id}"),
+            Self::TalonFx(id) => write!(f, "talonfx:{id}"),
             Self::Encoder(c) => write!(f, "encoder:{c}"),
             Self::Gyro => f.write_str("gyro"),
         }
@@ -107,7 +123,7 @@ impl std::fmt::Display for DeviceRef {
 }
 
 impl DeviceRef {
-    /// Parses `spark:N` (N 0–62), `encoder:CORNER` or `gyro`.
+    /// Parses `spark:N`, `talonfx:N` (N 0–62), `encoder:CORNER` or `gyro`.
     pub fn parse(s: &str) -> Result<Self, String> {
         if s == "gyro" {
             return Ok(Self::Gyro);
@@ -118,6 +134,12 @@ impl DeviceRef {
                 _ => Err(format!("`{s}`: a SPARK CAN ID is 0–62")),
             };
         }
+        if let Some(n) = s.strip_prefix("talonfx:") {
+            return match n.parse::<u8>() {
+                Ok(id) if id <= 62 => Ok(Self::TalonFx(id)),
+                _ => Err(format!("`{s}`: a Talon FX CAN ID is 0–62")),
+            };
+        }
         if let Some(c) = s.strip_prefix("encoder:") {
             return Corner::parse(c).map(Self::Encoder).ok_or_else(|| {
                 format!(
@@ -126,7 +148,7 @@ impl DeviceRef {
             });
         }
         Err(format!(
-            "unknown device `{s}` (expected `spark:N`, `encoder:CORNER` or `gyro`)"
+            "unknown device `{s}` (expected `spark:N`, `talonfx:N`, `encoder:CORNER` or `gyro`)"
         ))
     }
 }
@@ -189,6 +211,16 @@ pub enum FaultKind {
     PersistedParams {
         params: Vec<(Parameter, ParamValue)>,
         /// With `corners`: only the spin (`Some(true)`) or drive (`Some(false)`) SPARKs.
+        spin: Option<bool>,
+    },
+    /// The configuration the Talon FXs power up with (left by earlier robot code).
+    PersistedConfig {
+        config: TalonFxConfig,
+        /// With `corners`: only the spin (`Some(true)`) or drive (`Some(false)`) Talons.
+        spin: Option<bool>,
+    },
+    /// The Talon FXs are FRC-locked: they never enable on the non-FRC enable.
+    FrcLocked {
         spin: Option<bool>,
     },
     /// The navX's USB port disappears `after_ms` after power-up.
@@ -338,6 +370,8 @@ enum RawKind {
     BusSilentAfterMs,
     LegacyFirmware,
     PersistedParams,
+    PersistedConfig,
+    FrcLocked,
     NavxUnplugged,
     NavxCalibrating,
     NavxCorrupt,
@@ -358,6 +392,7 @@ struct RawFault {
     after_ms: Option<Spanned<i64>>,
     ms: Option<Spanned<i64>>,
     params: Option<Spanned<RawParams>>,
+    config: Option<Spanned<RawParams>>,
     role: Option<Spanned<String>>,
     fraction: Option<Spanned<f64>>,
     ratio: Option<Spanned<f64>>,
@@ -545,12 +580,99 @@ fn kind_name(k: RawKind) -> &'static str {
         RawKind::BusSilentAfterMs => "bus_silent_after_ms",
         RawKind::LegacyFirmware => "legacy_firmware",
         RawKind::PersistedParams => "persisted_params",
+        RawKind::PersistedConfig => "persisted_config",
+        RawKind::FrcLocked => "frc_locked",
         RawKind::NavxUnplugged => "navx_unplugged",
         RawKind::NavxCalibrating => "navx_calibrating",
         RawKind::NavxCorrupt => "navx_corrupt",
         RawKind::AdapterUnplugged => "adapter_unplugged",
         RawKind::LaptopFreeze => "laptop_freeze",
     }
+}
+
+/// A `persisted_config` fault's `config` table: [`TalonFxConfig`]'s fields over the factory
+/// configuration, each checked for its type, and the whole against CTRE's ranges.
+fn persisted_config(
+    ctx: &Ctx<'_>,
+    raw: &Spanned<RawParams>,
+) -> Result<TalonFxConfig, ScenarioError> {
+    let mut c = TalonFxConfig::default();
+    for (k, v) in raw.get_ref() {
+        let key = k.get_ref().as_str();
+        let vspan = v.span();
+        let num = || -> Result<f64, ScenarioError> {
+            match v.get_ref() {
+                toml::Value::Float(x) => Ok(*x),
+                toml::Value::Integer(i) => Ok(*i as f64),
+                other => Err(ctx.err(
+                    &vspan,
+                    format!("`{key}` takes a number, not {}", other.type_str()),
+                )),
+            }
+        };
+        let flag = || -> Result<bool, ScenarioError> {
+            v.get_ref().as_bool().ok_or_else(|| {
+                ctx.err(
+                    &vspan,
+                    format!(
+                        "`{key}` takes true or false, not {}",
+                        v.get_ref().type_str()
+                    ),
+                )
+            })
+        };
+        let limit = || -> Result<Option<f64>, ScenarioError> {
+            match v.get_ref() {
+                toml::Value::Boolean(false) => Ok(None),
+                _ => num().map(Some).map_err(|_| {
+                    ctx.err(
+                        &vspan,
+                        format!("`{key}` takes a current in A, or false (no limit)"),
+                    )
+                }),
+            }
+        };
+        let s: &mut Slot0 = &mut c.slot0;
+        match key {
+            "clockwise_positive" => c.clockwise_positive = flag()?,
+            "brake" => c.brake = flag()?,
+            "continuous_wrap" => c.continuous_wrap = flag()?,
+            "kp" => s.kp = num()?,
+            "ki" => s.ki = num()?,
+            "kd" => s.kd = num()?,
+            "ks" => s.ks = num()?,
+            "kv" => s.kv = num()?,
+            "ka" => s.ka = num()?,
+            "peak_voltage_v" => c.peak_voltage_v = num()?,
+            "sensor_to_mechanism_ratio" => c.sensor_to_mechanism_ratio = num()?,
+            "rotor_to_sensor_ratio" => c.rotor_to_sensor_ratio = num()?,
+            "stator_current_limit_a" => c.stator_current_limit_a = limit()?,
+            "supply_current_limit_a" => c.supply_current_limit_a = limit()?,
+            "remote_cancoder_id" => {
+                let id = v
+                    .get_ref()
+                    .as_integer()
+                    .and_then(|i| u8::try_from(i).ok())
+                    .filter(|i| *i <= 62)
+                    .ok_or_else(|| ctx.err(&vspan, "`remote_cancoder_id` must be a CAN ID 0–62"))?;
+                c.feedback = FeedbackSource::RemoteCancoder { id };
+            }
+            other => {
+                return Err(ctx.err(
+                    &k.span(),
+                    format!(
+                        "unknown Talon FX setting `{other}` (clockwise_positive, brake, \
+                         continuous_wrap, kp, ki, kd, ks, kv, ka, peak_voltage_v, \
+                         sensor_to_mechanism_ratio, rotor_to_sensor_ratio, \
+                         stator_current_limit_a, supply_current_limit_a, remote_cancoder_id)"
+                    ),
+                ));
+            }
+        }
+    }
+    c.validate()
+        .map_err(|e| ctx.err(&raw.span(), e.to_string()))?;
+    Ok(c)
 }
 
 /// One `params` entry of a `persisted_params` fault: REV's parameter by its lower-cased name,
@@ -718,9 +840,18 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         &[RawKind::WrongSteerRatio],
     )?;
     only(
+        f.config.as_ref().map(Spanned::span),
+        "config",
+        &[RawKind::PersistedConfig],
+    )?;
+    only(
         f.role.as_ref().map(Spanned::span),
         "role",
-        &[RawKind::PersistedParams],
+        &[
+            RawKind::PersistedParams,
+            RawKind::PersistedConfig,
+            RawKind::FrcLocked,
+        ],
     )?;
 
     if let (Some(d), Some(_)) = (&f.device, &f.corners) {
@@ -773,8 +904,31 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
         _ => Err(bad_target("`device = \"encoder:CORNER\"` or `corners`")),
     };
     let motor_target = |t: &Target| match t {
-        Target::Corners(_) | Target::Device(DeviceRef::Spark(_)) => Ok(()),
-        _ => Err(bad_target("`device = \"spark:N\"` or `corners`")),
+        Target::Corners(_) | Target::Device(DeviceRef::Spark(_) | DeviceRef::TalonFx(_)) => Ok(()),
+        _ => Err(bad_target(
+            "`device = \"spark:N\"`, `device = \"talonfx:N\"` or `corners`",
+        )),
+    };
+    let talon_target = |t: &Target| match t {
+        Target::Corners(_) | Target::Device(DeviceRef::TalonFx(_)) => Ok(()),
+        _ => Err(bad_target("`device = \"talonfx:N\"` or `corners`")),
+    };
+    let role = || -> Result<Option<bool>, ScenarioError> {
+        match &f.role {
+            None => Ok(None),
+            Some(r) if matches!(target, Target::Device(_)) => Err(ctx.err(
+                &r.span(),
+                "`role` picks motors of `corners`; a `device` is one motor already",
+            )),
+            Some(r) => match r.get_ref().as_str() {
+                "spin" => Ok(Some(true)),
+                "drive" => Ok(Some(false)),
+                other => Err(ctx.err(
+                    &r.span(),
+                    format!("`role` = \"{other}\": expected \"spin\" or \"drive\""),
+                )),
+            },
+        }
     };
     let positive_ms = |v: &Spanned<i64>, key: &str| {
         limits::SCENARIO_MS
@@ -887,11 +1041,43 @@ fn validate_fault(ctx: &Ctx<'_>, f: &RawFault) -> Result<Fault, ScenarioError> {
             }
         }
         RawKind::LegacyFirmware => {
-            motor_target(&target)?;
+            if !matches!(
+                target,
+                Target::Corners(_) | Target::Device(DeviceRef::Spark(_))
+            ) {
+                return Err(bad_target("`device = \"spark:N\"` or `corners`"));
+            }
             FaultKind::LegacyFirmware
         }
+        RawKind::FrcLocked => {
+            talon_target(&target)?;
+            FaultKind::FrcLocked { spin: role()? }
+        }
+        RawKind::PersistedConfig => {
+            talon_target(&target)?;
+            let spin = role()?;
+            let raw = f.config.as_ref().ok_or_else(|| {
+                ctx.err(
+                    &kspan,
+                    "kind \"persisted_config\" needs `config` (e.g. `config = { kp = 0.5, \
+                     clockwise_positive = true }`)",
+                )
+            })?;
+            if raw.get_ref().is_empty() {
+                return Err(ctx.err(&raw.span(), "`config` is empty"));
+            }
+            FaultKind::PersistedConfig {
+                config: persisted_config(ctx, raw)?,
+                spin,
+            }
+        }
         RawKind::PersistedParams => {
-            motor_target(&target)?;
+            if !matches!(
+                target,
+                Target::Corners(_) | Target::Device(DeviceRef::Spark(_))
+            ) {
+                return Err(bad_target("`device = \"spark:N\"` or `corners`"));
+            }
             let spin = match &f.role {
                 None => None,
                 Some(r) if matches!(target, Target::Device(_)) => {

@@ -69,7 +69,23 @@ pub enum GyroSpec {
     Canandgyro {
         id: u8,
     },
+    /// CTRE Pigeon 2 with this CAN ID: its frames are not public, so the simulator serves it
+    /// in-process through the Pigeon 2 backend trait only ([`super::pigeon2`]).
+    Pigeon2 {
+        id: u8,
+    },
     None,
+}
+
+/// Which motor controller turns a motor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ControllerSpec {
+    /// A REV SPARK, on the wire ([`super::spark`]).
+    #[default]
+    Spark,
+    /// A CTRE Talon FX: no public protocol, so in-process through the Talon FX backend trait
+    /// only ([`super::talonfx`]).
+    TalonFx,
 }
 
 /// One swerve module as mounted on the robot.
@@ -77,9 +93,9 @@ pub enum GyroSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModuleSpec {
     pub corner: Corner,
-    /// SPARK CAN ID of the drive motor.
+    /// CAN ID of the drive motor's controller (a SPARK or a Talon FX: [`SimSpec::drive_controller`]).
     pub drive_id: u8,
-    /// SPARK CAN ID of the spin (steering) motor.
+    /// CAN ID of the spin (steering) motor's controller.
     pub spin_id: u8,
     pub encoder: EncoderSpec,
     /// Module position from the robot centre, m, WPILib frame (+x forward, +y left).
@@ -129,6 +145,20 @@ impl MotorSpec {
         free_speed_rpm: Motor::NeoVortex.free_speed_rpm(),
         stall_current: 211.0,
     };
+    /// CTRE Kraken X60, trapezoidal commutation (no Pro: FOC falls back): 6000 rpm, 366 A
+    /// ([`Motor::stall`] and [`Motor::free_speed_rpm`] cite CTRE's figures, as WPILib's
+    /// `DCMotor.getKrakenX60` carries them).
+    pub const KRAKEN_X60: Self = Self {
+        name: "Kraken X60",
+        free_speed_rpm: Motor::KrakenX60.free_speed_rpm(),
+        stall_current: Motor::KrakenX60.stall().1,
+    };
+    /// CTRE Falcon 500: 6380 rpm, 257 A (WPILib `DCMotor.getFalcon500`).
+    pub const FALCON_500: Self = Self {
+        name: "Falcon 500",
+        free_speed_rpm: Motor::Falcon500.free_speed_rpm(),
+        stall_current: Motor::Falcon500.stall().1,
+    };
 }
 
 /// The whole robot as the simulator needs it.
@@ -146,6 +176,8 @@ pub struct SimSpec {
     pub bus_voltage: f64,
     pub drive_motor: MotorSpec,
     pub spin_motor: MotorSpec,
+    pub drive_controller: ControllerSpec,
+    pub spin_controller: ControllerSpec,
 }
 
 impl SimSpec {
@@ -183,34 +215,33 @@ impl SimSpec {
             bus_voltage: 12.0,
             drive_motor: MotorSpec::NEO,
             spin_motor: MotorSpec::NEO,
+            drive_controller: ControllerSpec::Spark,
+            spin_controller: ControllerSpec::Spark,
         }
     }
 
-    /// The robot a profile describes. Fails (with the reason) for what the simulator does not
-    /// model: non-SPARK motor controllers, non-NEO motors, corners other than the four named
-    /// ones. A Pigeon 2 (proprietary protocol) is simulated as no gyro, with a warning.
+    /// The robot a profile describes. Fails (with the reason) for corners other than the four
+    /// named ones. SPARKs and Talon FXs, every motor the profile names, CTRE and Redux encoders
+    /// and every gyro the profile names are simulated.
     pub fn from_profile(p: &Profile) -> Result<(Self, Vec<String>), String> {
-        let mut warnings = Vec::new();
+        let warnings = Vec::new();
         let d = &p.drivetrain;
-        for (what, c) in [("drive", d.drive_controller), ("spin", d.spin_controller)] {
-            if !c.is_spark() {
-                return Err(format!(
-                    "the simulator models REV SPARK controllers only; this profile's {what} controller is {}",
-                    c.name()
-                ));
+        let controller = |c: crate::profile::MotorController| {
+            if c.is_spark() {
+                ControllerSpec::Spark
+            } else {
+                ControllerSpec::TalonFx
             }
-        }
-        let mut motor = |what: &str, m: Motor| match m {
+        };
+        let motor = |m: Motor| match m {
             Motor::Neo => MotorSpec::NEO,
             Motor::Neo550 => MotorSpec::NEO_550,
             Motor::NeoVortex => MotorSpec::NEO_VORTEX,
-            Motor::KrakenX60 | Motor::Falcon500 => {
-                warnings.push(format!("{what} motor {} is simulated as a NEO", m.name()));
-                MotorSpec::NEO
-            }
+            Motor::KrakenX60 => MotorSpec::KRAKEN_X60,
+            Motor::Falcon500 => MotorSpec::FALCON_500,
         };
-        let drive_motor = motor("drive", d.drive_motor);
-        let spin_motor = motor("spin", d.spin_motor);
+        let drive_motor = motor(d.drive_motor);
+        let spin_motor = motor(d.spin_motor);
         let mut modules = Vec::new();
         for c in &p.corners {
             let corner = Corner::parse(&c.name).ok_or_else(|| {
@@ -240,12 +271,7 @@ impl SimSpec {
         let gyro = match p.gyro.kind {
             GyroKind::Navx => GyroSpec::NavX,
             GyroKind::Canandgyro { id } => GyroSpec::Canandgyro { id },
-            GyroKind::Pigeon2 { id } => {
-                warnings.push(format!(
-                    "Pigeon 2 (ID {id}) is not simulated (its protocol is not public): no gyro"
-                ));
-                GyroSpec::None
-            }
+            GyroKind::Pigeon2 { id } => GyroSpec::Pigeon2 { id },
             GyroKind::None => GyroSpec::None,
         };
         Ok((
@@ -258,6 +284,8 @@ impl SimSpec {
                 bus_voltage: 12.0,
                 drive_motor,
                 spin_motor,
+                drive_controller: controller(d.drive_controller),
+                spin_controller: controller(d.spin_controller),
             },
             warnings,
         ))
@@ -286,9 +314,28 @@ impl SimSpec {
     /// Every SPARK CAN ID in the robot, in module order (drive, spin).
     #[must_use]
     pub fn spark_ids(&self) -> Vec<u8> {
+        let (d, s) = (
+            self.drive_controller == ControllerSpec::Spark,
+            self.spin_controller == ControllerSpec::Spark,
+        );
         self.modules
             .iter()
-            .flat_map(|m| [m.drive_id, m.spin_id])
+            .flat_map(|m| [d.then_some(m.drive_id), s.then_some(m.spin_id)])
+            .flatten()
+            .collect()
+    }
+
+    /// Every Talon FX CAN ID in the robot, in module order (drive, spin).
+    #[must_use]
+    pub fn talon_ids(&self) -> Vec<u8> {
+        let (d, s) = (
+            self.drive_controller == ControllerSpec::TalonFx,
+            self.spin_controller == ControllerSpec::TalonFx,
+        );
+        self.modules
+            .iter()
+            .flat_map(|m| [d.then_some(m.drive_id), s.then_some(m.spin_id)])
+            .flatten()
             .collect()
     }
 
@@ -341,5 +388,23 @@ mod tests {
         assert!(warnings.is_empty(), "{warnings:?}");
         assert_eq!(spec.drive_motor, MotorSpec::NEO_VORTEX);
         assert_eq!(spec.gyro, GyroSpec::Canandgyro { id: 1 });
+    }
+
+    #[test]
+    fn a_ctre_profile_is_talons_krakens_and_a_pigeon_2() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("profiles/mk4i-kraken-pigeon2.toml");
+        let loaded = crate::profile::load(&path).unwrap();
+        let (spec, warnings) = SimSpec::from_profile(&loaded.profile).unwrap();
+        assert!(warnings.is_empty(), "{warnings:?}");
+        assert_eq!(
+            (spec.drive_controller, spec.spin_controller),
+            (ControllerSpec::TalonFx, ControllerSpec::TalonFx)
+        );
+        assert_eq!(spec.drive_motor, MotorSpec::KRAKEN_X60);
+        assert_eq!(spec.drive_motor.free_speed_rpm, 6000.0);
+        assert_eq!(spec.gyro, GyroSpec::Pigeon2 { id: 1 });
+        assert!(spec.spark_ids().is_empty());
+        assert_eq!(spec.talon_ids().len(), 8);
     }
 }
