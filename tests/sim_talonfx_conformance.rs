@@ -11,6 +11,9 @@
 //! `ctre_*` test prints that it skipped and why; with env `CI` set it fails instead. Real time
 //! on both: bounds are generous (a loaded machine), never speed assertions.
 
+// Exact zeros and stored values are meant exactly (a disabled bridge is 0 V, not nearly).
+#![allow(clippy::float_cmp)]
+
 mod support;
 
 use std::sync::{Mutex, OnceLock};

@@ -35,6 +35,7 @@ pub const SEED_PROFILE_NAME: &str = "<built-in a05annex-mk4-2022>";
 
 /// Options shared by every command that talks to a robot.
 #[derive(Debug, Clone, Default, Args)]
+#[allow(clippy::struct_excessive_bools)] // independent command-line flags
 pub struct BusArgs {
     /// The robot profile (TOML) [default: ./swerve.toml if it exists; else, with --sim only, the
     /// built-in seed robot]. The profile used is named on stderr.

@@ -592,7 +592,7 @@ pub fn build(
 
 /// What every bus-using command's `--sim [--scenario S]` builds: the profile's robot (or the seed
 /// robot) with the scenario, in-process on a manual clock ([`in_process`]). The returned
-/// warnings say what is simulated approximately (e.g. a Pigeon 2 is not simulated).
+/// warnings say what is simulated approximately.
 pub fn in_process_for(
     profile: Option<&Profile>,
     scenario: Option<&Path>,

@@ -49,10 +49,10 @@ impl Pigeon2Sim {
 
     fn sign(&self) -> f64 {
         let flipped = |deg: f64| ((deg.rem_euclid(360.0)) - 180.0).abs() < 45.0;
-        if flipped(self.mount.roll_deg) != flipped(self.mount.pitch_deg) {
-            -1.0
-        } else {
+        if flipped(self.mount.roll_deg) == flipped(self.mount.pitch_deg) {
             1.0
+        } else {
+            -1.0
         }
     }
 

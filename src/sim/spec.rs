@@ -402,7 +402,7 @@ mod tests {
             (ControllerSpec::TalonFx, ControllerSpec::TalonFx)
         );
         assert_eq!(spec.drive_motor, MotorSpec::KRAKEN_X60);
-        assert_eq!(spec.drive_motor.free_speed_rpm, 6000.0);
+        assert!((spec.drive_motor.free_speed_rpm - 6000.0).abs() < 1e-9);
         assert_eq!(spec.gyro, GyroSpec::Pigeon2 { id: 1 });
         assert!(spec.spark_ids().is_empty());
         assert_eq!(spec.talon_ids().len(), 8);

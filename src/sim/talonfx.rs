@@ -95,6 +95,7 @@ impl MotorFigures {
 pub type RemoteSample = Option<(f64, f64)>;
 
 /// One simulated Talon FX (the device; the motor it turns is the robot's).
+#[allow(clippy::struct_excessive_bools)] // independent facts of the device's state
 #[derive(Debug, Clone)]
 pub struct TalonFxSim {
     pub id: u8,
@@ -277,58 +278,11 @@ impl TalonFxSim {
             self.integral = 0.0;
             self.last_mode = mode;
         }
-        let (pos, vel) = self.mechanism();
-        let g = self.config.slot0;
         let closed_loop_blind = self.uses_remote() && self.remote_missing;
-        let want: Option<f64> = if !self.enabled {
-            None
+        let want = if self.enabled {
+            self.control_law(dt_s, closed_loop_blind)
         } else {
-            match self.control {
-                Control::Neutral => None,
-                Control::DutyCycle { output } => Some(output * self.supply_v),
-                Control::Voltage { volts } => Some(volts),
-                Control::PositionVoltage { .. } | Control::VelocityVoltage { .. }
-                    if closed_loop_blind =>
-                {
-                    None
-                }
-                Control::PositionVoltage {
-                    position_rot,
-                    velocity_rps,
-                    feedforward_v,
-                } => {
-                    let err = position_rot - pos;
-                    self.integral += err * dt_s;
-                    let derr = velocity_rps - vel;
-                    Some(
-                        g.kp * err
-                            + g.ki * self.integral
-                            + g.kd * derr
-                            + g.ks * sign(velocity_rps)
-                            + g.kv * velocity_rps
-                            + feedforward_v,
-                    )
-                }
-                Control::VelocityVoltage {
-                    velocity_rps,
-                    acceleration_rps2,
-                    feedforward_v,
-                } => {
-                    let err = velocity_rps - vel;
-                    self.integral += err * dt_s;
-                    // The error's derivative: the requested acceleration less the measured one,
-                    // which a first-order rotor makes small; kD acts on the requested part.
-                    Some(
-                        g.kp * err
-                            + g.ki * self.integral
-                            + g.kd * acceleration_rps2
-                            + g.ks * sign(velocity_rps)
-                            + g.kv * velocity_rps
-                            + g.ka * acceleration_rps2
-                            + feedforward_v,
-                    )
-                }
-            }
+            None
         };
         let brake = self.config.brake;
         let r = self.motor.resistance();
@@ -373,6 +327,59 @@ impl TalonFxSim {
         self.sticky.extend(faults.iter().copied());
         self.active = faults;
         (out.map(|v| inv(&self.config) * v), brake)
+    }
+
+    /// The request's output before the limits, device frame (`None`: neutral).
+    fn control_law(&mut self, dt_s: f64, closed_loop_blind: bool) -> Option<f64> {
+        let (pos, vel) = self.mechanism();
+        let g = self.config.slot0;
+        match self.control {
+            Control::Neutral => None,
+            Control::DutyCycle { output } => Some(output * self.supply_v),
+            Control::Voltage { volts } => Some(volts),
+            Control::PositionVoltage { .. } | Control::VelocityVoltage { .. }
+                if closed_loop_blind =>
+            {
+                None
+            }
+            Control::PositionVoltage {
+                position_rot,
+                velocity_rps,
+                feedforward_v,
+            } => {
+                let err = position_rot - pos;
+                self.integral += err * dt_s;
+                // The error's derivative: the requested velocity less the measured one.
+                let derr = velocity_rps - vel;
+                Some(
+                    g.kp * err
+                        + g.ki * self.integral
+                        + g.kd * derr
+                        + g.ks * sign(velocity_rps)
+                        + g.kv * velocity_rps
+                        + feedforward_v,
+                )
+            }
+            Control::VelocityVoltage {
+                velocity_rps,
+                acceleration_rps2,
+                feedforward_v,
+            } => {
+                let err = velocity_rps - vel;
+                self.integral += err * dt_s;
+                // The error's derivative: the requested acceleration less the measured one,
+                // which a first-order rotor makes small; kD acts on the requested part.
+                Some(
+                    g.kp * err
+                        + g.ki * self.integral
+                        + g.kd * acceleration_rps2
+                        + g.ks * sign(velocity_rps)
+                        + g.kv * velocity_rps
+                        + g.ka * acceleration_rps2
+                        + feedforward_v,
+                )
+            }
+        }
     }
 
     /// The status signals now, stamped `at`.
@@ -681,7 +688,7 @@ mod tests {
         });
         t.set_control(Control::Voltage { volts: 3.0 });
         assert_eq!(t.step(0.001, true).0, Some(-3.0));
-        assert_eq!(t.status(Duration::ZERO).motor_voltage_v, 3.0);
+        assert!((t.status(Duration::ZERO).motor_voltage_v - 3.0).abs() < 1e-12);
         t.observe(-2.0, -1.0, None);
         assert_eq!(t.mechanism(), (2.0, 1.0));
     }
@@ -712,7 +719,7 @@ mod tests {
         });
         t.observe(5.0, 0.0, Some((0.25, 0.0)));
         t.step(0.001, true);
-        assert_eq!(t.mechanism().0, 0.25);
+        assert!((t.mechanism().0 - 0.25).abs() < 1e-12);
         assert!(
             t.faults()
                 .active
