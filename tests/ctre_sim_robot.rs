@@ -201,3 +201,19 @@ fn ctre_sim_needs_sim() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--sim"));
 }
+
+#[test]
+fn ctres_spin_talon_on_ctres_remote_cancoder_turns_the_module_to_a_module_angle() {
+    let Some(_runtime) = support::phoenix_sim(&BACKEND, "ctre_sim_robot", "remote") else {
+        return;
+    };
+    let mut s = robot("");
+    let mut t = CtreSimTalons::open(s.sim.clone()).unwrap();
+    let (turned, moved) = support::ctre_robot::remote_cancoder_turn(&mut s, &mut t, 300);
+    // 0.1 module rotation counter-clockwise: 36° (CTRE's Talon reading CTRE's CANcoder, whose
+    // magnet the simulator turns).
+    assert!((turned - 36.0).abs() < 1.5, "turned {turned}°");
+    assert!((moved - 0.1).abs() < 0.005, "{moved}");
+    t.set_control(2, Control::Neutral).unwrap();
+    t.feed_enable(Duration::ZERO).unwrap();
+}

@@ -8,6 +8,8 @@
 // Exact zeros and stored values are meant exactly (a disabled bridge is 0 V, not nearly).
 #![allow(clippy::float_cmp)]
 
+mod support;
+
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -57,20 +59,7 @@ fn fed(t: &mut dyn TalonFxBackend) {
     t.feed_enable(MS * 100).unwrap();
 }
 
-fn angle_deg(s: &InProcessSim, c: Corner) -> f64 {
-    s.sim
-        .truth()
-        .modules
-        .iter()
-        .find(|m| m.corner == c)
-        .unwrap()
-        .angle_rad
-        .to_degrees()
-}
-
-fn wrap(d: f64) -> f64 {
-    (d + 180.0).rem_euclid(360.0) - 180.0
-}
+use support::ctre_robot::{angle_deg, wrap};
 
 /// A position gain on spin Talon `id` (rotor feedback: mechanism = rotor rotations), then 2 rotor
 /// rotations asked for, fed for 1.5 s: how far each corner's module turned, degrees.
@@ -547,4 +536,14 @@ fn swerve_gyro_under_sim_reads_the_simulated_pigeon_2() {
     assert_eq!(v["kind"], "pigeon2", "{v}");
     assert_eq!(v["status"], "ok", "{v}");
     assert!(v["samples"].as_u64().unwrap() > 0, "{v}");
+}
+
+#[test]
+fn a_spin_talon_on_its_remote_cancoder_turns_the_module_to_a_module_angle() {
+    let mut s = robot(&Scenario::default());
+    let mut t = s.sim.talons();
+    let (turned, moved) = support::ctre_robot::remote_cancoder_turn(&mut s, &mut t, 150);
+    // 0.1 module rotation counter-clockwise: 36°.
+    assert!((turned - 36.0).abs() < 1.0, "turned {turned}°");
+    assert!((moved - 0.1).abs() < 0.003, "{moved}");
 }

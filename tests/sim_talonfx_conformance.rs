@@ -377,3 +377,45 @@ fn the_model_keeps_its_configuration_across_a_power_cycle() {
         "position restarts at 0"
     );
 }
+
+#[test]
+fn the_stator_limit_holds_a_stalled_rotor_to_its_current() {
+    both("stator", 38, |b, id| {
+        start(
+            b,
+            id,
+            &TalonFxConfig {
+                stator_current_limit_a: Some(40.0),
+                ..no_limits()
+            },
+        );
+        b.set_control(id, Control::Voltage { volts: 12.0 }).unwrap();
+        let mut s = b.status(id).unwrap();
+        let ok = feeding_until(b, Duration::from_secs(5), |b| {
+            s = b.status(id).unwrap();
+            s.device_enabled && s.stator_current_a > 1.0
+        });
+        assert!(ok, "{}: {s:?}", b.name());
+        std::thread::sleep(Duration::from_millis(300));
+        feeding_until(b, Duration::from_millis(200), |_| false);
+        let s = b.status(id).unwrap();
+        let v = volts(b, id);
+        eprintln!(
+            "{}: stalled at 12 V asked, 40 A stator limit: bridge {v} V, {s:?}",
+            b.name()
+        );
+        // Both hold it at 40 A through the Kraken's 12 V / 366 A winding (measured: CTRE's
+        // simulated Talon 1.343 V, 40.9 A; the model 1.311 V, 40 A).
+        assert!(
+            (v - 40.0 * 12.0 / 366.0).abs() < 0.15,
+            "{}: bridge {v} V",
+            b.name()
+        );
+        assert!(
+            (s.stator_current_a - 40.0).abs() < 4.0,
+            "{}: {s:?}",
+            b.name()
+        );
+        b.set_control(id, Control::Neutral).unwrap();
+    });
+}

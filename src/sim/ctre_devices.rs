@@ -54,6 +54,9 @@ pub struct CtreSimTalons {
     ctre: PhoenixBackend,
     physics: SimHandle,
     started: HashSet<u8>,
+    /// CTRE's simulated CANcoders, fed their magnets before a Talon whose feedback is a remote
+    /// CANcoder is used (CTRE's Talon reads CTRE's CANcoder, not the simulator's).
+    cancoders: super::ctre_cancoders::CtreSimCancoders,
 }
 
 impl std::fmt::Debug for CtreSimTalons {
@@ -70,6 +73,7 @@ impl CtreSimTalons {
     pub fn open(physics: SimHandle) -> Result<Self, CtreError> {
         Ok(Self {
             ctre: PhoenixBackend::open_simulation()?.with_timeouts(timeouts()),
+            cancoders: super::ctre_cancoders::CtreSimCancoders::open(physics.cancoders())?,
             physics,
             started: HashSet::new(),
         })
@@ -91,6 +95,16 @@ impl CtreSimTalons {
             let locked = r.talon_frc_locked(id).unwrap_or(false);
             (pos, vel, locked, cfg, r.spec().bus_voltage)
         };
+        // The remote CANcoder the Talon's configuration names (the simulator keeps a copy of
+        // every configuration written through here) gets its magnet first; one the scenario
+        // makes missing or silent is simply not updated.
+        let remote = self.physics.lock().talon_remote_cancoder(id);
+        if let Some(cc) = remote {
+            match crate::devices::ctre_phoenix::CancoderBackend::read(&mut self.cancoders, cc) {
+                Ok(_) | Err(CtreError::NotResponding { .. }) => {}
+                Err(e) => return Err(e),
+            }
+        }
         if self.started.insert(id) {
             TalonFxSimInputs::set_supply_voltage(&mut self.ctre, id, vbus)?;
             // What the device came up with: the scenario's persisted configuration (a fresh

@@ -1380,16 +1380,8 @@ impl SimRobot {
             if !self.talons[i].present {
                 continue;
             }
-            let remote = match self.talons[i].talon.config().feedback {
-                crate::devices::ctre_phoenix::talonfx::FeedbackSource::Rotor => None,
-                crate::devices::ctre_phoenix::talonfx::FeedbackSource::RemoteCancoder { id }
-                | crate::devices::ctre_phoenix::talonfx::FeedbackSource::FusedCancoder { id } => {
-                    self.cancoder_on_can(id)
-                }
-            };
+            self.talon_observe(i);
             let t = &mut self.talons[i];
-            t.talon
-                .observe(t.motor.position_rot, t.motor.velocity_rpm / 60.0, remote);
             let (volts, brake) = t.talon.step(dt, fed);
             match t.external_volts {
                 // CTRE's simulated Talon decides the bridge voltage; 0 V is a shorted (braking)
@@ -1397,8 +1389,7 @@ impl SimRobot {
                 Some(v) => t.motor.step(dt, Some(v), true),
                 None => t.motor.step(dt, volts, brake),
             }
-            t.talon
-                .observe(t.motor.position_rot, t.motor.velocity_rpm / 60.0, remote);
+            self.talon_observe(i);
         }
     }
 
@@ -1600,8 +1591,9 @@ impl SimRobot {
             s.spark.power_cycle(now);
         }
         // Talon FXs keep their configuration (it is in the device) and restart their position.
-        for t in &mut self.talons {
-            t.talon.power_cycle();
+        for i in 0..self.talons.len() {
+            self.talons[i].talon.power_cycle();
+            self.talon_observe(i);
         }
         let heading = self.pose.heading;
         if let Some(p) = &mut self.pigeon {
@@ -1812,7 +1804,20 @@ impl SimRobot {
     pub fn talon_apply_config(&mut self, id: u8, config: &TalonFxConfig) -> Result<(), CtreError> {
         config.validate()?;
         self.talon_answering(id)?.talon.store_config(config);
+        let i = self.talon_heard(id)?;
+        self.talon_observe(i);
         Ok(())
+    }
+
+    /// Hands Talon slot `i` its rotor and remote sensor as they are now (after a change of
+    /// configuration or a power cycle its signals reflect the new sensor at once).
+    fn talon_observe(&mut self, i: usize) {
+        let remote = self
+            .talon_remote_cancoder(self.talons[i].talon.id)
+            .and_then(|id| self.cancoder_on_can(id));
+        let t = &mut self.talons[i];
+        t.talon
+            .observe(t.motor.position_rot, t.motor.velocity_rpm / 60.0, remote);
     }
 
     /// What a Talon FX's configuration holds.
@@ -1890,6 +1895,19 @@ impl SimRobot {
         let i = self.talon_heard(id)?;
         let m = &self.talons[i].motor;
         Ok((m.position_rot, m.velocity_rpm / 60.0))
+    }
+
+    /// The remote CANcoder Talon FX `id`'s stored configuration names as its feedback, if any.
+    #[must_use]
+    pub fn talon_remote_cancoder(&self, id: u8) -> Option<u8> {
+        use crate::devices::ctre_phoenix::talonfx::FeedbackSource;
+        let t = self.talons.iter().find(|t| t.talon.id == id)?;
+        match t.talon.config().feedback {
+            FeedbackSource::Rotor => None,
+            FeedbackSource::RemoteCancoder { id } | FeedbackSource::FusedCancoder { id } => {
+                Some(id)
+            }
+        }
     }
 
     /// Under `--ctre-sim`: the bridge voltage CTRE's simulated Talon `id` applies (physics

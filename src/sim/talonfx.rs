@@ -652,7 +652,10 @@ mod tests {
             t.status(Duration::ZERO).control_mode,
             control_mode::DISABLED_OUTPUT
         );
-        assert_eq!(t.step(0.001, true).0, Some(6.0));
+        // Fed, at stall: the factory 120 A stator limit holds 6 V down to 120 A × R.
+        let v = t.step(0.001, true).0.unwrap();
+        assert!((v - 120.0 * 12.0 / 366.0).abs() < 1e-9, "{v}");
+        assert_eq!(t.faults().active, vec!["StatorCurrLimit"]);
     }
 
     #[test]

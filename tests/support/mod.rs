@@ -4,6 +4,8 @@
 
 use std::path::PathBuf;
 
+pub mod ctre_robot;
+
 /// `$CARGO_MANIFEST_DIR/../shared/reference/<rel>`, or `None` (after saying why) when the
 /// reference data is absent — a user's clone. Under `CI` a missing file is a failure.
 pub fn reference(rel: &str) -> Option<PathBuf> {
