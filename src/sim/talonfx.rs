@@ -133,7 +133,8 @@ fn inv(config: &TalonFxConfig) -> f64 {
 }
 
 impl TalonFxSim {
-    /// A Talon out of the box (factory defaults), powered up with the rotor at `raw_rotor_rot`.
+    /// A Talon out of the box (factory defaults, no control request, not FRC-locked), on a
+    /// `supply_v` battery.
     #[must_use]
     pub fn new(id: u8, motor: MotorFigures, supply_v: f64) -> Self {
         Self {
