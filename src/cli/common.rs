@@ -36,6 +36,7 @@ pub const SEED_PROFILE_NAME: &str = "<built-in a05annex-mk4-2022>";
 
 /// Options shared by every command that talks to a robot.
 #[derive(Debug, Clone, Default, Args)]
+#[allow(clippy::struct_excessive_bools)] // independent command-line flags
 pub struct BusArgs {
     /// The robot profile (TOML) [default: ./swerve.toml if it exists; else, with --sim only, the
     /// built-in seed robot]. The profile used is named on stderr.
@@ -69,6 +70,14 @@ pub struct BusArgs {
     #[arg(long, value_enum, value_name = "WHICH", requires = "sim")]
     #[allow(clippy::doc_markdown)] // --help text: no Markdown
     pub cancoders: Option<SimCancoderChoice>,
+
+    /// With --sim: every CTRE device of the profile (CANcoders, Pigeon 2, Talon FX) on CTRE's
+    /// own simulation (Phoenix 6 simulation runtime, needs phoenix6), the simulator's physics
+    /// turning them; configuration persists in ./ctre_sim/. `--cancoders ctre-sim` is the same
+    /// for the CANcoders alone.
+    #[arg(long, requires = "sim")]
+    #[allow(clippy::doc_markdown)] // --help text: no Markdown
+    pub ctre_sim: bool,
 
     /// Print every profile warning (by default they are shown once per change of the profile,
     /// and a one-line count otherwise).
@@ -304,7 +313,13 @@ impl Session {
     ) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
-        let talons = talons_for(&profile, args, moving)?;
+        // A real robot's Talons through Phoenix 6, checked before anything is opened; the
+        // simulated robot's come with it (`sim_ctre_backends`).
+        let mut talons = if args.sim {
+            None
+        } else {
+            talons_for(&profile, args, moving)?
+        };
         let stop = match StopFlag::install() {
             Ok(f) => f,
             Err(e) => {
@@ -314,6 +329,7 @@ impl Session {
         };
         let mut sim_navx = None;
         let mut sim_clock = None;
+        let mut sim_pigeon2 = None;
         let (bus, cancoders, cancoder_error, sim): Opened = if args.sim {
             let scenario = match &args.scenario {
                 Some(p) => sim::Scenario::load(p).map_err(|e| anyhow!("scenario {e}"))?,
@@ -326,19 +342,10 @@ impl Session {
             let s = sim::in_process(spec, &scenario).map_err(|e| anyhow!("simulator: {e}"))?;
             sim_navx.clone_from(&s.navx);
             sim_clock = Some(s.clock.clone());
-            let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(&profile) {
-                None
-            } else if args.cancoders == Some(SimCancoderChoice::CtreSim) {
-                eprintln!(
-                    "CANcoders: CTRE's simulated CANcoders (Phoenix 6 simulation runtime; \
-                     configuration kept in ./ctre_sim/)"
-                );
-                let c = sim::ctre_cancoders::CtreSimCancoders::open(s.sim.cancoders())
-                    .map_err(|e| anyhow!("--cancoders ctre-sim: {e}"))?;
-                Some(Box::new(c))
-            } else {
-                Some(Box::new(s.sim.cancoders()))
-            };
+            let ctre = sim_ctre_backends(&profile, &s.sim, args)?;
+            sim_pigeon2 = ctre.pigeon2;
+            talons = ctre.talons;
+            let cancoders = ctre.cancoders;
             // The scenario's link faults (an unplugged adapter, a frozen laptop) wrap the
             // tool's end of the bus.
             let bus = sim::link::tool_bus(s.bus, &s.clock, &scenario);
@@ -380,15 +387,20 @@ impl Session {
             let t0 = std::time::Instant::now();
             std::sync::Arc::new(move || t0.elapsed())
         };
-        let heading = gyro_source(&GyroContext {
-            profile: &profile,
-            args,
-            simulated: sim.is_some(),
-            sim_navx: sim_navx.as_ref(),
-            cfg: navx,
-            clock: &clock,
-            now: bus.now(),
-        })?;
+        let heading = match (sim_pigeon2, profile.gyro.kind) {
+            (Some(p), GyroKind::Pigeon2 { id }) => {
+                Some(Box::new(Pigeon2Heading::new(id, p)) as Box<dyn HeadingSource>)
+            }
+            _ => gyro_source(&GyroContext {
+                profile: &profile,
+                args,
+                simulated: sim.is_some(),
+                sim_navx: sim_navx.as_ref(),
+                cfg: navx,
+                clock: &clock,
+                now: bus.now(),
+            })?,
+        };
         Ok(Self {
             profile,
             profile_path,
@@ -667,22 +679,15 @@ pub fn arm_guard<'a>(
     }
 }
 
-/// The Talon FX backend for this session: none for a profile without Talon FX motors; CTRE's
-/// Phoenix 6 runtime on the profile's interface on a real robot. `Err` says why the profile's
-/// Talons cannot be reached.
+/// The Talon FX backend of a real robot: none for a profile without Talon FX motors, else CTRE's
+/// Phoenix 6 runtime on the profile's interface (`--sim` gets its own: [`sim_ctre_backends`]).
+/// `Err` says why the profile's Talons cannot be reached.
 fn talon_backend(
     p: &Profile,
     args: &BusArgs,
 ) -> std::result::Result<Option<Box<dyn TalonFxBackend>>, String> {
     if Rig::profile_talons(p).is_empty() {
         return Ok(None);
-    }
-    if args.sim {
-        return Err(
-            "the simulator in this build has no Talon FX model (`tests/ctre_talonfx_sim.rs` and \
-             the seam's tests drive CTRE's simulated Talon FX)"
-                .into(),
-        );
     }
     let iface = args
         .iface
@@ -713,6 +718,72 @@ fn talons_for(
             Ok(None)
         }
     }
+}
+
+/// The CTRE devices `--sim` gives a session, each `None` when the profile has none: the
+/// simulator's own models (in-process, CTRE's semantics: `sim::node`), or with `--ctre-sim`
+/// (`--cancoders ctre-sim` for the CANcoders alone) CTRE's simulated devices turned by the
+/// simulator's physics (`sim::ctre_cancoders`, `sim::ctre_devices`; one Phoenix 6 runtime).
+pub struct SimCtreBackends {
+    pub cancoders: Option<Box<dyn CancoderBackend>>,
+    pub talons: Option<Box<dyn crate::devices::ctre_phoenix::talonfx::TalonFxBackend>>,
+    pub pigeon2: Option<Box<dyn crate::devices::ctre_phoenix::pigeon2::Pigeon2Backend>>,
+}
+
+/// [`SimCtreBackends`] for `profile`'s robot simulated as `sim` (see `--ctre-sim`).
+pub fn sim_ctre_backends(
+    profile: &Profile,
+    sim: &SimHandle,
+    args: &BusArgs,
+) -> Result<SimCtreBackends> {
+    let all = args.ctre_sim;
+    let ctre_cancoders = all || args.cancoders == Some(SimCancoderChoice::CtreSim);
+    let flag = if all {
+        "--ctre-sim"
+    } else {
+        "--cancoders ctre-sim"
+    };
+    let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(profile) {
+        None
+    } else if ctre_cancoders {
+        eprintln!(
+            "CANcoders: CTRE's simulated CANcoders (Phoenix 6 simulation runtime; configuration \
+             kept in ./ctre_sim/)"
+        );
+        let c = sim::ctre_cancoders::CtreSimCancoders::open(sim.cancoders())
+            .map_err(|e| anyhow!("{flag}: {e}"))?;
+        Some(Box::new(c))
+    } else {
+        Some(Box::new(sim.cancoders()))
+    };
+    let dt = &profile.drivetrain;
+    let talons: Option<Box<dyn crate::devices::ctre_phoenix::talonfx::TalonFxBackend>> =
+        if dt.drive_controller.is_spark() && dt.spin_controller.is_spark() {
+            None
+        } else if all {
+            eprintln!("Talon FX: CTRE's simulated Talon FXs, turned by the simulator's motors");
+            let t = sim::ctre_devices::CtreSimTalons::open(sim.clone())
+                .map_err(|e| anyhow!("{flag}: {e}"))?;
+            Some(Box::new(t))
+        } else {
+            Some(Box::new(sim.talons()))
+        };
+    let pigeon2: Option<Box<dyn crate::devices::ctre_phoenix::pigeon2::Pigeon2Backend>> =
+        match profile.gyro.kind {
+            GyroKind::Pigeon2 { .. } if all => {
+                eprintln!("Pigeon 2: CTRE's simulated Pigeon 2, turned by the simulator's chassis");
+                let p = sim::ctre_devices::CtreSimPigeon2::open(sim.clone())
+                    .map_err(|e| anyhow!("{flag}: {e}"))?;
+                Some(Box::new(p))
+            }
+            GyroKind::Pigeon2 { .. } => Some(Box::new(sim.pigeon2())),
+            _ => None,
+        };
+    Ok(SimCtreBackends {
+        cancoders,
+        talons,
+        pigeon2,
+    })
 }
 
 /// Why `command` cannot run: the profile's Talon FX motors are driven through CTRE's Phoenix 6
@@ -876,13 +947,10 @@ fn gyro_source(g: &GyroContext<'_>) -> Result<Option<Box<dyn HeadingSource>>> {
     let (profile, args) = (g.profile, g.args);
     match profile.gyro.kind {
         GyroKind::None | GyroKind::Canandgyro { .. } => Ok(None),
+        // Under --sim the session's Pigeon 2 is the simulator's (`sim_ctre_backends`).
         GyroKind::Pigeon2 { id } if g.simulated => Ok(Some(Box::new(Unavailable {
             kind: "pigeon2",
-            why: format!(
-                "the simulator has no Pigeon 2 (ID {id}): its CAN protocol is not public \
-                 (`tests/ctre_pigeon2_sim.rs` checks the Pigeon 2 path against CTRE's own \
-                 simulated one)"
-            ),
+            why: format!("the simulated robot's Pigeon 2 (ID {id}) has no backend"),
         }))),
         GyroKind::Pigeon2 { id } => {
             let iface = args
