@@ -116,7 +116,7 @@ fn ends_neutral(p: &Profile, frames: &[Frame]) {
 const FORWARD: &str = "0 arm\n0.3 drive 0.5 0 0\n";
 
 #[test]
-fn drive_against_bus_silent_after_ms_disarms_within_the_stale_limit_naming_every_spark() {
+fn drive_against_bus_silent_after_ms_disarms_within_the_stale_limit_naming_every_device() {
     let p = seed_profile();
     let r = drive(
         &p,
@@ -148,14 +148,20 @@ fn drive_against_bus_silent_after_ms_disarms_within_the_stale_limit_naming_every
         .corners
         .iter()
         .flat_map(|c| {
+            let profile::Encoder::Cancoder { id } = c.encoder else {
+                panic!("the seed robot's encoders are CANcoders")
+            };
             [
                 format!("{}.drive (SPARK {})", c.name, c.drive_id),
                 format!("{}.spin (SPARK {})", c.name, c.spin_id),
+                format!("{}.encoder (CANcoder {id})", c.name),
             ]
         })
         .collect();
     want.sort();
-    assert_eq!(named, want, "every silent SPARK is named");
+    // All 12: the simulator's CANcoders fall silent with the bus too (issue 12's simulator), and
+    // the rig judges each encoder from its last good sample, like the SPARKs.
+    assert_eq!(named, want, "every silent device is named");
     assert!(r.report.silent.iter().all(|d| d.heard && d.limit_ms == 250));
     // Odometry from silent modules is invalid: no pose, and the reason.
     assert_eq!(r.report.pose, None);
@@ -291,7 +297,20 @@ fn cli_drive_against_bus_silent_after_ms_exits_1_and_names_the_devices() {
     assert_eq!(v["pose"], Value::Null);
     assert!(v["odometry_invalid"].is_string());
     let silent = v["silent"].as_array().unwrap();
-    assert_eq!(silent.len(), 8, "{silent:?}");
+    // 8 SPARKs and 4 CANcoders, each heard before and silent past its 250 ms limit.
+    assert_eq!(silent.len(), 12, "{silent:?}");
+    assert!(
+        silent
+            .iter()
+            .all(|d| d["heard"] == true && d["limit_ms"] == 250),
+        "{silent:?}"
+    );
+    assert!(
+        silent
+            .iter()
+            .any(|d| d["device"] == "front_left.encoder (CANcoder 23)"),
+        "{silent:?}"
+    );
     assert!(
         silent
             .iter()
