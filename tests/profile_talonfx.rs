@@ -317,27 +317,31 @@ fn the_cli_checks_the_ctre_profile_and_exits_2_on_a_bad_key() {
 }
 
 /// The procedures that move motors drive a Talon FX through CTRE's Phoenix 6 runtime (the
-/// motor-controller seam, `bringup::motor`); where there is no Talon FX backend — here `--sim`
-/// in a build whose simulator has no Talon FX model — they refuse before anything moves, exit
-/// 2, saying what is missing (no "not yet": the procedures themselves drive Talons).
+/// motor-controller seam, `bringup::motor`); on a real robot where that runtime cannot be loaded
+/// (here: `SWERVE_PHOENIX_LIB` names an empty folder) they refuse before anything is opened or
+/// moves, exit 2, saying what is missing — no "not yet": the procedures drive Talons (under
+/// `--sim` the simulator's own Talon FX models, `tests/drive_sim.rs`, `tests/bringup_talon.rs`).
 #[test]
-fn procedures_that_move_motors_refuse_a_talonfx_robot_without_a_talon_backend_clearly() {
+fn procedures_that_move_motors_refuse_a_talonfx_robot_without_the_phoenix_runtime_clearly() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("ctre.toml");
     std::fs::write(&path, SHIPPED).unwrap();
+    let empty = dir.path().join("no-phoenix");
+    std::fs::create_dir(&empty).unwrap();
     for args in [
-        &["step", "--sim", "--arm"][..],
-        &["align", "--sim", "--arm"],
-        &["configure", "--sim"],
-        &["check", "--sim", "--arm"],
-        &["drive", "--sim", "--arm", "--duration", "1"],
-        &["identify", "--sim", "front_left"],
+        &["step", "--arm"][..],
+        &["align", "--arm"],
+        &["configure"],
+        &["check", "--arm"],
+        &["drive", "--arm", "--duration", "1"],
+        &["identify", "front_left.spin"],
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_swerve"))
             .args(args)
             .arg("--profile")
             .arg(&path)
             .env("SWERVE_QUIET", "1")
+            .env("SWERVE_PHOENIX_LIB", &empty)
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
@@ -350,7 +354,7 @@ fn procedures_that_move_motors_refuse_a_talonfx_robot_without_a_talon_backend_cl
             )),
             "{args:?}: {err}"
         );
-        assert!(err.contains("no Talon FX model"), "says why: {err}");
+        assert!(err.contains("SWERVE_PHOENIX_LIB"), "says why: {err}");
         assert!(!err.contains("not yet"), "{err}");
     }
 }
