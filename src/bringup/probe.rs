@@ -295,6 +295,19 @@ fn probe_gyro(rig: &mut Rig<'_>, devices: &mut Vec<DeviceReport>, problems: &mut
         devices.len() - 1
     };
     let d = &mut devices[i];
+    // A CAN gyro read through its vendor's runtime (a Pigeon 2 through Phoenix 6) answers there
+    // even when none of its frames reached the tool's own socket (the simulator's): present.
+    let answers = g.samples > 0 && g.state != GyroState::Disconnected;
+    if d.status == Status::Missing && answers {
+        let missing = format!(
+            "{} (ID {}): missing",
+            d.role.as_deref().unwrap_or("gyro"),
+            d.id
+        );
+        problems.retain(|m| !m.starts_with(&missing));
+        d.status = Status::Present;
+        d.detail = None;
+    }
     if d.firmware.is_none() {
         d.firmware.clone_from(&det.firmware);
     }
