@@ -793,3 +793,52 @@ fn the_adapter_unplugged_while_armed_disarms_and_ends_the_session_with_a_bus_fau
         "the drive coasts down after the heartbeat stops"
     );
 }
+
+/// Issue 12: `drive --sim --arm --script` on the CTRE robot (Talon FX drive and spin motors
+/// through the motor seam, CANcoders, a Pigeon 2) ends where the simulator's true pose says,
+/// field-relative through the Pigeon 2: after turning in place, "forward" on the stick is still
+/// the field's +x. Every Talon ends disabled.
+#[test]
+fn a_talon_robot_drives_field_relative_through_the_pigeon2_to_the_true_pose() {
+    use swerve_bringup::bringup::heading::Pigeon2Heading;
+    use swerve_bringup::devices::ctre_phoenix::talonfx::TalonFxBackend;
+    let p = profile::load(
+        &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("profiles/mk4i-kraken-pigeon2.toml"),
+    )
+    .unwrap()
+    .profile;
+    let profile::GyroKind::Pigeon2 { id } = p.gyro.kind else {
+        panic!("the CTRE robot has a Pigeon 2");
+    };
+    let mut s = robot(&p, "seed = 3");
+    let mut cc = s.sim.cancoders();
+    let mut talons = s.sim.talons();
+    let pigeon = Pigeon2Heading::new(id, Box::new(s.sim.pigeon2()));
+    let script = "0 arm\n0.3 drive 0.6 0 0\n1.5 drive 0 0 0.5\n3.0 drive 0.6 0 0\n4.2 stop\n";
+    let mut src = Script::parse(script, "test-script").unwrap();
+    let cfg = DriveConfig {
+        duration: Some(Duration::from_secs_f64(5.0)),
+        ..DriveConfig::default()
+    };
+    let report = {
+        let guard = ArmGuard::new(&mut s.bus, &Rig::profile_sparks(&p), StopFlag::new())
+            .with_talons(&mut talons, &Rig::profile_talons(&p));
+        let mut rig = Rig::new(guard, &p, Some(&mut cc)).with_heading(pigeon);
+        let mut dl = DriveLoop::new(&p, cfg).unwrap();
+        dl.run(&mut rig, &mut src, &mut Quiet, &mut |_| {}).unwrap()
+    };
+    assert_eq!(report.arms, 1, "{:?}", report.events);
+    assert!(report.fault.is_none(), "{:?}", report.events);
+    assert!(report.field_relative, "{:?}", report.events);
+    let truth = s.sim.truth().pose;
+    // It turned (more than 30°) and drove on along the field's +x, not the robot's.
+    assert!(truth.heading.to_degrees() > 30.0, "truth {truth:?}");
+    assert!(truth.x > 1.0, "truth {truth:?}");
+    assert!(truth.y.abs() < 0.15 * truth.x, "field-relative: {truth:?}");
+    let odo = report.pose.expect("a valid pose");
+    let err = (odo[0] - truth.x).hypot(odo[1] - truth.y);
+    assert!(err < 0.05, "odometry {odo:?} vs truth {truth:?}");
+    let dh = (odo[2] - truth.heading).sin().abs().asin().to_degrees();
+    assert!(dh < 2.0, "heading: odometry {odo:?} vs truth {truth:?}");
+    assert!(!talons.enable_fed(), "the Talons' enable is off at the end");
+}
