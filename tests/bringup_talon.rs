@@ -1194,3 +1194,53 @@ fn ctre_sim_talon_obeys_the_guards_enable() {
         std::thread::sleep(Duration::from_millis(5));
     }
 }
+
+/// Issue 12's "done when", on the simulator's own CTRE robot: `swerve check --sim --arm` on the
+/// shipped Talon FX profile passes on a clean robot (exit 0) and fails (exit 1) at the faulty
+/// corner with the Talon scenarios `inverted_spin`, `inverted_drive` and `swapped_corners`.
+#[test]
+fn cli_check_on_the_simulated_ctre_robot_passes_clean_and_names_each_faulty_corner() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let profile = root.join("profiles/mk4i-kraken-pigeon2.toml");
+    let run = |scenario: Option<&str>| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_swerve"));
+        c.current_dir(dir.path())
+            .args(["check", "--sim", "--arm", "--json", "--profile"])
+            .arg(&profile)
+            .env("SWERVE_QUIET", "1")
+            .env_remove("SWERVE_PROFILE");
+        if let Some(s) = scenario {
+            c.arg("--scenario").arg(
+                root.join("tests/scenarios/talonfx")
+                    .join(format!("{s}.toml")),
+            );
+        }
+        let out = c.output().unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|e| panic!("{scenario:?}: {e}: {out:?}"));
+        let failed: Vec<String> = v["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["status"] == "fail")
+            .map(|c| c["name"].as_str().unwrap().to_string())
+            .collect();
+        (out.status.code(), failed)
+    };
+    let (code, failed) = run(None);
+    assert_eq!(code, Some(0), "clean: {failed:?}");
+    assert!(failed.is_empty(), "{failed:?}");
+    for (scenario, corner) in [
+        ("inverted_spin", "front_left"),
+        ("inverted_drive", "back_right"),
+        ("swapped_corners", "front_left"),
+    ] {
+        let (code, failed) = run(Some(scenario));
+        assert_eq!(code, Some(1), "{scenario}: {failed:?}");
+        assert!(
+            failed.iter().any(|n| n.ends_with(&format!(".{corner}"))),
+            "{scenario}: {failed:?}"
+        );
+    }
+}
