@@ -104,6 +104,19 @@ fn no_limits() -> TalonFxConfig {
 }
 
 /// Within `tol` of `want` while fed, within 5 s.
+/// Waits (feeding) until the reported `ControlMode` is `want`: the bridge can reach its new
+/// voltage before CTRE's simulated Talon publishes the new mode (seen once in the full suite:
+/// mode still `DutyCycleOut` 10 ms after the bridge followed a `VoltageOut`), so the mode is polled
+/// with the same generous bound, never asserted on the first read.
+fn mode_becomes(b: &mut dyn Talon, id: u8, want: i32) {
+    let mut last = None;
+    let ok = feeding_until(b, Duration::from_secs(5), |b| {
+        last = b.status(id).ok().map(|s| s.control_mode);
+        last == Some(want)
+    });
+    assert!(ok, "{}: control mode {last:?}, wanted {want}", b.name());
+}
+
 fn bridge_reaches(b: &mut dyn Talon, id: u8, want: f64, tol: f64) -> f64 {
     let mut last = f64::NAN;
     let t0 = Instant::now();
@@ -267,12 +280,7 @@ fn position_is_rotor_over_sensor_to_mechanism_ratio_and_kp_acts_on_it() {
         )
         .unwrap();
         bridge_reaches(b, id, 2.0, 0.1);
-        assert_eq!(
-            b.status(id).unwrap().control_mode,
-            control_mode::POSITION_VOLTAGE,
-            "{}",
-            b.name()
-        );
+        mode_becomes(b, id, control_mode::POSITION_VOLTAGE);
         b.set_control(id, Control::Neutral).unwrap();
     });
 }
@@ -304,12 +312,7 @@ fn velocity_voltage_feedforward_is_ks_plus_kv_times_the_target() {
         // kS 0.25 V (sign of the target) + kV 0.5 V/rps × 4 rps; kP 0 so the rotor at rest adds
         // nothing.
         bridge_reaches(b, id, 2.25, 0.05);
-        assert_eq!(
-            b.status(id).unwrap().control_mode,
-            control_mode::VELOCITY_VOLTAGE,
-            "{}",
-            b.name()
-        );
+        mode_becomes(b, id, control_mode::VELOCITY_VOLTAGE);
         b.set_control(id, Control::Neutral).unwrap();
     });
 }
@@ -328,23 +331,13 @@ fn duty_cycle_is_a_fraction_of_the_supply_and_voltage_is_capped_by_the_peak() {
         b.set_control(id, Control::DutyCycle { output: 0.25 })
             .unwrap();
         bridge_reaches(b, id, 3.0, 0.1);
-        assert_eq!(
-            b.status(id).unwrap().control_mode,
-            control_mode::DUTY_CYCLE_OUT,
-            "{}",
-            b.name()
-        );
+        mode_becomes(b, id, control_mode::DUTY_CYCLE_OUT);
         b.set_supply_voltage(id, 10.0).unwrap();
         bridge_reaches(b, id, 2.5, 0.1);
         b.set_supply_voltage(id, 12.0).unwrap();
         b.set_control(id, Control::Voltage { volts: 6.0 }).unwrap();
         bridge_reaches(b, id, 4.0, 0.05);
-        assert_eq!(
-            b.status(id).unwrap().control_mode,
-            control_mode::VOLTAGE_OUT,
-            "{}",
-            b.name()
-        );
+        mode_becomes(b, id, control_mode::VOLTAGE_OUT);
         b.set_control(id, Control::Neutral).unwrap();
         bridge_reaches(b, id, 0.0, 1e-9);
         let ok = feeding_until(b, Duration::from_secs(5), |b| {
