@@ -330,6 +330,7 @@ fn max_abs_speed(states: &[SwerveModuleState]) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // the scales and speeds compared are exact by construction
 mod tests {
     use super::*;
 
@@ -374,5 +375,99 @@ mod tests {
                 .unwrap();
         let mut out = [SwerveModuleState::default(); 3];
         k.to_module_states(ChassisSpeeds::new(1.0, 0.0, 0.0), &mut out);
+    }
+
+    fn square() -> SwerveKinematics {
+        SwerveKinematics::new(&crate::swerve::constants::rectangle_modules(0.6, 0.5)).unwrap()
+    }
+
+    #[test]
+    fn accessors_report_the_modules_and_the_remembered_headings() {
+        let positions = crate::swerve::constants::rectangle_modules(0.6, 0.5);
+        let mut k = square();
+        assert_eq!((k.len(), k.is_empty()), (4, false));
+        assert_eq!(k.modules(), &positions[..]);
+        assert_eq!(k.headings(), &[Rotation2d::ZERO; 4][..]);
+        // Turning in place points every module a different way, and the kinematics remember it.
+        let s = k.module_states::<4>(ChassisSpeeds::new(0.0, 0.0, 1.0), Translation2d::ZERO);
+        let angles: Vec<Rotation2d> = s.iter().map(|m| m.angle).collect();
+        assert!(angles[0] != angles[1] && angles[0] != angles[3]);
+        assert_eq!(k.headings(), &angles[..]);
+    }
+
+    /// SWERVE.md §2.2 (WPILib `SwerveDriveKinematics.toSwerveModuleStates`): a module whose speed
+    /// is at most 1e-6 keeps its previous heading, at exactly 1e-6 too.
+    #[test]
+    fn a_module_at_exactly_the_hold_speed_keeps_its_heading() {
+        let mut k = square();
+        k.reset_headings(&[Rotation2d::CCW_90; 4]);
+        let still = k.module_states::<4>(
+            ChassisSpeeds::new(HEADING_HOLD_SPEED, 0.0, 0.0),
+            Translation2d::ZERO,
+        );
+        for m in still {
+            assert_eq!(
+                (m.speed_mps, m.angle),
+                (HEADING_HOLD_SPEED, Rotation2d::CCW_90)
+            );
+        }
+        let moving = k.module_states::<4>(
+            ChassisSpeeds::new(2.0 * HEADING_HOLD_SPEED, 0.0, 0.0),
+            Translation2d::ZERO,
+        );
+        for m in moving {
+            assert_eq!(m.angle, Rotation2d::ZERO);
+        }
+    }
+
+    /// Positions whose squares overflow f64 give a NaN `AᵀA`: refused, never a kinematics whose
+    /// forward solution is NaN.
+    #[test]
+    fn positions_too_large_for_the_arithmetic_are_refused() {
+        let far = [
+            Translation2d::new(1e200, 1e200),
+            Translation2d::new(-1e200, -1e200),
+        ];
+        assert!(SwerveKinematics::new(&far).is_err());
+    }
+
+    fn speeds(v: &[f64]) -> Vec<SwerveModuleState> {
+        v.iter()
+            .map(|&s| SwerveModuleState::new(s, Rotation2d::ZERO))
+            .collect()
+    }
+
+    /// WPILib's smooth `desaturateWheelSpeeds` returns early, changing nothing, when either
+    /// attainable maximum is 0 or every wheel is still (SWERVE.md §2.2); and a wheel speed that
+    /// is not finite is left to the caller instead of turning every speed into NaN.
+    #[test]
+    fn smooth_desaturation_changes_nothing_without_limits_or_finite_speeds() {
+        // Without the guard, a 0 limit gives 0/0 = NaN for the other axis, which f64::max
+        // ignores, and the slow command would scale the wheels down.
+        let mut s = speeds(&[2.0, -1.0]);
+        let slow_turn = ChassisSpeeds::new(0.0, 0.0, 0.5);
+        assert_eq!(desaturate_smooth(&mut s, slow_turn, 4.0, 0.0, 10.0), 1.0);
+        assert_eq!(s, speeds(&[2.0, -1.0]));
+        let slow_drive = ChassisSpeeds::new(0.5, 0.0, 0.0);
+        assert_eq!(desaturate_smooth(&mut s, slow_drive, 4.0, 4.0, 0.0), 1.0);
+        assert_eq!(s, speeds(&[2.0, -1.0]));
+        let mut wild = speeds(&[f64::INFINITY, 1.0]);
+        assert_eq!(
+            desaturate_smooth(&mut wild, slow_drive, 4.0, 4.0, 10.0),
+            1.0
+        );
+        assert_eq!(wild[1].speed_mps, 1.0);
+        // With limits and finite speeds the same slow command does scale (the guard is not all).
+        assert!(desaturate_smooth(&mut s, slow_drive, 4.0, 4.0, 10.0) < 1.0);
+    }
+
+    /// WPILib scales only when the fastest wheel is *faster* than the limit (`realMax > max`):
+    /// at exactly the limit the states are untouched, bit for bit (2.9 / 4.5 · 4.5 would be
+    /// 2.8999999999999995).
+    #[test]
+    fn desaturate_at_exactly_the_limit_changes_nothing() {
+        let mut s = speeds(&[4.5, 2.9, -4.5]);
+        assert_eq!(desaturate(&mut s, 4.5), 1.0);
+        assert_eq!(s, speeds(&[4.5, 2.9, -4.5]));
     }
 }
