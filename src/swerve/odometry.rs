@@ -180,6 +180,7 @@ impl SeedOdometry {
 mod tests {
     use super::*;
     use crate::swerve::constants::rectangle_modules;
+    use crate::swerve::geometry::wrap_degrees;
 
     #[test]
     fn non_finite_readings_are_skipped() {
@@ -213,5 +214,56 @@ mod tests {
             1.0,
         );
         assert!(p.x().is_finite());
+    }
+
+    fn at(distance_m: f64) -> [SwerveModulePosition; 4] {
+        [SwerveModulePosition::from_degrees(distance_m, 0.0); 4]
+    }
+
+    fn near(p: Pose2d, x: f64, y: f64, deg: f64) -> bool {
+        (p.x() - x).abs() < 1e-9
+            && (p.y() - y).abs() < 1e-9
+            && wrap_degrees(p.rotation.degrees() - deg).abs() < 1e-9
+    }
+
+    /// WPILib `SwerveDrivePoseEstimatorTest.testReset` without its vision measurements (SWERVE.md
+    /// §3.6), on the odometry it wraps: resetRotation, resetTranslation and resetPose move the
+    /// estimate and adjust the gyro offset so later updates continue from the new heading, while
+    /// the remembered wheel positions stay (the gyro here never moves).
+    #[test]
+    fn wpilib_test_reset_without_vision() {
+        let k = SwerveKinematics::new(&rectangle_modules(0.6, 0.6)).unwrap();
+        let mut o = SwerveOdometry::new(&k, Rotation2d::ZERO, &at(0.0), Pose2d::ZERO);
+        o.reset_position(
+            Rotation2d::ZERO,
+            &at(1.0),
+            Pose2d::from_xy_radians(1.0, 0.0, 0.0),
+        );
+        assert!(near(o.update(Rotation2d::ZERO, &at(2.0)), 2.0, 0.0, 0.0));
+        // resetRotation(90°): the wheels' next metre is along the new heading, +y on the field.
+        o.reset_rotation(Rotation2d::CCW_90);
+        assert!(near(o.pose(), 2.0, 0.0, 90.0));
+        assert!(near(o.update(Rotation2d::ZERO, &at(3.0)), 2.0, 1.0, 90.0));
+        // From a heading that is not zero: the offset grows by the difference (90° → 180°).
+        o.reset_rotation(Rotation2d::from_degrees(180.0));
+        assert!(near(o.update(Rotation2d::ZERO, &at(4.0)), 1.0, 1.0, 180.0));
+        // resetTranslation keeps the heading and the gyro offset.
+        o.reset_translation(Translation2d::new(-1.0, -1.0));
+        assert!(near(o.pose(), -1.0, -1.0, 180.0));
+        assert!(near(
+            o.update(Rotation2d::ZERO, &at(5.0)),
+            -2.0,
+            -1.0,
+            180.0
+        ));
+        // resetPose from 180° to (0.5, 0.5, −90°): the next metre goes to field −y.
+        o.reset_pose(Pose2d::new(
+            Translation2d::new(0.5, 0.5),
+            Rotation2d::from_degrees(-90.0),
+        ));
+        assert!(near(o.pose(), 0.5, 0.5, -90.0));
+        assert!(near(o.update(Rotation2d::ZERO, &at(6.0)), 0.5, -0.5, -90.0));
+        // The gyro turning still turns the estimate, from the reset heading.
+        assert!(near(o.update(Rotation2d::CCW_90, &at(6.0)), 0.5, -0.5, 0.0));
     }
 }
