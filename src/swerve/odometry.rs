@@ -266,4 +266,21 @@ mod tests {
         // The gyro turning still turns the estimate, from the reset heading.
         assert!(near(o.update(Rotation2d::CCW_90, &at(6.0)), 0.5, -0.5, 0.0));
     }
+
+    /// The seed's odometry ("Swerve Odometry") from a start heading the gyro does not read: the
+    /// offset carries the gyro reading onto the field heading, and each interval moves by the
+    /// mean of the last and current speeds along the mean of the last and current heading.
+    #[test]
+    fn seed_odometry_follows_the_gyro_from_its_offset() {
+        let start = Pose2d::from_xy_radians(1.0, 2.0, core::f64::consts::FRAC_PI_2);
+        let mut s = SeedOdometry::new(Rotation2d::from_degrees(30.0), start);
+        let forward = ChassisSpeeds::new(1.0, 0.0, 0.0);
+        // From standing: mean speed 0.5 m/s for 1 s, along the field heading 90° (+y).
+        let p = s.update(Rotation2d::from_degrees(30.0), forward, 1.0);
+        assert!(near(p, 1.0, 2.5, 90.0), "{p:?}");
+        // The gyro turns 20°: heading 110°, the interval along the mean 100° at 1 m/s.
+        let p = s.update(Rotation2d::from_degrees(50.0), forward, 1.0);
+        let mean = 100.0_f64.to_radians();
+        assert!(near(p, 1.0 + mean.cos(), 2.5 + mean.sin(), 110.0), "{p:?}");
+    }
 }
