@@ -237,4 +237,44 @@ mod tests {
         assert!((m.distance_m - 1.0).abs() < 1e-12);
         assert!(m.angle.approx_eq(Rotation2d::from_degrees(180.0)));
     }
+
+    /// WPILib's `SwerveModuleState.equals`: speeds within 1e-9 (strictly) and equal angles.
+    #[test]
+    fn module_state_equality_is_wpilibs() {
+        let a = SwerveModuleState::from_degrees(0.0, 30.0);
+        assert!(a.approx_eq(SwerveModuleState::from_degrees(5e-10, 30.0)));
+        assert!(!a.approx_eq(SwerveModuleState::from_degrees(EQ_EPSILON, 30.0)));
+        assert!(!a.approx_eq(SwerveModuleState::from_degrees(0.0, 31.0)));
+        assert!(!a.approx_eq(SwerveModuleState::from_degrees(1.0, 30.0)));
+    }
+
+    /// WPILib `SwerveModulePosition.interpolate`: distance linear from the start's, angle along
+    /// the shorter arc, `t` clamped to [0, 1].
+    #[test]
+    fn module_position_interpolates_from_a_nonzero_start() {
+        let a = SwerveModulePosition::from_degrees(1.0, 0.0);
+        let b = SwerveModulePosition::from_degrees(3.0, 90.0);
+        assert!(
+            a.interpolate(b, 0.5)
+                .approx_eq(SwerveModulePosition::from_degrees(2.0, 45.0))
+        );
+        assert!(
+            a.interpolate(b, 0.25)
+                .approx_eq(SwerveModulePosition::from_degrees(1.5, 22.5))
+        );
+        assert!(a.interpolate(b, 2.0).approx_eq(b));
+        assert!(a.interpolate(b, -1.0).approx_eq(a));
+    }
+
+    /// WPILib's `SwerveModulePosition.equals`: distances within 1e-9 (strictly) and equal angles.
+    #[test]
+    fn module_position_equality_is_wpilibs() {
+        let a = SwerveModulePosition::from_degrees(1.0, 30.0);
+        assert!(a.approx_eq(SwerveModulePosition::from_degrees(1.0 + 5e-10, 30.0)));
+        assert!(!a.approx_eq(SwerveModulePosition::from_degrees(1.0 + 2e-9, 30.0)));
+        assert!(!a.approx_eq(SwerveModulePosition::from_degrees(1.0, 31.0)));
+        assert!(!a.approx_eq(SwerveModulePosition::from_degrees(-1.0, 30.0)));
+        let z = SwerveModulePosition::from_degrees(0.0, 30.0);
+        assert!(!z.approx_eq(SwerveModulePosition::from_degrees(EQ_EPSILON, 30.0)));
+    }
 }
