@@ -723,6 +723,7 @@ pub fn wheel_radius(
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // the hand-computed values are exact in binary
 mod tests {
     use super::*;
 
@@ -943,5 +944,253 @@ mod tests {
             wheel_radius(7.0, base, &[1.0, 0.0, 1.0, 1.0]),
             Err(WheelRadiusError::WheelStill)
         );
+    }
+
+    /// CHARACTERIZE.md §1.1: quasistatic `V(t) = ±rampRate·t`, dynamic `V = ±stepVoltage`, and
+    /// SysId's test-state strings (allwpilib #6188).
+    #[test]
+    fn the_four_tests_command_sysids_voltages_and_names() {
+        let volts: Vec<f64> = TestKind::ALL
+            .iter()
+            .map(|k| k.voltage(3.0, 0.5, 7.0))
+            .collect();
+        assert_eq!(volts, [1.5, -1.5, 7.0, -7.0]);
+        let signs: Vec<f64> = TestKind::ALL.iter().map(|k| k.sign()).collect();
+        assert_eq!(signs, [1.0, -1.0, 1.0, -1.0]);
+        let names: Vec<&str> = TestKind::ALL.iter().map(|k| k.state_name()).collect();
+        assert_eq!(
+            names,
+            [
+                "quasistatic-forward",
+                "quasistatic-reverse",
+                "dynamic-forward",
+                "dynamic-reverse"
+            ]
+        );
+        assert_eq!(TestKind::QuasistaticForward.voltage(0.0, 1.0, 7.0), 0.0);
+    }
+
+    fn at(t: f64, position: f64) -> Sample {
+        Sample {
+            t,
+            voltage: 0.0,
+            position,
+            velocity: -1.0,
+        }
+    }
+
+    /// Central differences inside, one-sided at both ends, on `x = t²` (so every difference is a
+    /// different number); a repeated timestamp gives 0, never a division by zero.
+    #[test]
+    fn velocity_from_position_differences_exactly() {
+        let mut s: Vec<Sample> = (0..6).map(|i| at(f64::from(i), f64::from(i * i))).collect();
+        velocity_from_position(&mut s);
+        let v: Vec<f64> = s.iter().map(|x| x.velocity).collect();
+        assert_eq!(v, [1.0, 2.0, 4.0, 6.0, 8.0, 9.0]);
+        let mut two = [at(0.0, 1.0), at(0.5, 2.0)];
+        velocity_from_position(&mut two);
+        assert_eq!((two[0].velocity, two[1].velocity), (2.0, 2.0));
+        let mut same_t = [at(1.0, 1.0), at(1.0, 2.0)];
+        velocity_from_position(&mut same_t);
+        assert_eq!((same_t[0].velocity, same_t[1].velocity), (0.0, 0.0));
+        // One sample has no difference: left as it was.
+        let mut one = [at(0.0, 5.0)];
+        velocity_from_position(&mut one);
+        assert_eq!(one[0].velocity, -1.0);
+    }
+
+    /// SysId's noise floor, by hand: `v[i−4]` against the mean of the 9 samples ending at `i`.
+    #[test]
+    fn noise_floor_by_hand() {
+        // One window: mean 1, its middle sample 9 → RMS 8.
+        let mut v = vec![0.0, 0.0, 0.0, 0.0, 9.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(noise_floor(&v), 8.0);
+        // Two windows: differences 8 and −1 → √(65/2).
+        v.push(0.0);
+        assert!((noise_floor(&v) - 32.5_f64.sqrt()).abs() < 1e-12);
+        // Under 9 samples there is no window.
+        assert_eq!(noise_floor(&v[..8]), 0.0);
+    }
+
+    /// Central differences over the mean `dt` of the intervals with `0 < dt < 0.5 s` (an
+    /// interval of 0 or of 0.5 s is left out of the mean), 0 at the ends.
+    #[test]
+    fn accelerations_by_hand() {
+        let s: Vec<Sample> = [
+            (0.0, 0.0),
+            (0.125, 1.0),
+            (0.25, 4.0),
+            (0.25, 9.0),
+            (0.75, 16.0),
+        ]
+        .iter()
+        .map(|&(t, velocity)| Sample {
+            t,
+            voltage: 0.0,
+            position: 0.0,
+            velocity,
+        })
+        .collect();
+        let a = accelerations(&s);
+        let want = [0.0, 16.0, 32.0, 48.0, 0.0];
+        assert_eq!(a.len(), 5);
+        for (got, want) in a.iter().zip(want) {
+            assert!((got - want).abs() < 1e-9, "{a:?}");
+        }
+        // Three samples are enough for one difference; two are not.
+        assert!((accelerations(&s[..3])[1] - 16.0).abs() < 1e-9);
+        assert_eq!(accelerations(&s[..2]), [0.0, 0.0]);
+        // No usable interval at all: zeros, not NaN.
+        let still: Vec<Sample> = s.iter().map(|x| Sample { t: 1.0, ..*x }).collect();
+        assert_eq!(accelerations(&still), [0.0; 5]);
+    }
+
+    /// SysId's minimum is 2 samples a test (InvalidDataError below it): 2 pass that check, and
+    /// fail later for what they are, too little motion.
+    #[test]
+    fn two_samples_are_enough_to_be_looked_at() {
+        let two = vec![TestData {
+            kind: TestKind::QuasistaticForward,
+            samples: vec![at(0.0, 0.0), at(0.02, 0.0)],
+        }];
+        assert_eq!(fit(&two), Err(FitError::NoQuasistaticData));
+        let one = vec![TestData {
+            kind: TestKind::QuasistaticReverse,
+            samples: vec![at(0.0, 0.0)],
+        }];
+        assert_eq!(
+            fit(&one),
+            Err(FitError::TooFewSamples("quasistatic-reverse"))
+        );
+    }
+
+    /// The preprocessing as CHARACTERIZE.md §1.3 states it, checked on the fit's own points:
+    /// the threshold is the smallest quasistatic noise floor; quasistatic points have a voltage,
+    /// `|v|` at or above it and `a ≠ 0`; each dynamic test runs from its peak acceleration (in
+    /// its own direction) to the first sample past 90 % of its top speed.
+    #[test]
+    fn preprocessing_keeps_what_sysid_keeps() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.004,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        // A moving sample logged at 0 V: SysId drops quasistatic points with |V| ≤ 0.
+        let mid = tests[0].samples.len() / 2;
+        assert!(tests[0].samples[mid].velocity.abs() > 0.1);
+        tests[0].samples[mid].voltage = 0.0;
+        let f = fit(&tests).unwrap();
+        let floor =
+            |t: &TestData| noise_floor(&t.samples.iter().map(|s| s.velocity).collect::<Vec<_>>());
+        let qs = floor(&tests[0]).min(floor(&tests[1]));
+        assert!(
+            qs > 0.0 && f.velocity_threshold == qs,
+            "{} {qs}",
+            f.velocity_threshold
+        );
+        assert!(floor(&tests[2]).min(floor(&tests[3])) != qs);
+        assert_eq!(f.n, f.points.len());
+        for t in &tests {
+            let mine: Vec<&Point> = f.points.iter().filter(|x| x.kind == t.kind).collect();
+            assert!(!mine.is_empty(), "{:?}", t.kind);
+            if !t.kind.is_dynamic() {
+                assert!(
+                    mine.iter().all(|x| x.voltage != 0.0
+                        && x.velocity.abs() >= qs
+                        && x.acceleration != 0.0)
+                );
+                continue;
+            }
+            let acc = accelerations(&t.samples);
+            let sign = t.kind.sign();
+            let peak = acc
+                .iter()
+                .map(|a| a * sign)
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(mine[0].acceleration * sign, peak, "{:?}", t.kind);
+            let top = t
+                .samples
+                .iter()
+                .map(|s| s.velocity.abs())
+                .fold(0.0, f64::max);
+            let first_fast = t
+                .samples
+                .iter()
+                .find(|s| s.velocity.abs() > 0.9 * top)
+                .unwrap();
+            assert_eq!(
+                mine.last().unwrap().velocity,
+                first_fast.velocity,
+                "{:?}",
+                t.kind
+            );
+            assert!(
+                mine[..mine.len() - 1]
+                    .iter()
+                    .all(|x| x.velocity.abs() <= 0.9 * top)
+            );
+        }
+    }
+
+    /// The reported R² and RMSE are those of the model `a = α·v + β·V + γ·sgn(v)` with the
+    /// reported gains (`α = −kV/kA`, `β = 1/kA`, `γ = −kS/kA`, CHARACTERIZE.md §1.4) over the
+    /// reported points: R² adjusted for 3 regressors, the total sum of squares uncentered.
+    #[test]
+    fn fit_reports_its_own_residuals() {
+        let p = Plant {
+            ks: 0.3,
+            kv: 0.12,
+            ka: 0.006,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 6.0, 3.0);
+        // Noise, so the residuals are not all zero: a deterministic ±2 % on every velocity.
+        for t in &mut tests {
+            for (i, s) in t.samples.iter_mut().enumerate() {
+                s.velocity *= if i % 3 == 0 { 1.02 } else { 0.99 };
+            }
+        }
+        let f = fit(&tests).unwrap();
+        let (alpha, beta, gamma) = (-f.kv / f.ka, 1.0 / f.ka, -f.ks / f.ka);
+        let n = f.points.len() as f64;
+        let sse: f64 = f
+            .points
+            .iter()
+            .map(|x| {
+                let e = x.acceleration
+                    - (alpha * x.velocity + beta * x.voltage + gamma * x.velocity.signum());
+                e * e
+            })
+            .sum();
+        let sst: f64 = f
+            .points
+            .iter()
+            .map(|x| x.acceleration * x.acceleration)
+            .sum();
+        assert!(sse > 0.0);
+        let rmse = (sse / n).sqrt();
+        let r2 = 1.0 - (sse / (n - 3.0)) / (sst / (n - 1.0));
+        assert!((f.rmse - rmse).abs() <= 1e-9 * rmse, "{} {rmse}", f.rmse);
+        assert!((f.r2 - r2).abs() <= 1e-9, "{} {r2}", f.r2);
+        assert!(f.r2 < 1.0);
+    }
+
+    /// Dynamic tests whose mechanism never moved have nothing to trim to: NoDynamicData, the
+    /// error SysId raises, not a panic.
+    #[test]
+    fn dynamic_tests_that_never_moved_are_refused() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.004,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        for t in &mut tests[2..] {
+            for s in &mut t.samples {
+                s.position = 0.0;
+                s.velocity = 0.0;
+            }
+        }
+        assert_eq!(fit(&tests).err(), Some(FitError::NoDynamicData));
     }
 }
