@@ -272,4 +272,32 @@ mod tests {
             assert!((c.module_angle.degrees() - 30.0).abs() < 1e-9);
         }
     }
+
+    /// SWERVE.md §2.3 (WPILib `cosineScale`): the drive speed times the cosine of the steering
+    /// error, negative past 90°.
+    #[test]
+    fn cosine_scaling_uses_the_steering_error() {
+        let mut s = SpinControl::new(R);
+        let c = s.command(2.0, deg(60.0), SpinMode::SmallestAngleReversible);
+        let at = |measured: f64| c.cosine_scaled(Rotation2d::from_radians(deg(measured)));
+        assert!((at(0.0).drive_speed_mps - 1.0).abs() < 1e-12);
+        assert!((at(30.0).drive_speed_mps - 2.0 * deg(30.0).cos()).abs() < 1e-12);
+        assert!((at(60.0).drive_speed_mps - 2.0).abs() < 1e-12);
+        assert!((at(-120.0).drive_speed_mps + 2.0).abs() < 1e-12);
+        assert_eq!(at(30.0).module_angle, c.module_angle);
+    }
+
+    /// A re-seed with either reading not finite changes nothing (a corrupt frame at enable).
+    #[test]
+    fn reset_ignores_a_reading_that_is_not_finite() {
+        let mut s = SpinControl::seeded(R, deg(30.0), 5.0);
+        assert_eq!(s.steer_ratio(), R);
+        let before = s;
+        s.reset(deg(90.0), f64::NAN);
+        assert_eq!(s, before);
+        s.reset(f64::INFINITY, 1.0);
+        assert_eq!(s, before);
+        s.reset(deg(90.0), 2.5);
+        assert_eq!((s.motor_rotations(), s.last_target_rad()), (2.5, deg(90.0)));
+    }
 }
