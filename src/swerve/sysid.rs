@@ -1193,4 +1193,152 @@ mod tests {
         }
         assert_eq!(fit(&tests).err(), Some(FitError::NoDynamicData));
     }
+
+    /// The closed form against the Riccati recursion it solves, iterated to convergence (an
+    /// independent route to the same `K`, CHARACTERIZE.md §1.5), and SysId's `Ka < 1e-7` cut.
+    #[test]
+    fn velocity_lqr_matches_the_iterated_riccati_equation() {
+        let p = Plant {
+            ks: 0.1,
+            kv: 0.12,
+            ka: 0.02,
+        };
+        let (dt, qv, rv) = (0.02, 0.5, 7.0);
+        let a = (-p.kv / p.ka * dt).exp();
+        let b = (a - 1.0) * (1.0 / p.ka) / (-p.kv / p.ka);
+        let (q, r) = (1.0 / (qv * qv), 1.0 / (rv * rv));
+        let mut pp = q;
+        for _ in 0..10_000 {
+            pp = a * a * pp - a * a * b * b * pp * pp / (r + b * b * pp) + q;
+        }
+        let k = a * b * pp / (r + b * b * pp);
+        let got = velocity_lqr_kp(p, dt, qv, rv);
+        assert!((got - k).abs() <= 1e-9 * k, "{got} {k}");
+        // At kA = 1e-7 (a 1 µs loop, so the discretized plant is not 0) a gain; just under, 0.
+        assert!(velocity_lqr_kp(Plant { ka: 1e-7, ..p }, 1e-6, qv, rv) > 0.0);
+        assert_eq!(
+            velocity_lqr_kp(Plant { ka: 0.9e-7, ..p }, 1e-6, qv, rv),
+            0.0
+        );
+        assert_eq!(velocity_lqr_kp(Plant { kv: 0.0, ..p }, dt, qv, rv), 0.0);
+    }
+
+    /// AdvantageKit's formula on the mean wheel, for either direction of turn; exactly one
+    /// turn is enough, a wheel turning 1e-9 rad counts as turning.
+    #[test]
+    fn wheel_radius_either_direction_and_its_limits() {
+        let base = 0.4;
+        let w = [80.0, -100.0, 120.0, 100.0];
+        let r = wheel_radius(-4.0 * core::f64::consts::PI, base, &w).unwrap();
+        let gyro = 4.0 * core::f64::consts::PI;
+        assert_eq!(r.gyro_rad, gyro);
+        assert!((r.mean_m - gyro * base / 100.0).abs() < 1e-15);
+        assert!((r.per_module_m[1] - gyro * base / 100.0).abs() < 1e-15);
+        assert!((r.per_module_m[0] - gyro * base / 80.0).abs() < 1e-15);
+        assert!(wheel_radius(TAU, base, &w).is_ok());
+        assert!(wheel_radius(-TAU, base, &[1e-9; 4]).is_ok());
+        assert_eq!(
+            wheel_radius(TAU, base, &[]),
+            Err(WheelRadiusError::WheelStill)
+        );
+        assert_eq!(
+            wheel_radius(-6.0, base, &w),
+            Err(WheelRadiusError::UnderOneTurn(6.0))
+        );
+    }
+
+    /// Jacobi on a coupled matrix with known eigenpairs: [[3, 1], [1, 2]] has λ = 2.5 ± √1.25
+    /// with eigenvectors (1, λ − 3) (largest component first for the larger λ, second for the
+    /// smaller), and 7 is alone.
+    #[test]
+    fn excitation_of_a_coupled_matrix() {
+        let mut e = excitation([[3.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 7.0]]);
+        e.sort_by_key(|x| x.0);
+        let big = 2.5 + 1.25_f64.sqrt();
+        let small = 2.5 - 1.25_f64.sqrt();
+        let comp = |l: f64| {
+            let (x, y) = (1.0_f64, l - 3.0);
+            x.abs().max(y.abs()) / x.hypot(y)
+        };
+        assert_eq!(e.iter().map(|x| x.0).collect::<Vec<_>>(), [0, 1, 2]);
+        assert!((e[0].1.abs() - big * comp(big)).abs() < 1e-9, "{e:?}");
+        assert!((e[1].1.abs() - small * comp(small)).abs() < 1e-9, "{e:?}");
+        assert!((e[2].1.abs() - 7.0).abs() < 1e-9, "{e:?}");
+    }
+
+    /// A fitted kS within 0.01 V below 0 is 0 with a warning and a valid fit; further below, it
+    /// is SysId's wrong sign and the fit is invalid.
+    #[test]
+    fn a_slightly_negative_ks_is_zero_and_a_negative_one_is_invalid() {
+        for (ks, clamped) in [(-0.005, true), (-0.05, false)] {
+            let p = Plant {
+                ks,
+                kv: 0.1268,
+                ka: 0.004,
+            };
+            let f = fit(&synthetic(p, 0.005, 1.0, 7.0, 3.0)).unwrap();
+            let said = |w: &str| f.warnings.iter().any(|x| x.contains(w));
+            if clamped {
+                assert!(
+                    f.ks == 0.0 && f.valid && said("taken as 0"),
+                    "{:?}",
+                    f.warnings
+                );
+            } else {
+                assert!(
+                    f.ks < -0.01 && !f.valid && said("kS has the wrong sign"),
+                    "{:?}",
+                    f.warnings
+                );
+            }
+        }
+    }
+
+    /// SysId's `CheckOLSDataQuality` names the regressor that was not excited: a mechanism
+    /// that never gets past 0.07 units/s (kV 100) leaves Σv² tiny, so kV is flagged and the fit
+    /// is invalid, though its numbers are right.
+    #[test]
+    fn a_barely_moving_mechanism_under_excites_kv() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 100.0,
+            ka: 5.0,
+        };
+        let f = fit(&synthetic(p, 0.005, 1.0, 7.0, 3.0)).unwrap();
+        assert!((f.kv - p.kv).abs() / p.kv < 0.01, "{}", f.kv);
+        assert!(!f.valid);
+        assert_eq!(f.warnings.len(), 1, "{:?}", f.warnings);
+        assert!(
+            f.warnings[0].starts_with("kV is under-excited"),
+            "{:?}",
+            f.warnings
+        );
+    }
+
+    /// SysId's docs: an acceleration R² under 0.2 makes kA "of dubious quality". Velocity noise
+    /// of ±3 units/s (differentiated, it swamps the acceleration) brings R² there.
+    #[test]
+    fn noise_that_swamps_the_acceleration_is_reported() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.004,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        for t in &mut tests {
+            for (i, s) in t.samples.iter_mut().enumerate() {
+                s.velocity += 3.0 * (i as f64 * 2.3).sin();
+            }
+        }
+        let f = fit(&tests).unwrap();
+        assert!(f.r2 < 0.2, "{}", f.r2);
+        assert!(
+            f.warnings.iter().any(|w| w.contains("is under 0.2")),
+            "{:?}",
+            f.warnings
+        );
+        // The clean data say nothing of the kind.
+        let clean = fit(&synthetic(p, 0.005, 1.0, 7.0, 3.0)).unwrap();
+        assert!(clean.warnings.is_empty(), "{:?}", clean.warnings);
+    }
 }
