@@ -285,6 +285,10 @@ mod tests {
         assert!((at(60.0).drive_speed_mps - 2.0).abs() < 1e-12);
         assert!((at(-120.0).drive_speed_mps + 2.0).abs() < 1e-12);
         assert_eq!(at(30.0).module_angle, c.module_angle);
+        assert_eq!(s.speed_multiplier(), 1.0);
+        // 150° the other way from 60° is a reversal (Step 3): the multiplier says so.
+        let back = s.command(2.0, deg(-150.0), SpinMode::SmallestAngleReversible);
+        assert_eq!((back.drive_speed_mps, s.speed_multiplier()), (-2.0, -1.0));
     }
 
     /// A re-seed with either reading not finite changes nothing (a corrupt frame at enable).
@@ -299,5 +303,21 @@ mod tests {
         assert_eq!(s, before);
         s.reset(deg(90.0), 2.5);
         assert_eq!((s.motor_rotations(), s.last_target_rad()), (2.5, deg(90.0)));
+    }
+
+    /// The seed's `realLastForward` of a reversed module: `last ± π` towards zero, so it stays in
+    /// [−π, π] whichever side the last target was on.
+    #[test]
+    fn real_forward_of_a_reversed_module_stays_in_range() {
+        for (target, forward) in [(-150.0, 30.0), (150.0, -30.0)] {
+            let mut s = SpinControl::new(R);
+            let c = s.command(1.0, deg(target), SpinMode::SmallestAngleReversible);
+            assert_eq!(c.drive_speed_mps, -1.0);
+            assert!((s.last_target_rad() - deg(target)).abs() < 1e-12);
+            assert!(
+                (s.real_forward_rad() - deg(forward)).abs() < 1e-12,
+                "{target}"
+            );
+        }
     }
 }
