@@ -1341,4 +1341,13 @@ mod tests {
         let clean = fit(&synthetic(p, 0.005, 1.0, 7.0, 3.0)).unwrap();
         assert!(clean.warnings.is_empty(), "{:?}", clean.warnings);
     }
+
+    /// A pivot that is positive but under 1e-14 of its diagonal is numerically singular: None,
+    /// not a solution divided by 1e-15.
+    #[test]
+    fn cholesky_refuses_a_nearly_singular_matrix() {
+        let a = [[1.0, 1.0, 0.0], [1.0, 1.0 + 1e-15, 0.0], [0.0, 0.0, 1.0]];
+        assert!(a[1][1] - a[0][1] * a[0][1] > 0.0);
+        assert!(cholesky_solve(a, [1.0; 3]).is_none());
+    }
 }
