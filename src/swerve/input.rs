@@ -157,4 +157,33 @@ mod tests {
             "beyond full stick is full stick"
         );
     }
+
+    /// `stick_for` inverts `shape_magnitude` (the keyboard's slow key asks it for a fraction of
+    /// full speed): with the default 10 % deadband and square curve, a quarter of full speed is
+    /// the stick halfway past the deadband, 0.55.
+    #[test]
+    fn stick_for_inverts_the_shaping() {
+        let s = StickShaping::default();
+        assert!((s.stick_for(0.25) - 0.55).abs() < 1e-12);
+        let cube = StickShaping {
+            deadband: 0.2,
+            exponent: 3.0,
+        };
+        for out in [0.001, 0.125, 0.5, 0.9] {
+            for shaping in [s, cube] {
+                let stick = shaping.stick_for(out);
+                assert!(stick > shaping.deadband && stick < 1.0, "{out} → {stick}");
+                assert!(
+                    (shaping.shape_magnitude(stick) - out).abs() < 1e-12,
+                    "{out}"
+                );
+            }
+        }
+        assert!((cube.stick_for(0.125) - (0.2 + 0.8 * 0.5)).abs() < 1e-12);
+        assert_eq!(s.stick_for(1.0), 1.0);
+        assert_eq!(s.stick_for(4.0), 1.0, "more than full speed is full stick");
+        for none in [0.0, -0.5, f64::NAN, f64::INFINITY] {
+            assert_eq!(s.stick_for(none), 0.0, "{none}");
+        }
+    }
 }
