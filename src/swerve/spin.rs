@@ -320,4 +320,34 @@ mod tests {
             );
         }
     }
+
+    /// The seed's ties, exactly as written: Step 2 adjusts only `deltaDegrees > 180` or
+    /// `< −180` (so exactly ±180° turns as computed), `realLastForward` is
+    /// `(m_lastAngle < 0.0) ? m_lastAngle + 180 : m_lastAngle − 180` (so a last angle of 0 gives
+    /// −180°), and the hold applies strictly below the hold speed.
+    #[test]
+    fn the_seeds_ties_exactly() {
+        let mut s = SpinControl::new(R);
+        let c = s.command(1.0, PI, SpinMode::SmallestAngle);
+        assert_eq!((c.turn_rad, c.spin_motor_rotations), (PI, R / 2.0));
+        let mut s = SpinControl::seeded(R, FRAC_PI_2, 0.0);
+        let c = s.command(1.0, -FRAC_PI_2, SpinMode::SmallestAngle);
+        assert_eq!((c.turn_rad, c.spin_motor_rotations), (-PI, -R / 2.0));
+        // Reversed with a last target of 0: the front points at −180°.
+        let mut s = SpinControl::seeded(R, PI, 0.0);
+        let c = s.command(1.0, 0.0, SpinMode::SmallestAngleReversible);
+        assert_eq!((c.drive_speed_mps, s.last_target_rad()), (-1.0, 0.0));
+        assert_eq!(s.real_forward_rad(), -PI);
+        // At exactly the hold speed the module is commanded, not held.
+        let mut s = SpinControl::new(R);
+        let c = s.command(
+            HEADING_HOLD_SPEED,
+            FRAC_PI_2,
+            SpinMode::SmallestAngleReversible,
+        );
+        assert_eq!(
+            (c.drive_speed_mps, c.turn_rad),
+            (HEADING_HOLD_SPEED, FRAC_PI_2)
+        );
+    }
 }
