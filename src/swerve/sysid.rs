@@ -1350,4 +1350,102 @@ mod tests {
         assert!(a[1][1] - a[0][1] * a[0][1] > 0.0);
         assert!(cholesky_solve(a, [1.0; 3]).is_none());
     }
+
+    /// The linear regime against a plain RK4 integration of the textbook motor
+    /// `kA·x″ = 12·kP·(s − x) − kV·x′` (no friction, no saturation: `kP·s` < 1, a current limit
+    /// out of reach): rise time, overshoot and settling agree within the simulator's 1 ms steps.
+    #[test]
+    fn position_step_agrees_with_the_linear_motor_when_nothing_saturates() {
+        let plant = Plant {
+            ks: 0.0,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let drive = Drive {
+            current_limit_a: 1e6,
+            delay_s: 0.0,
+            ..neo_drive()
+        };
+        let (kp, step, band) = (0.3, 1.0, 0.02);
+        let got = position_step(plant, drive, kp, 0.0, step, band, 1.5);
+        // RK4 at 10 µs.
+        let h = 1e-5;
+        let (mut x, mut v, mut t) = (0.0_f64, 0.0_f64, 0.0_f64);
+        let acc = |x: f64, v: f64| (12.0 * kp * (step - x) - plant.kv * v) / plant.ka;
+        let (mut t10, mut t90, mut peak, mut last_out) = (None, None, 0.0_f64, 0.0);
+        while t < 1.5 {
+            let (k1x, k1v) = (v, acc(x, v));
+            let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+            let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+            let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x, v + h * k3v));
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            t += h;
+            if t10.is_none() && x >= 0.1 * step {
+                t10 = Some(t);
+            }
+            if t90.is_none() && x >= 0.9 * step {
+                t90 = Some(t);
+            }
+            peak = peak.max(x);
+            if (step - x).abs() > band {
+                last_out = t;
+            }
+        }
+        let rise = t90.unwrap() - t10.unwrap();
+        let over = (peak / step - 1.0) * 100.0;
+        assert!(over > 5.0, "an underdamped case: {over}");
+        assert!(
+            (got.rise_s.unwrap() - rise).abs() < 0.003,
+            "{got:?} rise {rise}"
+        );
+        assert!(
+            (got.overshoot_pct - over).abs() < 1.5,
+            "{got:?} overshoot {over}"
+        );
+        assert!(
+            (got.settling_s.unwrap() - last_out).abs() < 0.01,
+            "{got:?} settling {last_out}"
+        );
+    }
+
+    /// Saturated against a current limit: the winding gets `I·R` above the back-EMF, so the
+    /// rotor accelerates at `I·R/kA` from rest and the rise from 10 % to 90 % of a step is
+    /// `√(1.8·s/a) − √(0.2·s/a)` (before the 12 V ceiling: kV·v + I·R stays under 12 V here).
+    #[test]
+    fn position_step_under_a_current_limit_accelerates_at_ir_over_ka() {
+        let plant = Plant {
+            ks: 0.0,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let drive = neo_drive();
+        let a = drive.current_limit_a * drive.resistance_ohm / plant.ka;
+        let step = 3.0;
+        assert!(
+            plant.kv * (1.8 * step * a).sqrt() + drive.current_limit_a * drive.resistance_ohm
+                < 12.0
+        );
+        let rise = (1.8 * step / a).sqrt() - (0.2 * step / a).sqrt();
+        let got = position_step(plant, drive, 100.0, 0.0, step, 0.05, 1.5);
+        assert!(
+            (got.rise_s.unwrap() - rise).abs() < 0.03 * rise,
+            "{got:?} rise {rise}"
+        );
+    }
+
+    /// What the response says at its limits: no gain never moves (no rise, no overshoot, never
+    /// settles); a step inside the band is settled from the start.
+    #[test]
+    fn position_step_at_its_limits() {
+        let plant = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let r = position_step(plant, neo_drive(), 0.0, 0.0, 1.0, 0.05, 0.5);
+        assert_eq!((r.rise_s, r.overshoot_pct, r.settling_s), (None, 0.0, None));
+        let r = position_step(plant, neo_drive(), 1.0, 0.0, 0.04, 0.05, 0.5);
+        assert_eq!(r.settling_s, Some(0.0));
+    }
 }
