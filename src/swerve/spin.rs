@@ -338,6 +338,10 @@ mod tests {
         let c = s.command(1.0, 0.0, SpinMode::SmallestAngleReversible);
         assert_eq!((c.drive_speed_mps, s.last_target_rad()), (-1.0, 0.0));
         assert_eq!(s.real_forward_rad(), -PI);
+        // Step 3 flips only beyond ±90° (`deltaDegrees < -90.0`): exactly −90° drives forwards.
+        let mut s = SpinControl::new(R);
+        let c = s.command(1.0, -FRAC_PI_2, SpinMode::SmallestAngleReversible);
+        assert_eq!((c.drive_speed_mps, c.turn_rad), (1.0, -FRAC_PI_2));
         // At exactly the hold speed the module is commanded, not held.
         let mut s = SpinControl::new(R);
         let c = s.command(

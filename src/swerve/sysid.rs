@@ -1448,4 +1448,73 @@ mod tests {
         let r = position_step(plant, neo_drive(), 1.0, 0.0, 0.04, 0.05, 0.5);
         assert_eq!(r.settling_s, Some(0.0));
     }
+
+    /// The documented contract of the gain search, checked against the simulator itself: the
+    /// gains lie on the 16 × 11 grid, the predictions are the worst case of their own step
+    /// responses, no grid point that meets the limits (≤ 5 % overshoot, ≤ 10 % on the pessimistic
+    /// plant: kS and kA +30 %, twice the delay) settles more than half a period sooner, and
+    /// impossible limits give None.
+    #[test]
+    fn chosen_gains_are_the_best_on_the_grid() {
+        let plant = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let drive = neo_drive();
+        let steps = [3.2, 1.07, 0.36];
+        let (band, range, kd_max) = (0.071, (0.2, 2.0), 0.02);
+        let g = choose_position_gains(plant, drive, &steps, band, range, kd_max).unwrap();
+        let kp_at = |i: usize| range.0 * (range.1 / range.0).powf(i as f64 / 15.0);
+        assert!((0..16).any(|i| (kp_at(i) - g.kp).abs() < 1e-12), "{g:?}");
+        assert!(
+            (0..11).any(|j| (kd_max * j as f64 / 10.0 - g.kd).abs() < 1e-12),
+            "{g:?}"
+        );
+        let worst = |kp: f64, kd: f64| -> Option<(f64, f64)> {
+            let mut w = (0.0_f64, 0.0_f64);
+            for &st in &steps {
+                let r = position_step(plant, drive, kp, kd, st, band, 1.5);
+                let pess = position_step(
+                    Plant {
+                        ks: plant.ks * 1.3,
+                        ka: plant.ka * 1.3,
+                        ..plant
+                    },
+                    Drive {
+                        delay_s: drive.delay_s * 2.0,
+                        ..drive
+                    },
+                    kp,
+                    kd,
+                    st,
+                    band,
+                    1.5,
+                );
+                if r.overshoot_pct > 5.0 || pess.overshoot_pct > 10.0 || pess.settling_s.is_none() {
+                    return None;
+                }
+                w = (w.0.max(r.settling_s?), w.1.max(r.overshoot_pct));
+            }
+            Some(w)
+        };
+        let mine = worst(g.kp, g.kd).expect("the chosen gains meet the limits");
+        assert_eq!((g.predicted_settling_s, g.predicted_overshoot_pct), mine);
+        for i in 0..16 {
+            for j in 0..11 {
+                if let Some((settle, _)) = worst(kp_at(i), kd_max * j as f64 / 10.0) {
+                    assert!(
+                        settle >= mine.0 - drive.period_s * 0.5,
+                        "{i} {j}: {settle} < {mine:?}"
+                    );
+                }
+            }
+        }
+        assert!(g.method.contains("16 kP × 11 kD") && g.method.contains("1 ms delay, 20 A"));
+        // A gain range far too small to overcome friction inside the band: nothing qualifies.
+        assert_eq!(
+            choose_position_gains(plant, drive, &steps, band, (0.01, 0.02), kd_max),
+            None
+        );
+    }
 }
