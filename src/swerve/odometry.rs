@@ -265,6 +265,12 @@ mod tests {
         assert!(near(o.update(Rotation2d::ZERO, &at(6.0)), 0.5, -0.5, -90.0));
         // The gyro turning still turns the estimate, from the reset heading.
         assert!(near(o.update(Rotation2d::CCW_90, &at(6.0)), 0.5, -0.5, 0.0));
+        // resetPose from a heading that is neither 0 nor 180° (where adding and subtracting the
+        // difference agree): from 45° to −30°, the same gyro keeps −30°.
+        let gyro = Rotation2d::from_degrees(135.0);
+        assert!(near(o.update(gyro, &at(6.0)), 0.5, -0.5, 45.0));
+        o.reset_pose(Pose2d::from_xy_radians(0.0, 0.0, (-30.0_f64).to_radians()));
+        assert!(near(o.update(gyro, &at(6.0)), 0.0, 0.0, -30.0));
     }
 
     /// The seed's odometry ("Swerve Odometry") from a start heading the gyro does not read: the
