@@ -186,4 +186,42 @@ mod tests {
             assert_eq!(s.stick_for(none), 0.0, "{none}");
         }
     }
+
+    /// The seed's driver control end to end: speed from the stick's radial distance through the
+    /// curve, times the maximum; direction from `atan2` of the raw stick; rotation shaped as an
+    /// axis (sign kept), times the maximum turn rate.
+    #[test]
+    fn driver_speeds_scale_the_shaped_sticks() {
+        let s = StickShaping::default();
+        let full = DriverInput {
+            forward: 1.0,
+            left: 0.0,
+            rotate_ccw: 1.0,
+        };
+        assert_eq!(
+            driver_speeds(full, &s, 3.6, 8.8),
+            ChassisSpeeds::new(3.6, 0.0, 8.8)
+        );
+        // Halfway past the deadband (0.55 of the stick) at 45° left of forward, turning right
+        // just as far: a quarter of each maximum.
+        let d = 0.55 / 2.0_f64.sqrt();
+        let c = driver_speeds(
+            DriverInput {
+                forward: d,
+                left: d,
+                rotate_ccw: -0.55,
+            },
+            &s,
+            3.6,
+            8.8,
+        );
+        let quarter = 0.9 / 2.0_f64.sqrt();
+        assert!(
+            (c.vx - quarter).abs() < 1e-12 && (c.vy - quarter).abs() < 1e-12,
+            "{c:?}"
+        );
+        assert!((c.omega + 2.2).abs() < 1e-12, "{c:?}");
+        assert_eq!(s.shape_axis(-1.0), -1.0);
+        assert!((s.shape_axis(0.55) - 0.25).abs() < 1e-12);
+    }
 }
