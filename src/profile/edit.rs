@@ -990,4 +990,52 @@ mod tests {
         assert_eq!(normalise_rotations(0.999_999_9), 0.0);
         assert_eq!(normalise_rotations(0.812_988_281_25), 0.812_988);
     }
+
+    /// A copy of the seed robot's profile in a fresh directory (removed by the caller).
+    fn seed_copy(tag: &str) -> (PathBuf, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("swerve-edit-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.toml");
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/a05annex-mk4-2022.toml"),
+            &path,
+        )
+        .unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn unknown_names_suggest_or_list_what_is_known() {
+        let known = ["front_left".to_string(), "back_left".to_string()];
+        assert_eq!(
+            suggest(Some("front_left"), &known),
+            "; did you mean `front_left`?"
+        );
+        assert_eq!(suggest(None, &known), " (known: front_left, back_left)");
+        assert_eq!(suggest(None, &[]), "");
+        let e = EditError::UnknownCorner {
+            corner: "middle".into(),
+            suggestion: None,
+            known: known.to_vec(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "no corner `middle` in the profile (known: front_left, back_left)"
+        );
+    }
+
+    #[test]
+    fn an_editor_debugs_as_its_path_and_changes() {
+        let (dir, path) = seed_copy("debug");
+        let mut e = ProfileEditor::open(&path).unwrap();
+        e.set_path("corners.front_left.spin_id", Value::from(2))
+            .unwrap();
+        let shown = format!("{e:?}");
+        assert!(shown.starts_with("ProfileEditor {"), "{shown}");
+        assert!(
+            shown.contains("p.toml") && shown.contains("corners.front_left.spin_id"),
+            "{shown}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
