@@ -1468,7 +1468,7 @@ mod tests {
         let kp_at = |i: usize| range.0 * (range.1 / range.0).powf(i as f64 / 15.0);
         assert!((0..16).any(|i| (kp_at(i) - g.kp).abs() < 1e-12), "{g:?}");
         assert!(
-            (0..11).any(|j| (kd_max * j as f64 / 10.0 - g.kd).abs() < 1e-12),
+            (0..11).any(|j| (kd_max * f64::from(j) / 10.0 - g.kd).abs() < 1e-12),
             "{g:?}"
         );
         let worst = |kp: f64, kd: f64| -> Option<(f64, f64)> {
@@ -1502,7 +1502,7 @@ mod tests {
         assert_eq!((g.predicted_settling_s, g.predicted_overshoot_pct), mine);
         for i in 0..16 {
             for j in 0..11 {
-                if let Some((settle, _)) = worst(kp_at(i), kd_max * j as f64 / 10.0) {
+                if let Some((settle, _)) = worst(kp_at(i), kd_max * f64::from(j) / 10.0) {
                     assert!(
                         settle >= mine.0 - drive.period_s * 0.5,
                         "{i} {j}: {settle} < {mine:?}"
