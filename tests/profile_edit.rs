@@ -414,3 +414,72 @@ fn set_motor_gains_appends_top_level_history_entries() {
     let changed = text.lines().filter(|l| !inline.contains(*l)).count();
     assert!(changed <= 2, "{text}");
 }
+
+/// The first `set_motor_gains` on a profile without a top-level history creates `[[history]]`
+/// tables, numbered from 0 in the changes it reports; an old integer value is recorded as its
+/// number (`from`), and the changed line's comment says the command, the time and the old value.
+#[test]
+fn set_motor_gains_starts_the_history_and_records_integer_old_values() {
+    assert!(!SEED.contains("[[history]]") && !SEED.contains("\nhistory"));
+    let (_dir, path) = setup(&SEED.replacen("ki = 0.0 ", "ki = 1   ", 1));
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    let at = utc_datetime(1_797_156_000); // 2026-12-13T10:00:00Z
+    ed.set_motor_gains(
+        "spin",
+        &[("kp", 0.312_345_678), ("ki", 0.0)],
+        "swerve characterize spin",
+        &at,
+    )
+    .unwrap();
+    let paths: Vec<&str> = ed.changes().iter().map(|c| c.path.as_str()).collect();
+    assert_eq!(paths, ["spin.kp", "spin.ki", "history[0]", "history[1]"]);
+    assert_eq!(ed.changes()[0].new, "0.3123457", "7 significant digits");
+    assert!(
+        ed.text()
+            .contains("kp = 0.3123457 # swerve characterize spin 2026-12-13T10:00:00Z, was 0.25"),
+        "{}",
+        ed.text()
+    );
+    assert!(ed.save().unwrap());
+    let text = fs::read_to_string(&path).unwrap();
+    assert!(text.contains("[[history]]"), "{text}");
+    let p = profile::load(&path).unwrap().profile;
+    assert_eq!(p.history.len(), 2, "{text}");
+    assert_eq!(
+        (p.history[0].key.as_str(), p.history[0].from),
+        ("spin.kp", Some(0.25))
+    );
+    assert_eq!(
+        (p.history[1].key.as_str(), p.history[1].from),
+        ("spin.ki", Some(1.0))
+    );
+    assert!(p.history[1].to.abs() < f64::MIN_POSITIVE);
+}
+
+/// A timestamp must have a date, a time and a UTC offset; any one missing is refused, whatever
+/// the others.
+#[test]
+fn record_offset_refuses_a_timestamp_missing_any_part() {
+    let (_dir, path) = setup(SEED);
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    let full = utc_datetime(1_797_156_000);
+    let parts = [
+        toml_edit::Datetime { date: None, ..full },
+        toml_edit::Datetime { time: None, ..full },
+        toml_edit::Datetime {
+            offset: None,
+            ..full
+        },
+    ];
+    for at in parts {
+        assert!(
+            matches!(
+                ed.record_offset("front_left", 0.25, 0.1, &at),
+                Err(EditError::BadTimestamp(_))
+            ),
+            "{at:?}"
+        );
+    }
+    assert!(ed.changes().is_empty());
+    assert!(ed.record_offset("front_left", 0.25, 0.1, &full).is_ok());
+}

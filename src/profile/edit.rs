@@ -450,8 +450,8 @@ impl ProfileEditor {
     /// Sets values in a top-level section (`[spin]`, `[drive]`, `[drivetrain]`) and records
     /// each change as a top-level `[[history]]` entry (`at`, `command`, `key`, `from` when the
     /// key existed, `to`), in the same save. Every comment is kept but the changed lines' own,
-    /// which say the command, the time and the old value. Values are rounded to 6 significant
-    /// digits.
+    /// which say the command, the time and the old value. Values are rounded to 7 significant
+    /// digits (`{:.6e}`).
     pub fn set_motor_gains(
         &mut self,
         section: &str,
