@@ -483,3 +483,47 @@ fn record_offset_refuses_a_timestamp_missing_any_part() {
     assert!(ed.changes().is_empty());
     assert!(ed.record_offset("front_left", 0.25, 0.1, &full).is_ok());
 }
+
+/// The history index in the reported change is the new entry's position (after the entry a
+/// module already has); an inline module's history stays an inline array, written inline, and
+/// a second record appends to it instead of replacing it.
+#[test]
+fn recorded_history_entries_are_appended_and_numbered() {
+    let (_dir, path) = setup(SEED);
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    ed.record_offset("front_left", 0.3, 0.05, &utc_datetime(0))
+        .unwrap();
+    let paths: Vec<&str> = ed.changes().iter().map(|c| c.path.as_str()).collect();
+    assert_eq!(
+        paths,
+        [
+            "modules.MK4-04.offset_rotations",
+            "modules.MK4-04.history[1]"
+        ]
+    );
+
+    let text = include_str!("fixtures/profiles/valid/minimal-two-corners.toml").replace(
+        "[modules.A]\noffset_rotations = 0.25\n\n[modules.B]\noffset_rotations = 0.75\n",
+        "[modules]\nA = { offset_rotations = 0.25 }\nB = { offset_rotations = 0.75 }\n",
+    );
+    let (_dir2, path) = setup(&text);
+    for (i, off) in [0.7, 0.8].into_iter().enumerate() {
+        let mut ed = ProfileEditor::open(&path).unwrap();
+        ed.record_offset("back_right", off, 0.0, &utc_datetime(60 * i as i64))
+            .unwrap();
+        assert_eq!(
+            ed.changes()[1].path,
+            format!("modules.B.history[{i}]"),
+            "{:?}",
+            ed.changes()
+        );
+        ed.save().unwrap();
+    }
+    let out = fs::read_to_string(&path).unwrap();
+    assert!(
+        out.contains("B = { offset_rotations = 0.8 , history = [{ at = 1970-01-01T00:00:00Z, offset_rotations = 0.7, spread_deg = 0.0, corner = \"back_right\" }, { at = 1970-01-01T00:01:00Z, offset_rotations = 0.8, spread_deg = 0.0, corner = \"back_right\" }] }\n"),
+        "{out}"
+    );
+    let p = profile::load(&path).unwrap().profile;
+    assert_eq!(p.module("B").unwrap().history.len(), 2);
+}
