@@ -42,7 +42,7 @@ declare -A TESTS=(
     [swerve]="--lib --test=swerve_props --test=swerve_wpilib_vectors --test=seed_equivalence --test=seed_figures"
     [safety]="--lib --test=drive_sim"
     [rev]="--lib --test=devices_rev_conformance --test=devices_roundtrip"
-    [edit]="--lib --test=profile_edit"
+    [edit]="--lib --test=profile_edit --test=profile_edit_relative"
 )
 # Groups measured in a scratch crate: the library modules it holds (a top-level module, or one
 # nested a level down), and the data files its tests read.

@@ -527,3 +527,17 @@ fn recorded_history_entries_are_appended_and_numbered() {
     let p = profile::load(&path).unwrap().profile;
     assert_eq!(p.module("B").unwrap().history.len(), 2);
 }
+
+/// `replace_file` creates a file that is not there yet (exports, a first backup): the re-read
+/// finding nothing is not an error, and with a backup asked for there is nothing to back up.
+#[test]
+fn replace_file_creates_a_missing_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("new.toml");
+    swerve_bringup::profile::edit::replace_file(&target, b"schema = 1\n", None, true, None)
+        .unwrap();
+    assert_eq!(fs::read(&target).unwrap(), b"schema = 1\n");
+    assert!(!dir.path().join("new.toml.bak").exists());
+    let left: Vec<_> = fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "no temp file left: {left:?}");
+}
