@@ -541,3 +541,54 @@ fn replace_file_creates_a_missing_target() {
     let left: Vec<_> = fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(left.len(), 1, "no temp file left: {left:?}");
 }
+
+/// A write killed between its temp file and the rename leaves `.NAME.swerve-tmp-PID-N`; the next
+/// save removes those of processes that are gone (the backup's too), and leaves a live
+/// process's, anything that is not a file, and other files. A temp name already taken (here,
+/// by this process) is skipped, not an error.
+#[test]
+fn saving_cleans_up_after_dead_writers_only() {
+    let (dir, path) = setup(SEED);
+    let d = dir.path();
+    let dead = (1_000_000..4_000_000)
+        .find(|p| !Path::new(&format!("/proc/{p}")).exists())
+        .unwrap();
+    let me = std::process::id();
+    let stale = [
+        format!(".robot.toml.swerve-tmp-{dead}-0"),
+        format!(".robot.toml.bak.swerve-tmp-{dead}-3"),
+    ];
+    let kept = [
+        ".robot.toml.swerve-tmp-1-0".to_string(),
+        format!(".other.toml.swerve-tmp-{dead}-0"),
+        "notes.txt".to_string(),
+    ];
+    for f in stale.iter().chain(&kept) {
+        fs::write(d.join(f), "x").unwrap();
+    }
+    fs::create_dir(d.join(format!(".robot.toml.swerve-tmp-{dead}-9"))).unwrap();
+    // This process's own temp names, taken: the writer must step past them.
+    let mine: Vec<PathBuf> = (0..400)
+        .map(|n| d.join(format!(".robot.toml.swerve-tmp-{me}-{n}")))
+        .collect();
+    for f in &mine {
+        fs::write(f, "x").unwrap();
+    }
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    ed.record_offset("front_left", 0.3, 0.05, &utc_datetime(0))
+        .unwrap();
+    assert!(ed.save().unwrap());
+    for f in &stale {
+        assert!(!d.join(f).exists(), "{f} was left");
+    }
+    for f in &kept {
+        assert!(d.join(f).exists(), "{f} was removed");
+    }
+    assert!(d.join(format!(".robot.toml.swerve-tmp-{dead}-9")).is_dir());
+    assert!(mine.iter().all(|f| fs::read(f).unwrap() == b"x"));
+    assert!(
+        fs::read_to_string(&path)
+            .unwrap()
+            .contains("offset_rotations = 0.3")
+    );
+}
