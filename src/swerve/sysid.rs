@@ -1500,13 +1500,21 @@ mod tests {
         };
         let mine = worst(g.kp, g.kd).expect("the chosen gains meet the limits");
         assert_eq!((g.predicted_settling_s, g.predicted_overshoot_pct), mine);
+        // Ties (within half a period) go to the smaller gains: a later point replaces the best
+        // only when it is more than half a period better, so every feasible point searched
+        // before the chosen one (kP outer, kD inner) settles later than it.
+        let ci = (0..16).find(|&i| (kp_at(i) - g.kp).abs() < 1e-12).unwrap();
+        let cj = (0..11)
+            .find(|&j| (kd_max * f64::from(j) / 10.0 - g.kd).abs() < 1e-12)
+            .unwrap();
+        let half = drive.period_s * 0.5;
         for i in 0..16 {
             for j in 0..11 {
                 if let Some((settle, _)) = worst(kp_at(i), kd_max * f64::from(j) / 10.0) {
-                    assert!(
-                        settle >= mine.0 - drive.period_s * 0.5,
-                        "{i} {j}: {settle} < {mine:?}"
-                    );
+                    assert!(settle >= mine.0 - half, "{i} {j}: {settle} < {mine:?}");
+                    if (i, j) < (ci, cj) {
+                        assert!(settle > mine.0, "{i} {j}: {settle} ties {mine:?}");
+                    }
                 }
             }
         }
