@@ -1038,4 +1038,52 @@ mod tests {
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// Known instants (from Python's `datetime`, an independent calendar) around the century
+    /// rules, and every day from 1900-03-01 to 2401 stepping through the Gregorian calendar one
+    /// day at a time (month lengths, leap years by the 4/100/400 rule).
+    #[test]
+    fn utc_datetime_follows_the_gregorian_calendar() {
+        for (want, secs) in [
+            ("1999-12-31T23:59:59Z", 946_684_799),
+            ("2000-01-01T00:00:00Z", 946_684_800),
+            ("2000-03-01T00:00:00Z", 951_868_800),
+            ("2100-02-28T12:00:00Z", 4_107_499_200),
+            ("2100-03-01T00:00:00Z", 4_107_542_400),
+            ("2400-02-29T00:00:00Z", 13_574_563_200),
+            ("1900-03-01T00:00:00Z", -2_203_891_200),
+            ("1969-12-31T23:59:59Z", -1),
+            ("2023-12-31T00:00:00Z", 1_703_980_800),
+            ("2024-12-31T00:00:00Z", 1_735_603_200),
+            ("2099-12-31T23:59:59Z", 4_102_444_799),
+            ("2300-01-01T00:00:00Z", 10_413_792_000),
+            ("2399-12-31T00:00:00Z", 13_569_379_200),
+        ] {
+            assert_eq!(utc_datetime(secs).to_string(), want, "{secs}");
+        }
+        let leap =
+            |y: u16| y.is_multiple_of(4) && (!y.is_multiple_of(100) || y.is_multiple_of(400));
+        let days_in = |y: u16, m: u8| match m {
+            2 if leap(y) => 29,
+            2 => 28,
+            4 | 6 | 9 | 11 => 30,
+            _ => 31,
+        };
+        let (mut y, mut m, mut d) = (1900_u16, 3_u8, 1_u8);
+        let mut secs: i64 = -2_203_891_200;
+        while y < 2401 {
+            let got = utc_datetime(secs).date.unwrap();
+            assert_eq!((got.year, got.month, got.day), (y, m, d), "{secs}");
+            secs += 86_400;
+            d += 1;
+            if d > days_in(y, m) {
+                d = 1;
+                m += 1;
+                if m > 12 {
+                    m = 1;
+                    y += 1;
+                }
+            }
+        }
+    }
 }
