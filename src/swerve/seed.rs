@@ -213,3 +213,19 @@ pub fn swerve_drive_components(drive: &mut SeedDrive, cmd: SeedChassis) -> SeedO
         },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The seed measures angles clockwise from forward; ours are counter-clockwise: the seed's
+    /// +90° (the wheel pointing right) is our −90°, and the two conversions undo each other.
+    #[test]
+    fn seed_angles_are_clockwise() {
+        let right = seed_angle_to_rotation(core::f64::consts::FRAC_PI_2);
+        assert!(right.approx_eq(Rotation2d::CW_90), "{right:?}");
+        let a = seed_angle_to_rotation(0.3);
+        assert!((a.radians() + 0.3).abs() < 1e-15);
+        assert!((rotation_to_seed_angle(a) - 0.3).abs() < 1e-15);
+    }
+}
