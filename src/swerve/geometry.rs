@@ -455,4 +455,25 @@ mod tests {
         let b = Pose2d::from_xy_radians(-4.0, 0.5, -2.0);
         assert!(a.transform_by(b.relative_to(a)).approx_eq(b));
     }
+
+    /// `wrap_radians` is `atan2(sin a, cos a)`: into [−π, π], the angle kept.
+    #[test]
+    fn wrap_radians_range() {
+        assert!((wrap_radians(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+        assert!((wrap_radians(-7.0) - (-7.0 + 2.0 * PI)).abs() < 1e-15);
+        assert!((wrap_radians(10.0) - (10.0 - 4.0 * PI)).abs() < 1e-14);
+        assert!((wrap_radians(0.5) - 0.5).abs() < 1e-15);
+        assert!(wrap_radians(f64::NAN).is_nan());
+    }
+
+    /// A heading already in (−π, π] comes back bit for bit: the arithmetic wrap would move 0.1
+    /// to 0.10000000000000009, and a held heading would drift by that step.
+    #[test]
+    fn wrap_pi_leaves_values_in_range_untouched() {
+        for a in [0.1, -0.1, 0.2, 0.7, 1e-3, PI, -PI + 1e-12] {
+            assert_eq!(wrap_pi(a), a, "{a}");
+        }
+        assert_eq!(wrap_pi(-PI), PI);
+        assert!((wrap_pi(0.1 + 2.0 * PI) - 0.1).abs() < 1e-15);
+    }
 }
