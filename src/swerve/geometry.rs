@@ -476,4 +476,16 @@ mod tests {
         assert_eq!(wrap_pi(-PI), PI);
         assert!((wrap_pi(0.1 + 2.0 * PI) - 0.1).abs() < 1e-15);
     }
+
+    /// An absolute encoder's range is [0, 1): wrapped from either side, and a value a hair below
+    /// 0 (which `rem_euclid` rounds up to exactly 1.0) is 0, never 1.
+    #[test]
+    fn wrap_unit_range() {
+        assert_eq!(wrap_unit(1.25), 0.25);
+        assert_eq!(wrap_unit(-0.25), 0.75);
+        assert_eq!(wrap_unit(0.5), 0.5);
+        assert_eq!(wrap_unit(1.0), 0.0);
+        assert_eq!((-1e-20_f64).rem_euclid(1.0), 1.0);
+        assert_eq!(wrap_unit(-1e-20), 0.0);
+    }
 }
