@@ -228,4 +228,63 @@ mod tests {
         assert!((a.radians() + 0.3).abs() < 1e-15);
         assert!((rotation_to_seed_angle(a) - 0.3).abs() < 1e-15);
     }
+
+    /// The seed normalises to a top module speed of 1.0 and scales the saved command by the same
+    /// factor (the odometry integrates what was sent): full forward and full strafe together
+    /// give every module √2, so each is 1 and the command is (1/√2, 1/√2, 0).
+    #[test]
+    fn normalisation_scales_the_saved_command_too() {
+        let mut drive = SeedDrive {
+            geometry: SeedGeometry::A05_2022,
+            last_radians: [0.0; 4],
+        };
+        let out = swerve_drive_components(
+            &mut drive,
+            SeedChassis {
+                forward: 1.0,
+                strafe: 1.0,
+                rotation: 0.0,
+            },
+        );
+        let h = core::f64::consts::FRAC_1_SQRT_2;
+        for m in out.modules {
+            assert!((m.speed - 1.0).abs() < 1e-15, "{m:?}");
+        }
+        assert!((out.chassis.forward - h).abs() < 1e-15, "{:?}", out.chassis);
+        assert!((out.chassis.strafe - h).abs() < 1e-15, "{:?}", out.chassis);
+        assert!(out.chassis.rotation.abs() < 1e-15, "{:?}", out.chassis);
+        // Turning as well: the factor is the fastest module's unscaled speed, found from a
+        // command a tenth as large (the formulas are linear, and that one is not scaled).
+        let cmd = SeedChassis {
+            forward: 0.8,
+            strafe: -0.6,
+            rotation: 0.7,
+        };
+        let small = swerve_drive_components(
+            &mut drive,
+            SeedChassis {
+                forward: 0.08,
+                strafe: -0.06,
+                rotation: 0.07,
+            },
+        );
+        let max = 10.0 * small.modules.iter().fold(0.0_f64, |m, x| m.max(x.speed));
+        assert!(max > 1.0);
+        let out = swerve_drive_components(&mut drive, cmd);
+        assert!(
+            (out.chassis.forward - 0.8 / max).abs() < 1e-12,
+            "{:?}",
+            out.chassis
+        );
+        assert!(
+            (out.chassis.strafe + 0.6 / max).abs() < 1e-12,
+            "{:?}",
+            out.chassis
+        );
+        assert!(
+            (out.chassis.rotation - 0.7 / max).abs() < 1e-12,
+            "{:?}",
+            out.chassis
+        );
+    }
 }
