@@ -488,4 +488,83 @@ mod tests {
         assert_eq!((-1e-20_f64).rem_euclid(1.0), 1.0);
         assert_eq!(wrap_unit(-1e-20), 0.0);
     }
+
+    /// WPILib's `Translation2d` algebra on exact values (SWERVE.md §2.1).
+    #[test]
+    fn translation_algebra() {
+        let a = Translation2d::new(3.0, 4.0);
+        let b = Translation2d::new(1.0, -2.0);
+        assert_eq!(a.norm(), 5.0);
+        assert_eq!(a.distance(b), 40.0_f64.sqrt());
+        assert_eq!(b.distance(a), 40.0_f64.sqrt());
+        assert_eq!(a + b, Translation2d::new(4.0, 2.0));
+        assert_eq!(a - b, Translation2d::new(2.0, 6.0));
+        assert_eq!(-a, Translation2d::new(-3.0, -4.0));
+        assert_eq!(a * 2.0, Translation2d::new(6.0, 8.0));
+        assert_eq!(a / 2.0, Translation2d::new(1.5, 2.0));
+        assert_eq!(a.angle(), Rotation2d::from_xy(0.6, 0.8));
+        assert_eq!((a.angle().cos(), a.angle().sin()), (0.6, 0.8));
+        assert!(
+            a.rotate_by(Rotation2d::CCW_90)
+                .approx_eq(Translation2d::new(-4.0, 3.0))
+        );
+        assert!(
+            Translation2d::from_polar(2.0, Rotation2d::from_degrees(30.0))
+                .approx_eq(Translation2d::new(3.0_f64.sqrt(), 1.0))
+        );
+        assert!(a.approx_eq(a + Translation2d::new(5e-10, -5e-10)));
+        assert!(!a.approx_eq(a + Translation2d::new(2e-9, 0.0)));
+        assert!(!a.approx_eq(a + Translation2d::new(0.0, 2e-9)));
+        assert!(!a.approx_eq(-a));
+        assert!(a.is_finite());
+        assert!(!Translation2d::new(f64::NAN, 0.0).is_finite());
+        assert!(!Translation2d::new(0.0, f64::INFINITY).is_finite());
+    }
+
+    /// WPILib's `Rotation2d`: stored as (cos, sin), `new Rotation2d(x, y)` normalises and gives 0
+    /// for a vector under 1e-6, plus and minus rotate.
+    #[test]
+    fn rotation_algebra() {
+        let r = Rotation2d::from_degrees(30.0);
+        assert!((r.cos() - 3.0_f64.sqrt() / 2.0).abs() < 1e-15 && (r.sin() - 0.5).abs() < 1e-15);
+        assert!((r.tan() - 1.0 / 3.0_f64.sqrt()).abs() < 1e-15);
+        assert!((r.radians() - PI / 6.0).abs() < 1e-15 && (r.degrees() - 30.0).abs() < 1e-12);
+        assert_eq!(Rotation2d::from_xy(0.0, 2.0), Rotation2d::CCW_90);
+        assert_eq!(Rotation2d::from_xy(-3.0, 0.0), Rotation2d::PI);
+        assert_eq!(Rotation2d::from_xy(1e-7, 1e-7), Rotation2d::ZERO);
+        assert_eq!(Rotation2d::from_xy(0.0, 2e-6), Rotation2d::CCW_90);
+        let s = Rotation2d::from_degrees(60.0);
+        assert!((r + s).approx_eq(Rotation2d::CCW_90));
+        assert!(r.rotate_by(s).approx_eq(Rotation2d::CCW_90));
+        assert!((r - s).approx_eq(Rotation2d::from_degrees(-30.0)));
+        assert!((-r).approx_eq(Rotation2d::from_degrees(-30.0)));
+        assert_eq!(r.inverse().sin(), -r.sin());
+        assert!(r.approx_eq(Rotation2d::from_degrees(30.0 + 1e-8)));
+        assert!(!r.approx_eq(Rotation2d::from_degrees(30.001)));
+        assert!(!r.approx_eq(r.inverse()));
+        assert!(r.is_finite());
+        assert!(!Rotation2d::from_radians(f64::NAN).is_finite());
+        assert_eq!(Rotation2d::default(), Rotation2d::ZERO);
+    }
+
+    /// `Pose2d` parts and `Twist2d` scaling and equality.
+    #[test]
+    fn pose_and_twist_parts() {
+        let p = Pose2d::from_xy_radians(1.5, -2.5, 0.25);
+        assert_eq!((p.x(), p.y()), (1.5, -2.5));
+        assert!((p.rotation.radians() - 0.25).abs() < 1e-15);
+        assert!(p.approx_eq(Pose2d::from_xy_radians(1.5, -2.5, 0.25 + 1e-12)));
+        assert!(!p.approx_eq(Pose2d::from_xy_radians(1.5, -2.5, 0.2501)));
+        assert!(!p.approx_eq(Pose2d::from_xy_radians(1.5001, -2.5, 0.25)));
+        let t = Twist2d::new(1.0, -2.0, 0.5);
+        assert_eq!(t.scaled(2.0), Twist2d::new(2.0, -4.0, 1.0));
+        assert!(t.approx_eq(Twist2d::new(1.0 + 5e-10, -2.0, 0.5)));
+        for other in [
+            Twist2d::new(1.0 + 2e-9, -2.0, 0.5),
+            Twist2d::new(1.0, -2.0 + 2e-9, 0.5),
+            Twist2d::new(1.0, -2.0, 0.5 + 2e-9),
+        ] {
+            assert!(!t.approx_eq(other), "{other:?}");
+        }
+    }
 }
