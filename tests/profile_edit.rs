@@ -398,6 +398,8 @@ fn set_motor_gains_appends_top_level_history_entries() {
         &at,
     )
     .unwrap();
+    // The new entry is the inline array's second: its change says so.
+    assert_eq!(ed.changes().last().unwrap().path, "history[1]");
     assert!(ed.save().unwrap());
     let text = fs::read_to_string(&path).unwrap();
     let p = profile::load(&path).unwrap().profile;

@@ -166,3 +166,39 @@ pub fn module_angle_to_absolute(angle: Rotation2d, offset_rotations: f64) -> f64
     let r = (angle.radians() / TAU + offset_rotations).rem_euclid(1.0);
     if r >= 1.0 { 0.0 } else { r }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * b.abs().max(1.0)
+    }
+
+    /// The gearing arithmetic by hand for an MK4 L2 (6.75:1, a 4 in wheel): one wheel turn is
+    /// 6.75 motor turns and π·0.1016 m; 1 m/s is 60·6.75/(π·0.1016) motor rpm.
+    #[test]
+    fn drivetrain_conversions_by_hand() {
+        let d = Drivetrain::MK4_L2_NEO;
+        assert_eq!(
+            (d.steer_ratio, d.drive_ratio, d.wheel_diameter_m),
+            (MK4_STEER_RATIO, 6.75, 0.1016)
+        );
+        let c = PI * 0.1016;
+        assert!(close(d.wheel_circumference_m(), c));
+        assert!(close(d.motor_rotations_to_distance_m(6.75), c));
+        assert!(close(d.motor_rotations_to_distance_m(-13.5), -2.0 * c));
+        assert!(close(d.distance_m_to_motor_rotations(2.0 * c), 13.5));
+        assert!(close(d.distance_m_to_motor_rotations(1.5), 1.5 / c * 6.75));
+        assert!(close(d.wheel_mps_to_motor_rpm(1.0), 60.0 * 6.75 / c));
+        assert!(close(d.wheel_mps_to_motor_rpm(-2.0), -120.0 * 6.75 / c));
+        assert!(close(
+            d.motor_rpm_to_wheel_mps(d.wheel_mps_to_motor_rpm(3.3)),
+            3.3
+        ));
+        assert!(close(
+            d.free_speed_mps(),
+            NEO_FREE_SPEED_RPM / 60.0 / 6.75 * c
+        ));
+    }
+}

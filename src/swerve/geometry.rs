@@ -567,4 +567,14 @@ mod tests {
             assert!(!t.approx_eq(other), "{other:?}");
         }
     }
+
+    /// The tolerances exactly: WPILib's equality is strictly within 1e-9, and `Rotation2d(x, y)`
+    /// normalises only a vector strictly longer than 1e-6.
+    #[test]
+    fn tolerances_are_strict() {
+        let o = Translation2d::ZERO;
+        assert!(!o.approx_eq(Translation2d::new(EQ_EPSILON, 0.0)));
+        assert!(!o.approx_eq(Translation2d::new(0.0, EQ_EPSILON)));
+        assert_eq!(Rotation2d::from_xy(0.0, 1e-6), Rotation2d::ZERO);
+    }
 }
