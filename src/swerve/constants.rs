@@ -201,4 +201,12 @@ mod tests {
             NEO_FREE_SPEED_RPM / 60.0 / 6.75 * c
         ));
     }
+
+    /// Front-left, front-right, back-left, back-right, in WPILib's frame (+x forward, +y left).
+    #[test]
+    fn rectangle_modules_are_at_the_corners_in_order() {
+        let m = rectangle_modules(0.6, 0.5);
+        let xy: Vec<(f64, f64)> = m.iter().map(|t| (t.x, t.y)).collect();
+        assert_eq!(xy, [(0.3, 0.25), (0.3, -0.25), (-0.3, 0.25), (-0.3, -0.25)]);
+    }
 }

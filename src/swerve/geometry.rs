@@ -576,5 +576,10 @@ mod tests {
         assert!(!o.approx_eq(Translation2d::new(EQ_EPSILON, 0.0)));
         assert!(!o.approx_eq(Translation2d::new(0.0, EQ_EPSILON)));
         assert_eq!(Rotation2d::from_xy(0.0, 1e-6), Rotation2d::ZERO);
+        let hair = Rotation2d {
+            cos: 1.0,
+            sin: EQ_EPSILON,
+        };
+        assert!(!Rotation2d::ZERO.approx_eq(hair));
     }
 }
