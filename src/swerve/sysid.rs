@@ -1525,4 +1525,28 @@ mod tests {
             None
         );
     }
+
+    /// The measurement delay is whole loop periods of dead time: 20 ms of it makes the same
+    /// loop ring (far more overshoot) where none settles cleanly.
+    #[test]
+    fn position_step_delays_the_measurement() {
+        let plant = Plant {
+            ks: 0.0,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let at = |delay_s: f64| {
+            let drive = Drive {
+                current_limit_a: 1e6,
+                delay_s,
+                ..neo_drive()
+            };
+            position_step(plant, drive, 0.3, 0.0, 1.0, 0.02, 1.5)
+        };
+        let (prompt, late) = (at(0.0), at(0.02));
+        assert!(
+            late.overshoot_pct > prompt.overshoot_pct + 10.0,
+            "{prompt:?} {late:?}"
+        );
+    }
 }
