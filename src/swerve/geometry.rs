@@ -582,4 +582,29 @@ mod tests {
         };
         assert!(!Rotation2d::ZERO.approx_eq(hair));
     }
+
+    /// `exp` and `log` invert each other (WPILib `Pose2d.exp`/`log`) at the small angles where
+    /// both switch to their series (|dθ| < 1e-9 in `exp`, |cos dθ − 1| < 1e-9 in `log`): the
+    /// series must be the right ones, to 1e-11 (`cos dθ − 1` itself loses digits near 4e-5; a
+    /// wrong series term is off by 3e-10).
+    #[test]
+    fn exp_and_log_invert_each_other_at_small_angles() {
+        for dtheta in [5e-10, -5e-10, 4e-5, -4e-5] {
+            let t = Twist2d::new(1.0, 0.5, dtheta);
+            let p = Pose2d::ZERO.exp(t);
+            let back = Pose2d::ZERO.log(p);
+            assert!((back.dx - t.dx).abs() < 1e-11, "{dtheta}: {back:?}");
+            assert!((back.dy - t.dy).abs() < 1e-11, "{dtheta}: {back:?}");
+            assert!((back.dtheta - t.dtheta).abs() < 1e-16, "{dtheta}: {back:?}");
+            // The pose itself, by the exact formulas (sin θ/θ and (1 − cos θ)/θ; at 5e-10 the
+            // series' terms are below f64's resolution).
+            let (s, c) = if dtheta.abs() < 1e-6 {
+                (1.0, 0.5 * dtheta)
+            } else {
+                (dtheta.sin() / dtheta, (1.0 - dtheta.cos()) / dtheta)
+            };
+            assert!((p.x() - (s - 0.5 * c)).abs() < 1e-12, "{dtheta}: {p:?}");
+            assert!((p.y() - (c + 0.5 * s)).abs() < 1e-12, "{dtheta}: {p:?}");
+        }
+    }
 }
