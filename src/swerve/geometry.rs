@@ -581,6 +581,25 @@ mod tests {
             sin: EQ_EPSILON,
         };
         assert!(!Rotation2d::ZERO.approx_eq(hair));
+        let z = Twist2d::default();
+        for t in [
+            Twist2d::new(EQ_EPSILON, 0.0, 0.0),
+            Twist2d::new(0.0, EQ_EPSILON, 0.0),
+            Twist2d::new(0.0, 0.0, EQ_EPSILON),
+        ] {
+            assert!(!z.approx_eq(t), "{t:?}");
+        }
+        // Finite means both components: half a rotation is not one.
+        for half in [(1.0, f64::NAN), (f64::INFINITY, 0.0)] {
+            assert!(
+                !Rotation2d {
+                    cos: half.0,
+                    sin: half.1
+                }
+                .is_finite(),
+                "{half:?}"
+            );
+        }
     }
 
     /// `exp` and `log` invert each other (WPILib `Pose2d.exp`/`log`) at the small angles where
