@@ -398,6 +398,8 @@ fn set_motor_gains_appends_top_level_history_entries() {
         &at,
     )
     .unwrap();
+    // The new entry is the inline array's second: its change says so.
+    assert_eq!(ed.changes().last().unwrap().path, "history[1]");
     assert!(ed.save().unwrap());
     let text = fs::read_to_string(&path).unwrap();
     let p = profile::load(&path).unwrap().profile;
@@ -413,4 +415,182 @@ fn set_motor_gains_appends_top_level_history_entries() {
     // Nothing else moved: every line of the original but the changed one is still there.
     let changed = text.lines().filter(|l| !inline.contains(*l)).count();
     assert!(changed <= 2, "{text}");
+}
+
+/// The first `set_motor_gains` on a profile without a top-level history creates `[[history]]`
+/// tables, numbered from 0 in the changes it reports; an old integer value is recorded as its
+/// number (`from`), and the changed line's comment says the command, the time and the old value.
+#[test]
+fn set_motor_gains_starts_the_history_and_records_integer_old_values() {
+    assert!(!SEED.contains("[[history]]") && !SEED.contains("\nhistory"));
+    let (_dir, path) = setup(&SEED.replacen("ki = 0.0 ", "ki = 1   ", 1));
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    let at = utc_datetime(1_797_156_000); // 2026-12-13T10:00:00Z
+    ed.set_motor_gains(
+        "spin",
+        &[("kp", 0.312_345_678), ("ki", 0.0)],
+        "swerve characterize spin",
+        &at,
+    )
+    .unwrap();
+    let paths: Vec<&str> = ed.changes().iter().map(|c| c.path.as_str()).collect();
+    assert_eq!(paths, ["spin.kp", "spin.ki", "history[0]", "history[1]"]);
+    assert_eq!(ed.changes()[0].new, "0.3123457", "7 significant digits");
+    assert!(
+        ed.text()
+            .contains("kp = 0.3123457 # swerve characterize spin 2026-12-13T10:00:00Z, was 0.25"),
+        "{}",
+        ed.text()
+    );
+    assert!(ed.save().unwrap());
+    let text = fs::read_to_string(&path).unwrap();
+    assert!(text.contains("[[history]]"), "{text}");
+    let p = profile::load(&path).unwrap().profile;
+    assert_eq!(p.history.len(), 2, "{text}");
+    assert_eq!(
+        (p.history[0].key.as_str(), p.history[0].from),
+        ("spin.kp", Some(0.25))
+    );
+    assert_eq!(
+        (p.history[1].key.as_str(), p.history[1].from),
+        ("spin.ki", Some(1.0))
+    );
+    assert!(p.history[1].to.abs() < f64::MIN_POSITIVE);
+}
+
+/// A timestamp must have a date, a time and a UTC offset; any one missing is refused, whatever
+/// the others.
+#[test]
+fn record_offset_refuses_a_timestamp_missing_any_part() {
+    let (_dir, path) = setup(SEED);
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    let full = utc_datetime(1_797_156_000);
+    let parts = [
+        toml_edit::Datetime { date: None, ..full },
+        toml_edit::Datetime { time: None, ..full },
+        toml_edit::Datetime {
+            offset: None,
+            ..full
+        },
+    ];
+    for at in parts {
+        assert!(
+            matches!(
+                ed.record_offset("front_left", 0.25, 0.1, &at),
+                Err(EditError::BadTimestamp(_))
+            ),
+            "{at:?}"
+        );
+    }
+    assert!(ed.changes().is_empty());
+    assert!(ed.record_offset("front_left", 0.25, 0.1, &full).is_ok());
+}
+
+/// The history index in the reported change is the new entry's position (after the entry a
+/// module already has); an inline module's history stays an inline array, written inline, and
+/// a second record appends to it instead of replacing it.
+#[test]
+fn recorded_history_entries_are_appended_and_numbered() {
+    let (_dir, path) = setup(SEED);
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    ed.record_offset("front_left", 0.3, 0.05, &utc_datetime(0))
+        .unwrap();
+    let paths: Vec<&str> = ed.changes().iter().map(|c| c.path.as_str()).collect();
+    assert_eq!(
+        paths,
+        [
+            "modules.MK4-04.offset_rotations",
+            "modules.MK4-04.history[1]"
+        ]
+    );
+
+    let text = include_str!("fixtures/profiles/valid/minimal-two-corners.toml").replace(
+        "[modules.A]\noffset_rotations = 0.25\n\n[modules.B]\noffset_rotations = 0.75\n",
+        "[modules]\nA = { offset_rotations = 0.25 }\nB = { offset_rotations = 0.75 }\n",
+    );
+    let (_dir2, path) = setup(&text);
+    for (i, off) in [0.7, 0.8].into_iter().enumerate() {
+        let mut ed = ProfileEditor::open(&path).unwrap();
+        ed.record_offset("back_right", off, 0.0, &utc_datetime(60 * i as i64))
+            .unwrap();
+        assert_eq!(
+            ed.changes()[1].path,
+            format!("modules.B.history[{i}]"),
+            "{:?}",
+            ed.changes()
+        );
+        ed.save().unwrap();
+    }
+    let out = fs::read_to_string(&path).unwrap();
+    assert!(
+        out.contains("B = { offset_rotations = 0.8 , history = [{ at = 1970-01-01T00:00:00Z, offset_rotations = 0.7, spread_deg = 0.0, corner = \"back_right\" }, { at = 1970-01-01T00:01:00Z, offset_rotations = 0.8, spread_deg = 0.0, corner = \"back_right\" }] }\n"),
+        "{out}"
+    );
+    let p = profile::load(&path).unwrap().profile;
+    assert_eq!(p.module("B").unwrap().history.len(), 2);
+}
+
+/// `replace_file` creates a file that is not there yet (exports, a first backup): the re-read
+/// finding nothing is not an error, and with a backup asked for there is nothing to back up.
+#[test]
+fn replace_file_creates_a_missing_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("new.toml");
+    swerve_bringup::profile::edit::replace_file(&target, b"schema = 1\n", None, true, None)
+        .unwrap();
+    assert_eq!(fs::read(&target).unwrap(), b"schema = 1\n");
+    assert!(!dir.path().join("new.toml.bak").exists());
+    let left: Vec<_> = fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "no temp file left: {left:?}");
+}
+
+/// A write killed between its temp file and the rename leaves `.NAME.swerve-tmp-PID-N`; the next
+/// save removes those of processes that are gone (the backup's too), and leaves a live
+/// process's, anything that is not a file, and other files. A temp name already taken (here,
+/// by this process) is skipped, not an error.
+#[test]
+fn saving_cleans_up_after_dead_writers_only() {
+    let (dir, path) = setup(SEED);
+    let d = dir.path();
+    let dead = (1_000_000..4_000_000)
+        .find(|p| !Path::new(&format!("/proc/{p}")).exists())
+        .unwrap();
+    let me = std::process::id();
+    let stale = [
+        format!(".robot.toml.swerve-tmp-{dead}-0"),
+        format!(".robot.toml.bak.swerve-tmp-{dead}-3"),
+    ];
+    let kept = [
+        ".robot.toml.swerve-tmp-1-0".to_string(),
+        format!(".other.toml.swerve-tmp-{dead}-0"),
+        "notes.txt".to_string(),
+    ];
+    for f in stale.iter().chain(&kept) {
+        fs::write(d.join(f), "x").unwrap();
+    }
+    fs::create_dir(d.join(format!(".robot.toml.swerve-tmp-{dead}-9"))).unwrap();
+    // This process's own temp names, taken: the writer must step past them.
+    let mine: Vec<PathBuf> = (0..400)
+        .map(|n| d.join(format!(".robot.toml.swerve-tmp-{me}-{n}")))
+        .collect();
+    for f in &mine {
+        fs::write(f, "x").unwrap();
+    }
+    let mut ed = ProfileEditor::open(&path).unwrap();
+    ed.record_offset("front_left", 0.3, 0.05, &utc_datetime(0))
+        .unwrap();
+    assert!(ed.save().unwrap());
+    for f in &stale {
+        assert!(!d.join(f).exists(), "{f} was left");
+    }
+    for f in &kept {
+        assert!(d.join(f).exists(), "{f} was removed");
+    }
+    assert!(d.join(format!(".robot.toml.swerve-tmp-{dead}-9")).is_dir());
+    assert!(mine.iter().all(|f| fs::read(f).unwrap() == b"x"));
+    assert!(
+        fs::read_to_string(&path)
+            .unwrap()
+            .contains("offset_rotations = 0.3")
+    );
 }

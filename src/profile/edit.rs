@@ -450,8 +450,8 @@ impl ProfileEditor {
     /// Sets values in a top-level section (`[spin]`, `[drive]`, `[drivetrain]`) and records
     /// each change as a top-level `[[history]]` entry (`at`, `command`, `key`, `from` when the
     /// key existed, `to`), in the same save. Every comment is kept but the changed lines' own,
-    /// which say the command, the time and the old value. Values are rounded to 6 significant
-    /// digits.
+    /// which say the command, the time and the old value. Values are rounded to 7 significant
+    /// digits (`{:.6e}`).
     pub fn set_motor_gains(
         &mut self,
         section: &str,
@@ -989,5 +989,102 @@ mod tests {
         assert_eq!(normalise_rotations(1.25), 0.25);
         assert_eq!(normalise_rotations(0.999_999_9), 0.0);
         assert_eq!(normalise_rotations(0.812_988_281_25), 0.812_988);
+    }
+
+    /// A copy of the seed robot's profile in a fresh directory (removed by the caller).
+    fn seed_copy(tag: &str) -> (PathBuf, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("swerve-edit-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.toml");
+        std::fs::copy(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/a05annex-mk4-2022.toml"),
+            &path,
+        )
+        .unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn unknown_names_suggest_or_list_what_is_known() {
+        let known = ["front_left".to_string(), "back_left".to_string()];
+        assert_eq!(
+            suggest(Some("front_left"), &known),
+            "; did you mean `front_left`?"
+        );
+        assert_eq!(suggest(None, &known), " (known: front_left, back_left)");
+        assert_eq!(suggest(None, &[]), "");
+        let e = EditError::UnknownCorner {
+            corner: "middle".into(),
+            suggestion: None,
+            known: known.to_vec(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "no corner `middle` in the profile (known: front_left, back_left)"
+        );
+    }
+
+    #[test]
+    fn an_editor_debugs_as_its_path_and_changes() {
+        let (dir, path) = seed_copy("debug");
+        let mut e = ProfileEditor::open(&path).unwrap();
+        e.set_path("corners.front_left.spin_id", Value::from(2))
+            .unwrap();
+        let shown = format!("{e:?}");
+        assert!(shown.starts_with("ProfileEditor {"), "{shown}");
+        assert!(
+            shown.contains("p.toml") && shown.contains("corners.front_left.spin_id"),
+            "{shown}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Known instants (from Python's `datetime`, an independent calendar) around the century
+    /// rules, and every day from 1900-03-01 to 2401 stepping through the Gregorian calendar one
+    /// day at a time (month lengths, leap years by the 4/100/400 rule).
+    #[test]
+    fn utc_datetime_follows_the_gregorian_calendar() {
+        for (want, secs) in [
+            ("1999-12-31T23:59:59Z", 946_684_799),
+            ("2000-01-01T00:00:00Z", 946_684_800),
+            ("2000-03-01T00:00:00Z", 951_868_800),
+            ("2100-02-28T12:00:00Z", 4_107_499_200),
+            ("2100-03-01T00:00:00Z", 4_107_542_400),
+            ("2400-02-29T00:00:00Z", 13_574_563_200),
+            ("1900-03-01T00:00:00Z", -2_203_891_200),
+            ("1969-12-31T23:59:59Z", -1),
+            ("2023-12-31T00:00:00Z", 1_703_980_800),
+            ("2024-12-31T00:00:00Z", 1_735_603_200),
+            ("2099-12-31T23:59:59Z", 4_102_444_799),
+            ("2300-01-01T00:00:00Z", 10_413_792_000),
+            ("2399-12-31T00:00:00Z", 13_569_379_200),
+            ("2026-12-12T10:06:42Z", 1_797_070_002),
+        ] {
+            assert_eq!(utc_datetime(secs).to_string(), want, "{secs}");
+        }
+        let leap =
+            |y: u16| y.is_multiple_of(4) && (!y.is_multiple_of(100) || y.is_multiple_of(400));
+        let days_in = |y: u16, m: u8| match m {
+            2 if leap(y) => 29,
+            2 => 28,
+            4 | 6 | 9 | 11 => 30,
+            _ => 31,
+        };
+        let (mut y, mut m, mut d) = (1900_u16, 3_u8, 1_u8);
+        let mut secs: i64 = -2_203_891_200;
+        while y < 2401 {
+            let got = utc_datetime(secs).date.unwrap();
+            assert_eq!((got.year, got.month, got.day), (y, m, d), "{secs}");
+            secs += 86_400;
+            d += 1;
+            if d > days_in(y, m) {
+                d = 1;
+                m += 1;
+                if m > 12 {
+                    m = 1;
+                    y += 1;
+                }
+            }
+        }
     }
 }

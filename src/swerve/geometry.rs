@@ -455,4 +455,175 @@ mod tests {
         let b = Pose2d::from_xy_radians(-4.0, 0.5, -2.0);
         assert!(a.transform_by(b.relative_to(a)).approx_eq(b));
     }
+
+    /// `wrap_radians` is `atan2(sin a, cos a)`: into [−π, π], the angle kept.
+    #[test]
+    fn wrap_radians_range() {
+        assert!((wrap_radians(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
+        assert!((wrap_radians(-7.0) - (-7.0 + 2.0 * PI)).abs() < 1e-15);
+        assert!((wrap_radians(10.0) - (10.0 - 4.0 * PI)).abs() < 1e-14);
+        assert!((wrap_radians(0.5) - 0.5).abs() < 1e-15);
+        assert!(wrap_radians(f64::NAN).is_nan());
+    }
+
+    /// A heading already in (−π, π] comes back bit for bit: the arithmetic wrap would move 0.1
+    /// to 0.10000000000000009, and a held heading would drift by that step.
+    #[test]
+    fn wrap_pi_leaves_values_in_range_untouched() {
+        for a in [0.1, -0.1, 0.2, 0.7, 1e-3, PI, -PI + 1e-12] {
+            assert_eq!(wrap_pi(a), a, "{a}");
+        }
+        assert_eq!(wrap_pi(-PI), PI);
+        assert!((wrap_pi(0.1 + 2.0 * PI) - 0.1).abs() < 1e-15);
+    }
+
+    /// An absolute encoder's range is [0, 1): wrapped from either side, and a value a hair below
+    /// 0 (which `rem_euclid` rounds up to exactly 1.0) is 0, never 1.
+    #[test]
+    fn wrap_unit_range() {
+        assert_eq!(wrap_unit(1.25), 0.25);
+        assert_eq!(wrap_unit(-0.25), 0.75);
+        assert_eq!(wrap_unit(0.5), 0.5);
+        assert_eq!(wrap_unit(1.0), 0.0);
+        assert_eq!((-1e-20_f64).rem_euclid(1.0), 1.0);
+        assert_eq!(wrap_unit(-1e-20), 0.0);
+    }
+
+    /// WPILib's `Translation2d` algebra on exact values (SWERVE.md §2.1).
+    #[test]
+    fn translation_algebra() {
+        let a = Translation2d::new(3.0, 4.0);
+        let b = Translation2d::new(1.0, -2.0);
+        assert_eq!(a.norm(), 5.0);
+        assert_eq!(a.distance(b), 40.0_f64.sqrt());
+        assert_eq!(b.distance(a), 40.0_f64.sqrt());
+        assert_eq!(a + b, Translation2d::new(4.0, 2.0));
+        assert_eq!(a - b, Translation2d::new(2.0, 6.0));
+        assert_eq!(-a, Translation2d::new(-3.0, -4.0));
+        assert_eq!(a * 2.0, Translation2d::new(6.0, 8.0));
+        assert_eq!(a / 2.0, Translation2d::new(1.5, 2.0));
+        assert_eq!(a.angle(), Rotation2d::from_xy(0.6, 0.8));
+        assert_eq!((a.angle().cos(), a.angle().sin()), (0.6, 0.8));
+        assert!(
+            a.rotate_by(Rotation2d::CCW_90)
+                .approx_eq(Translation2d::new(-4.0, 3.0))
+        );
+        assert!(
+            Translation2d::from_polar(2.0, Rotation2d::from_degrees(30.0))
+                .approx_eq(Translation2d::new(3.0_f64.sqrt(), 1.0))
+        );
+        assert!(a.approx_eq(a + Translation2d::new(5e-10, -5e-10)));
+        assert!(!a.approx_eq(a + Translation2d::new(2e-9, 0.0)));
+        assert!(!a.approx_eq(a + Translation2d::new(0.0, 2e-9)));
+        assert!(!a.approx_eq(-a));
+        assert!(a.is_finite());
+        assert!(!Translation2d::new(f64::NAN, 0.0).is_finite());
+        assert!(!Translation2d::new(0.0, f64::INFINITY).is_finite());
+    }
+
+    /// WPILib's `Rotation2d`: stored as (cos, sin), `new Rotation2d(x, y)` normalises and gives 0
+    /// for a vector under 1e-6, plus and minus rotate.
+    #[test]
+    fn rotation_algebra() {
+        let r = Rotation2d::from_degrees(30.0);
+        assert!((r.cos() - 3.0_f64.sqrt() / 2.0).abs() < 1e-15 && (r.sin() - 0.5).abs() < 1e-15);
+        assert!((r.tan() - 1.0 / 3.0_f64.sqrt()).abs() < 1e-15);
+        assert!((r.radians() - PI / 6.0).abs() < 1e-15 && (r.degrees() - 30.0).abs() < 1e-12);
+        assert_eq!(Rotation2d::from_xy(0.0, 2.0), Rotation2d::CCW_90);
+        assert_eq!(Rotation2d::from_xy(-3.0, 0.0), Rotation2d::PI);
+        assert_eq!(Rotation2d::from_xy(1e-7, 1e-7), Rotation2d::ZERO);
+        assert_eq!(Rotation2d::from_xy(0.0, 2e-6), Rotation2d::CCW_90);
+        let s = Rotation2d::from_degrees(60.0);
+        assert!((r + s).approx_eq(Rotation2d::CCW_90));
+        assert!(r.rotate_by(s).approx_eq(Rotation2d::CCW_90));
+        assert!((r - s).approx_eq(Rotation2d::from_degrees(-30.0)));
+        assert!((-r).approx_eq(Rotation2d::from_degrees(-30.0)));
+        assert_eq!(r.inverse().sin(), -r.sin());
+        assert!(r.approx_eq(Rotation2d::from_degrees(30.0 + 1e-8)));
+        assert!(!r.approx_eq(Rotation2d::from_degrees(30.001)));
+        assert!(!r.approx_eq(r.inverse()));
+        assert!(r.is_finite());
+        assert!(!Rotation2d::from_radians(f64::NAN).is_finite());
+        assert_eq!(Rotation2d::default(), Rotation2d::ZERO);
+    }
+
+    /// `Pose2d` parts and `Twist2d` scaling and equality.
+    #[test]
+    fn pose_and_twist_parts() {
+        let p = Pose2d::from_xy_radians(1.5, -2.5, 0.25);
+        assert_eq!((p.x(), p.y()), (1.5, -2.5));
+        assert!((p.rotation.radians() - 0.25).abs() < 1e-15);
+        assert!(p.approx_eq(Pose2d::from_xy_radians(1.5, -2.5, 0.25 + 1e-12)));
+        assert!(!p.approx_eq(Pose2d::from_xy_radians(1.5, -2.5, 0.2501)));
+        assert!(!p.approx_eq(Pose2d::from_xy_radians(1.5001, -2.5, 0.25)));
+        let t = Twist2d::new(1.0, -2.0, 0.5);
+        assert_eq!(t.scaled(2.0), Twist2d::new(2.0, -4.0, 1.0));
+        assert!(t.approx_eq(Twist2d::new(1.0 + 5e-10, -2.0, 0.5)));
+        for other in [
+            Twist2d::new(1.0 + 2e-9, -2.0, 0.5),
+            Twist2d::new(1.0, -2.0 + 2e-9, 0.5),
+            Twist2d::new(1.0, -2.0, 0.5 + 2e-9),
+        ] {
+            assert!(!t.approx_eq(other), "{other:?}");
+        }
+    }
+
+    /// The tolerances exactly: WPILib's equality is strictly within 1e-9, and `Rotation2d(x, y)`
+    /// normalises only a vector strictly longer than 1e-6.
+    #[test]
+    fn tolerances_are_strict() {
+        let o = Translation2d::ZERO;
+        assert!(!o.approx_eq(Translation2d::new(EQ_EPSILON, 0.0)));
+        assert!(!o.approx_eq(Translation2d::new(0.0, EQ_EPSILON)));
+        assert_eq!(Rotation2d::from_xy(0.0, 1e-6), Rotation2d::ZERO);
+        let hair = Rotation2d {
+            cos: 1.0,
+            sin: EQ_EPSILON,
+        };
+        assert!(!Rotation2d::ZERO.approx_eq(hair));
+        let z = Twist2d::default();
+        for t in [
+            Twist2d::new(EQ_EPSILON, 0.0, 0.0),
+            Twist2d::new(0.0, EQ_EPSILON, 0.0),
+            Twist2d::new(0.0, 0.0, EQ_EPSILON),
+        ] {
+            assert!(!z.approx_eq(t), "{t:?}");
+        }
+        // Finite means both components: half a rotation is not one.
+        for half in [(1.0, f64::NAN), (f64::INFINITY, 0.0)] {
+            assert!(
+                !Rotation2d {
+                    cos: half.0,
+                    sin: half.1
+                }
+                .is_finite(),
+                "{half:?}"
+            );
+        }
+    }
+
+    /// `exp` and `log` invert each other (WPILib `Pose2d.exp`/`log`) at the small angles where
+    /// both switch to their series (|dθ| < 1e-9 in `exp`, |cos dθ − 1| < 1e-9 in `log`): the
+    /// series must be the right ones, to 1e-11 (`cos dθ − 1` itself loses digits near 4e-5; a
+    /// wrong series term is off by 3e-10).
+    #[test]
+    fn exp_and_log_invert_each_other_at_small_angles() {
+        for dtheta in [5e-10, -5e-10, 4e-5, -4e-5] {
+            let t = Twist2d::new(1.0, 0.5, dtheta);
+            let p = Pose2d::ZERO.exp(t);
+            let back = Pose2d::ZERO.log(p);
+            assert!((back.dx - t.dx).abs() < 1e-11, "{dtheta}: {back:?}");
+            assert!((back.dy - t.dy).abs() < 1e-11, "{dtheta}: {back:?}");
+            assert!((back.dtheta - t.dtheta).abs() < 1e-16, "{dtheta}: {back:?}");
+            // The pose itself, by the exact formulas (sin θ/θ and (1 − cos θ)/θ; at 5e-10 the
+            // series' terms are below f64's resolution).
+            let (s, c) = if dtheta.abs() < 1e-6 {
+                (1.0, 0.5 * dtheta)
+            } else {
+                (dtheta.sin() / dtheta, (1.0 - dtheta.cos()) / dtheta)
+            };
+            assert!((p.x() - (s - 0.5 * c)).abs() < 1e-12, "{dtheta}: {p:?}");
+            assert!((p.y() - (c + 0.5 * s)).abs() < 1e-12, "{dtheta}: {p:?}");
+        }
+    }
 }

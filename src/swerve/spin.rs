@@ -272,4 +272,86 @@ mod tests {
             assert!((c.module_angle.degrees() - 30.0).abs() < 1e-9);
         }
     }
+
+    /// SWERVE.md §2.3 (WPILib `cosineScale`): the drive speed times the cosine of the steering
+    /// error, negative past 90°.
+    #[test]
+    fn cosine_scaling_uses_the_steering_error() {
+        let mut s = SpinControl::new(R);
+        let c = s.command(2.0, deg(60.0), SpinMode::SmallestAngleReversible);
+        let at = |measured: f64| c.cosine_scaled(Rotation2d::from_radians(deg(measured)));
+        assert!((at(0.0).drive_speed_mps - 1.0).abs() < 1e-12);
+        assert!((at(30.0).drive_speed_mps - 2.0 * deg(30.0).cos()).abs() < 1e-12);
+        assert!((at(60.0).drive_speed_mps - 2.0).abs() < 1e-12);
+        assert!((at(-120.0).drive_speed_mps + 2.0).abs() < 1e-12);
+        assert_eq!(at(30.0).module_angle, c.module_angle);
+        assert_eq!(s.speed_multiplier(), 1.0);
+        // 150° the other way from 60° is a reversal (Step 3): the multiplier says so.
+        let back = s.command(2.0, deg(-150.0), SpinMode::SmallestAngleReversible);
+        assert_eq!((back.drive_speed_mps, s.speed_multiplier()), (-2.0, -1.0));
+    }
+
+    /// A re-seed with either reading not finite changes nothing (a corrupt frame at enable).
+    #[test]
+    fn reset_ignores_a_reading_that_is_not_finite() {
+        let mut s = SpinControl::seeded(R, deg(30.0), 5.0);
+        assert_eq!(s.steer_ratio(), R);
+        let before = s;
+        s.reset(deg(90.0), f64::NAN);
+        assert_eq!(s, before);
+        s.reset(f64::INFINITY, 1.0);
+        assert_eq!(s, before);
+        s.reset(deg(90.0), 2.5);
+        assert_eq!((s.motor_rotations(), s.last_target_rad()), (2.5, deg(90.0)));
+    }
+
+    /// The seed's `realLastForward` of a reversed module: `last ± π` towards zero, so it stays in
+    /// [−π, π] whichever side the last target was on.
+    #[test]
+    fn real_forward_of_a_reversed_module_stays_in_range() {
+        for (target, forward) in [(-150.0, 30.0), (150.0, -30.0)] {
+            let mut s = SpinControl::new(R);
+            let c = s.command(1.0, deg(target), SpinMode::SmallestAngleReversible);
+            assert_eq!(c.drive_speed_mps, -1.0);
+            assert!((s.last_target_rad() - deg(target)).abs() < 1e-12);
+            assert!(
+                (s.real_forward_rad() - deg(forward)).abs() < 1e-12,
+                "{target}"
+            );
+        }
+    }
+
+    /// The seed's ties, exactly as written: Step 2 adjusts only `deltaDegrees > 180` or
+    /// `< −180` (so exactly ±180° turns as computed), `realLastForward` is
+    /// `(m_lastAngle < 0.0) ? m_lastAngle + 180 : m_lastAngle − 180` (so a last angle of 0 gives
+    /// −180°), and the hold applies strictly below the hold speed.
+    #[test]
+    fn the_seeds_ties_exactly() {
+        let mut s = SpinControl::new(R);
+        let c = s.command(1.0, PI, SpinMode::SmallestAngle);
+        assert_eq!((c.turn_rad, c.spin_motor_rotations), (PI, R / 2.0));
+        let mut s = SpinControl::seeded(R, FRAC_PI_2, 0.0);
+        let c = s.command(1.0, -FRAC_PI_2, SpinMode::SmallestAngle);
+        assert_eq!((c.turn_rad, c.spin_motor_rotations), (-PI, -R / 2.0));
+        // Reversed with a last target of 0: the front points at −180°.
+        let mut s = SpinControl::seeded(R, PI, 0.0);
+        let c = s.command(1.0, 0.0, SpinMode::SmallestAngleReversible);
+        assert_eq!((c.drive_speed_mps, s.last_target_rad()), (-1.0, 0.0));
+        assert_eq!(s.real_forward_rad(), -PI);
+        // Step 3 flips only beyond ±90° (`deltaDegrees < -90.0`): exactly −90° drives forwards.
+        let mut s = SpinControl::new(R);
+        let c = s.command(1.0, -FRAC_PI_2, SpinMode::SmallestAngleReversible);
+        assert_eq!((c.drive_speed_mps, c.turn_rad), (1.0, -FRAC_PI_2));
+        // At exactly the hold speed the module is commanded, not held.
+        let mut s = SpinControl::new(R);
+        let c = s.command(
+            HEADING_HOLD_SPEED,
+            FRAC_PI_2,
+            SpinMode::SmallestAngleReversible,
+        );
+        assert_eq!(
+            (c.drive_speed_mps, c.turn_rad),
+            (HEADING_HOLD_SPEED, FRAC_PI_2)
+        );
+    }
 }

@@ -723,6 +723,7 @@ pub fn wheel_radius(
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // the hand-computed values are exact in binary
 mod tests {
     use super::*;
 
@@ -942,6 +943,610 @@ mod tests {
         assert_eq!(
             wheel_radius(7.0, base, &[1.0, 0.0, 1.0, 1.0]),
             Err(WheelRadiusError::WheelStill)
+        );
+    }
+
+    /// CHARACTERIZE.md §1.1: quasistatic `V(t) = ±rampRate·t`, dynamic `V = ±stepVoltage`, and
+    /// SysId's test-state strings (allwpilib #6188).
+    #[test]
+    fn the_four_tests_command_sysids_voltages_and_names() {
+        let volts: Vec<f64> = TestKind::ALL
+            .iter()
+            .map(|k| k.voltage(3.0, 0.5, 7.0))
+            .collect();
+        assert_eq!(volts, [1.5, -1.5, 7.0, -7.0]);
+        let signs: Vec<f64> = TestKind::ALL.iter().map(|k| k.sign()).collect();
+        assert_eq!(signs, [1.0, -1.0, 1.0, -1.0]);
+        let names: Vec<&str> = TestKind::ALL.iter().map(|k| k.state_name()).collect();
+        assert_eq!(
+            names,
+            [
+                "quasistatic-forward",
+                "quasistatic-reverse",
+                "dynamic-forward",
+                "dynamic-reverse"
+            ]
+        );
+        assert_eq!(TestKind::QuasistaticForward.voltage(0.0, 1.0, 7.0), 0.0);
+    }
+
+    fn at(t: f64, position: f64) -> Sample {
+        Sample {
+            t,
+            voltage: 0.0,
+            position,
+            velocity: -1.0,
+        }
+    }
+
+    /// Central differences inside, one-sided at both ends, on `x = t²` (so every difference is a
+    /// different number); a repeated timestamp gives 0, never a division by zero.
+    #[test]
+    fn velocity_from_position_differences_exactly() {
+        let mut s: Vec<Sample> = (0..6).map(|i| at(f64::from(i), f64::from(i * i))).collect();
+        velocity_from_position(&mut s);
+        let v: Vec<f64> = s.iter().map(|x| x.velocity).collect();
+        assert_eq!(v, [1.0, 2.0, 4.0, 6.0, 8.0, 9.0]);
+        let mut two = [at(0.0, 1.0), at(0.5, 2.0)];
+        velocity_from_position(&mut two);
+        assert_eq!((two[0].velocity, two[1].velocity), (2.0, 2.0));
+        let mut same_t = [at(1.0, 1.0), at(1.0, 2.0)];
+        velocity_from_position(&mut same_t);
+        assert_eq!((same_t[0].velocity, same_t[1].velocity), (0.0, 0.0));
+        // One sample has no difference: left as it was.
+        let mut one = [at(0.0, 5.0)];
+        velocity_from_position(&mut one);
+        assert_eq!(one[0].velocity, -1.0);
+    }
+
+    /// SysId's noise floor, by hand: `v[i−4]` against the mean of the 9 samples ending at `i`.
+    #[test]
+    fn noise_floor_by_hand() {
+        // One window: mean 1, its middle sample 9 → RMS 8.
+        let mut v = vec![0.0, 0.0, 0.0, 0.0, 9.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(noise_floor(&v), 8.0);
+        // Two windows: differences 8 and −1 → √(65/2).
+        v.push(0.0);
+        assert!((noise_floor(&v) - 32.5_f64.sqrt()).abs() < 1e-12);
+        // Under 9 samples there is no window.
+        assert_eq!(noise_floor(&v[..8]), 0.0);
+    }
+
+    /// Central differences over the mean `dt` of the intervals with `0 < dt < 0.5 s` (an
+    /// interval of 0 or of 0.5 s is left out of the mean), 0 at the ends.
+    #[test]
+    fn accelerations_by_hand() {
+        let s: Vec<Sample> = [
+            (0.0, 0.0),
+            (0.125, 1.0),
+            (0.25, 4.0),
+            (0.25, 9.0),
+            (0.75, 16.0),
+        ]
+        .iter()
+        .map(|&(t, velocity)| Sample {
+            t,
+            voltage: 0.0,
+            position: 0.0,
+            velocity,
+        })
+        .collect();
+        let a = accelerations(&s);
+        let want = [0.0, 16.0, 32.0, 48.0, 0.0];
+        assert_eq!(a.len(), 5);
+        for (got, want) in a.iter().zip(want) {
+            assert!((got - want).abs() < 1e-9, "{a:?}");
+        }
+        // Three samples are enough for one difference; two are not.
+        assert!((accelerations(&s[..3])[1] - 16.0).abs() < 1e-9);
+        assert_eq!(accelerations(&s[..2]), [0.0, 0.0]);
+        // No usable interval at all: zeros, not NaN.
+        let still: Vec<Sample> = s.iter().map(|x| Sample { t: 1.0, ..*x }).collect();
+        assert_eq!(accelerations(&still), [0.0; 5]);
+    }
+
+    /// SysId's minimum is 2 samples a test (InvalidDataError below it): 2 pass that check, and
+    /// fail later for what they are, too little motion.
+    #[test]
+    fn two_samples_are_enough_to_be_looked_at() {
+        let two = vec![TestData {
+            kind: TestKind::QuasistaticForward,
+            samples: vec![at(0.0, 0.0), at(0.02, 0.0)],
+        }];
+        assert_eq!(fit(&two), Err(FitError::NoQuasistaticData));
+        let one = vec![TestData {
+            kind: TestKind::QuasistaticReverse,
+            samples: vec![at(0.0, 0.0)],
+        }];
+        assert_eq!(
+            fit(&one),
+            Err(FitError::TooFewSamples("quasistatic-reverse"))
+        );
+    }
+
+    /// The preprocessing as CHARACTERIZE.md §1.3 states it, checked on the fit's own points:
+    /// the threshold is the smallest quasistatic noise floor; quasistatic points have a voltage,
+    /// `|v|` at or above it and `a ≠ 0`; each dynamic test runs from its peak acceleration (in
+    /// its own direction) to the first sample past 90 % of its top speed.
+    #[test]
+    fn preprocessing_keeps_what_sysid_keeps() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.004,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        // A moving sample logged at 0 V: SysId drops quasistatic points with |V| ≤ 0.
+        let mid = tests[0].samples.len() / 2;
+        assert!(tests[0].samples[mid].velocity.abs() > 0.1);
+        tests[0].samples[mid].voltage = 0.0;
+        let f = fit(&tests).unwrap();
+        let floor =
+            |t: &TestData| noise_floor(&t.samples.iter().map(|s| s.velocity).collect::<Vec<_>>());
+        let qs = floor(&tests[0]).min(floor(&tests[1]));
+        assert!(
+            qs > 0.0 && f.velocity_threshold == qs,
+            "{} {qs}",
+            f.velocity_threshold
+        );
+        assert!(floor(&tests[2]).min(floor(&tests[3])) != qs);
+        assert_eq!(f.n, f.points.len());
+        for t in &tests {
+            let mine: Vec<&Point> = f.points.iter().filter(|x| x.kind == t.kind).collect();
+            assert!(!mine.is_empty(), "{:?}", t.kind);
+            if !t.kind.is_dynamic() {
+                assert!(
+                    mine.iter().all(|x| x.voltage != 0.0
+                        && x.velocity.abs() >= qs
+                        && x.acceleration != 0.0)
+                );
+                continue;
+            }
+            let acc = accelerations(&t.samples);
+            let sign = t.kind.sign();
+            let peak = acc
+                .iter()
+                .map(|a| a * sign)
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(mine[0].acceleration * sign, peak, "{:?}", t.kind);
+            let top = t
+                .samples
+                .iter()
+                .map(|s| s.velocity.abs())
+                .fold(0.0, f64::max);
+            let first_fast = t
+                .samples
+                .iter()
+                .find(|s| s.velocity.abs() > 0.9 * top)
+                .unwrap();
+            assert_eq!(
+                mine.last().unwrap().velocity,
+                first_fast.velocity,
+                "{:?}",
+                t.kind
+            );
+            assert!(
+                mine[..mine.len() - 1]
+                    .iter()
+                    .all(|x| x.velocity.abs() <= 0.9 * top)
+            );
+        }
+    }
+
+    /// The reported R² and RMSE are those of the model `a = α·v + β·V + γ·sgn(v)` with the
+    /// reported gains (`α = −kV/kA`, `β = 1/kA`, `γ = −kS/kA`, CHARACTERIZE.md §1.4) over the
+    /// reported points: R² adjusted for 3 regressors, the total sum of squares uncentered.
+    #[test]
+    fn fit_reports_its_own_residuals() {
+        let p = Plant {
+            ks: 0.3,
+            kv: 0.12,
+            ka: 0.006,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 6.0, 3.0);
+        // Noise, so the residuals are not all zero: a deterministic ±2 % on every velocity.
+        for t in &mut tests {
+            for (i, s) in t.samples.iter_mut().enumerate() {
+                s.velocity *= if i % 3 == 0 { 1.02 } else { 0.99 };
+            }
+        }
+        let f = fit(&tests).unwrap();
+        let (alpha, beta, gamma) = (-f.kv / f.ka, 1.0 / f.ka, -f.ks / f.ka);
+        let n = f.points.len() as f64;
+        let sse: f64 = f
+            .points
+            .iter()
+            .map(|x| {
+                let e = x.acceleration
+                    - (alpha * x.velocity + beta * x.voltage + gamma * x.velocity.signum());
+                e * e
+            })
+            .sum();
+        let sst: f64 = f
+            .points
+            .iter()
+            .map(|x| x.acceleration * x.acceleration)
+            .sum();
+        assert!(sse > 0.0);
+        let rmse = (sse / n).sqrt();
+        let r2 = 1.0 - (sse / (n - 3.0)) / (sst / (n - 1.0));
+        assert!((f.rmse - rmse).abs() <= 1e-9 * rmse, "{} {rmse}", f.rmse);
+        assert!((f.r2 - r2).abs() <= 1e-9, "{} {r2}", f.r2);
+        assert!(f.r2 < 1.0);
+    }
+
+    /// Dynamic tests whose mechanism never moved have nothing to trim to: NoDynamicData, the
+    /// error SysId raises, not a panic.
+    #[test]
+    fn dynamic_tests_that_never_moved_are_refused() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.004,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        for t in &mut tests[2..] {
+            for s in &mut t.samples {
+                s.position = 0.0;
+                s.velocity = 0.0;
+            }
+        }
+        assert_eq!(fit(&tests).err(), Some(FitError::NoDynamicData));
+    }
+
+    /// The closed form against the Riccati recursion it solves, iterated to convergence (an
+    /// independent route to the same `K`, CHARACTERIZE.md §1.5), and SysId's `Ka < 1e-7` cut.
+    #[test]
+    fn velocity_lqr_matches_the_iterated_riccati_equation() {
+        let p = Plant {
+            ks: 0.1,
+            kv: 0.12,
+            ka: 0.02,
+        };
+        let (dt, qv, rv) = (0.02, 0.5, 7.0);
+        let a = (-p.kv / p.ka * dt).exp();
+        let b = (a - 1.0) * (1.0 / p.ka) / (-p.kv / p.ka);
+        let (q, r) = (1.0 / (qv * qv), 1.0 / (rv * rv));
+        let mut pp = q;
+        for _ in 0..10_000 {
+            pp = a * a * pp - a * a * b * b * pp * pp / (r + b * b * pp) + q;
+        }
+        let k = a * b * pp / (r + b * b * pp);
+        let got = velocity_lqr_kp(p, dt, qv, rv);
+        assert!((got - k).abs() <= 1e-9 * k, "{got} {k}");
+        // At kA = 1e-7 (a 1 µs loop, so the discretized plant is not 0) a gain; just under, 0.
+        assert!(velocity_lqr_kp(Plant { ka: 1e-7, ..p }, 1e-6, qv, rv) > 0.0);
+        assert_eq!(
+            velocity_lqr_kp(Plant { ka: 0.9e-7, ..p }, 1e-6, qv, rv),
+            0.0
+        );
+        assert_eq!(velocity_lqr_kp(Plant { kv: 0.0, ..p }, dt, qv, rv), 0.0);
+    }
+
+    /// AdvantageKit's formula on the mean wheel, for either direction of turn; exactly one
+    /// turn is enough, a wheel turning 1e-9 rad counts as turning.
+    #[test]
+    fn wheel_radius_either_direction_and_its_limits() {
+        let base = 0.4;
+        let w = [80.0, -100.0, 120.0, 100.0];
+        let r = wheel_radius(-4.0 * core::f64::consts::PI, base, &w).unwrap();
+        let gyro = 4.0 * core::f64::consts::PI;
+        assert_eq!(r.gyro_rad, gyro);
+        assert!((r.mean_m - gyro * base / 100.0).abs() < 1e-15);
+        assert!((r.per_module_m[1] - gyro * base / 100.0).abs() < 1e-15);
+        assert!((r.per_module_m[0] - gyro * base / 80.0).abs() < 1e-15);
+        assert!(wheel_radius(TAU, base, &w).is_ok());
+        assert!(wheel_radius(-TAU, base, &[1e-9; 4]).is_ok());
+        assert_eq!(
+            wheel_radius(TAU, base, &[]),
+            Err(WheelRadiusError::WheelStill)
+        );
+        assert_eq!(
+            wheel_radius(-6.0, base, &w),
+            Err(WheelRadiusError::UnderOneTurn(6.0))
+        );
+    }
+
+    /// Jacobi on a coupled matrix with known eigenpairs: [[3, 1], [1, 2]] has λ = 2.5 ± √1.25
+    /// with eigenvectors (1, λ − 3) (largest component first for the larger λ, second for the
+    /// smaller), and 7 is alone.
+    #[test]
+    fn excitation_of_a_coupled_matrix() {
+        let mut e = excitation([[3.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 7.0]]);
+        e.sort_by_key(|x| x.0);
+        let big = 2.5 + 1.25_f64.sqrt();
+        let small = 2.5 - 1.25_f64.sqrt();
+        let comp = |l: f64| {
+            let (x, y) = (1.0_f64, l - 3.0);
+            x.abs().max(y.abs()) / x.hypot(y)
+        };
+        assert_eq!(e.iter().map(|x| x.0).collect::<Vec<_>>(), [0, 1, 2]);
+        assert!((e[0].1.abs() - big * comp(big)).abs() < 1e-9, "{e:?}");
+        assert!((e[1].1.abs() - small * comp(small)).abs() < 1e-9, "{e:?}");
+        assert!((e[2].1.abs() - 7.0).abs() < 1e-9, "{e:?}");
+    }
+
+    /// A fitted kS within 0.01 V below 0 is 0 with a warning and a valid fit; further below, it
+    /// is SysId's wrong sign and the fit is invalid.
+    #[test]
+    fn a_slightly_negative_ks_is_zero_and_a_negative_one_is_invalid() {
+        for (ks, clamped) in [(-0.005, true), (-0.05, false)] {
+            let p = Plant {
+                ks,
+                kv: 0.1268,
+                ka: 0.004,
+            };
+            let f = fit(&synthetic(p, 0.005, 1.0, 7.0, 3.0)).unwrap();
+            let said = |w: &str| f.warnings.iter().any(|x| x.contains(w));
+            if clamped {
+                assert!(
+                    f.ks == 0.0 && f.valid && said("taken as 0"),
+                    "{:?}",
+                    f.warnings
+                );
+            } else {
+                assert!(
+                    f.ks < -0.01 && !f.valid && said("kS has the wrong sign"),
+                    "{:?}",
+                    f.warnings
+                );
+            }
+        }
+    }
+
+    /// SysId's `CheckOLSDataQuality` names the regressor that was not excited: a mechanism
+    /// that never gets past 0.07 units/s (kV 100) leaves Σv² tiny, so kV is flagged and the fit
+    /// is invalid, though its numbers are right.
+    #[test]
+    fn a_barely_moving_mechanism_under_excites_kv() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 100.0,
+            ka: 5.0,
+        };
+        let f = fit(&synthetic(p, 0.005, 1.0, 7.0, 3.0)).unwrap();
+        assert!((f.kv - p.kv).abs() / p.kv < 0.01, "{}", f.kv);
+        assert!(!f.valid);
+        assert_eq!(f.warnings.len(), 1, "{:?}", f.warnings);
+        assert!(
+            f.warnings[0].starts_with("kV is under-excited"),
+            "{:?}",
+            f.warnings
+        );
+    }
+
+    /// SysId's docs: an acceleration R² under 0.2 makes kA "of dubious quality". Velocity noise
+    /// of ±3 units/s (differentiated, it swamps the acceleration) brings R² there.
+    #[test]
+    fn noise_that_swamps_the_acceleration_is_reported() {
+        let p = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.004,
+        };
+        let mut tests = synthetic(p, 0.005, 1.0, 7.0, 3.0);
+        for t in &mut tests {
+            for (i, s) in t.samples.iter_mut().enumerate() {
+                s.velocity += 3.0 * (i as f64 * 2.3).sin();
+            }
+        }
+        let f = fit(&tests).unwrap();
+        assert!(f.r2 < 0.2, "{}", f.r2);
+        assert!(
+            f.warnings.iter().any(|w| w.contains("is under 0.2")),
+            "{:?}",
+            f.warnings
+        );
+        // The clean data say nothing of the kind.
+        let clean = fit(&synthetic(p, 0.005, 1.0, 7.0, 3.0)).unwrap();
+        assert!(clean.warnings.is_empty(), "{:?}", clean.warnings);
+    }
+
+    /// A pivot that is positive but under 1e-14 of its diagonal is numerically singular: None,
+    /// not a solution divided by 1e-15.
+    #[test]
+    fn cholesky_refuses_a_nearly_singular_matrix() {
+        let a = [[1.0, 1.0, 0.0], [1.0, 1.0 + 1e-15, 0.0], [0.0, 0.0, 1.0]];
+        assert!(a[1][1] - a[0][1] * a[0][1] > 0.0);
+        assert!(cholesky_solve(a, [1.0; 3]).is_none());
+    }
+
+    /// The linear regime against a plain RK4 integration of the textbook motor
+    /// `kA·x″ = 12·kP·(s − x) − kV·x′` (no friction, no saturation: `kP·s` < 1, a current limit
+    /// out of reach): rise time, overshoot and settling agree within the simulator's 1 ms steps.
+    #[test]
+    fn position_step_agrees_with_the_linear_motor_when_nothing_saturates() {
+        let plant = Plant {
+            ks: 0.0,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let drive = Drive {
+            current_limit_a: 1e6,
+            delay_s: 0.0,
+            ..neo_drive()
+        };
+        let (kp, step, band) = (0.3, 1.0, 0.02);
+        let got = position_step(plant, drive, kp, 0.0, step, band, 1.5);
+        // RK4 at 10 µs.
+        let h = 1e-5;
+        let (mut x, mut v, mut t) = (0.0_f64, 0.0_f64, 0.0_f64);
+        let acc = |x: f64, v: f64| (12.0 * kp * (step - x) - plant.kv * v) / plant.ka;
+        let (mut t10, mut t90, mut peak, mut last_out) = (None, None, 0.0_f64, 0.0);
+        while t < 1.5 {
+            let (k1x, k1v) = (v, acc(x, v));
+            let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+            let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+            let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x, v + h * k3v));
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            t += h;
+            if t10.is_none() && x >= 0.1 * step {
+                t10 = Some(t);
+            }
+            if t90.is_none() && x >= 0.9 * step {
+                t90 = Some(t);
+            }
+            peak = peak.max(x);
+            if (step - x).abs() > band {
+                last_out = t;
+            }
+        }
+        let rise = t90.unwrap() - t10.unwrap();
+        let over = (peak / step - 1.0) * 100.0;
+        assert!(over > 5.0, "an underdamped case: {over}");
+        assert!(
+            (got.rise_s.unwrap() - rise).abs() < 0.003,
+            "{got:?} rise {rise}"
+        );
+        assert!(
+            (got.overshoot_pct - over).abs() < 1.5,
+            "{got:?} overshoot {over}"
+        );
+        assert!(
+            (got.settling_s.unwrap() - last_out).abs() < 0.01,
+            "{got:?} settling {last_out}"
+        );
+    }
+
+    /// Saturated against a current limit: the winding gets `I·R` above the back-EMF, so the
+    /// rotor accelerates at `I·R/kA` from rest and the rise from 10 % to 90 % of a step is
+    /// `√(1.8·s/a) − √(0.2·s/a)` (before the 12 V ceiling: kV·v + I·R stays under 12 V here).
+    #[test]
+    fn position_step_under_a_current_limit_accelerates_at_ir_over_ka() {
+        let plant = Plant {
+            ks: 0.0,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let drive = neo_drive();
+        let a = drive.current_limit_a * drive.resistance_ohm / plant.ka;
+        let step = 3.0;
+        assert!(
+            plant.kv * (1.8 * step * a).sqrt() + drive.current_limit_a * drive.resistance_ohm
+                < 12.0
+        );
+        let rise = (1.8 * step / a).sqrt() - (0.2 * step / a).sqrt();
+        let got = position_step(plant, drive, 100.0, 0.0, step, 0.05, 1.5);
+        assert!(
+            (got.rise_s.unwrap() - rise).abs() < 0.03 * rise,
+            "{got:?} rise {rise}"
+        );
+    }
+
+    /// What the response says at its limits: no gain never moves (no rise, no overshoot, never
+    /// settles); a step inside the band is settled from the start.
+    #[test]
+    fn position_step_at_its_limits() {
+        let plant = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let r = position_step(plant, neo_drive(), 0.0, 0.0, 1.0, 0.05, 0.5);
+        assert_eq!((r.rise_s, r.overshoot_pct, r.settling_s), (None, 0.0, None));
+        let r = position_step(plant, neo_drive(), 1.0, 0.0, 0.04, 0.05, 0.5);
+        assert_eq!(r.settling_s, Some(0.0));
+    }
+
+    /// The documented contract of the gain search, checked against the simulator itself: the
+    /// gains lie on the 16 × 11 grid, the predictions are the worst case of their own step
+    /// responses, no grid point that meets the limits (≤ 5 % overshoot, ≤ 10 % on the pessimistic
+    /// plant: kS and kA +30 %, twice the delay) settles more than half a period sooner, and
+    /// impossible limits give None.
+    #[test]
+    fn chosen_gains_are_the_best_on_the_grid() {
+        let plant = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let drive = neo_drive();
+        let steps = [3.2, 1.07, 0.36];
+        let (band, range, kd_max) = (0.071, (0.2, 2.0), 0.02);
+        let g = choose_position_gains(plant, drive, &steps, band, range, kd_max).unwrap();
+        let kp_at = |i: usize| range.0 * (range.1 / range.0).powf(i as f64 / 15.0);
+        assert!((0..16).any(|i| (kp_at(i) - g.kp).abs() < 1e-12), "{g:?}");
+        assert!(
+            (0..11).any(|j| (kd_max * f64::from(j) / 10.0 - g.kd).abs() < 1e-12),
+            "{g:?}"
+        );
+        let worst = |kp: f64, kd: f64| -> Option<(f64, f64)> {
+            let mut w = (0.0_f64, 0.0_f64);
+            for &st in &steps {
+                let r = position_step(plant, drive, kp, kd, st, band, 1.5);
+                let pess = position_step(
+                    Plant {
+                        ks: plant.ks * 1.3,
+                        ka: plant.ka * 1.3,
+                        ..plant
+                    },
+                    Drive {
+                        delay_s: drive.delay_s * 2.0,
+                        ..drive
+                    },
+                    kp,
+                    kd,
+                    st,
+                    band,
+                    1.5,
+                );
+                if r.overshoot_pct > 5.0 || pess.overshoot_pct > 10.0 || pess.settling_s.is_none() {
+                    return None;
+                }
+                w = (w.0.max(r.settling_s?), w.1.max(r.overshoot_pct));
+            }
+            Some(w)
+        };
+        let mine = worst(g.kp, g.kd).expect("the chosen gains meet the limits");
+        assert_eq!((g.predicted_settling_s, g.predicted_overshoot_pct), mine);
+        // Ties (within half a period) go to the smaller gains: a later point replaces the best
+        // only when it is more than half a period better, so every feasible point searched
+        // before the chosen one (kP outer, kD inner) settles later than it.
+        let ci = (0..16).find(|&i| (kp_at(i) - g.kp).abs() < 1e-12).unwrap();
+        let cj = (0..11)
+            .find(|&j| (kd_max * f64::from(j) / 10.0 - g.kd).abs() < 1e-12)
+            .unwrap();
+        let half = drive.period_s * 0.5;
+        for i in 0..16 {
+            for j in 0..11 {
+                if let Some((settle, _)) = worst(kp_at(i), kd_max * f64::from(j) / 10.0) {
+                    assert!(settle >= mine.0 - half, "{i} {j}: {settle} < {mine:?}");
+                    if (i, j) < (ci, cj) {
+                        assert!(settle > mine.0, "{i} {j}: {settle} ties {mine:?}");
+                    }
+                }
+            }
+        }
+        assert!(g.method.contains("16 kP × 11 kD") && g.method.contains("1 ms delay, 20 A"));
+        // A gain range far too small to overcome friction inside the band: nothing qualifies.
+        assert_eq!(
+            choose_position_gains(plant, drive, &steps, band, (0.01, 0.02), kd_max),
+            None
+        );
+    }
+
+    /// The measurement delay is whole loop periods of dead time: 20 ms of it makes the same
+    /// loop ring (far more overshoot) where none settles cleanly.
+    #[test]
+    fn position_step_delays_the_measurement() {
+        let plant = Plant {
+            ks: 0.0,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let at = |delay_s: f64| {
+            let drive = Drive {
+                current_limit_a: 1e6,
+                delay_s,
+                ..neo_drive()
+            };
+            position_step(plant, drive, 0.3, 0.0, 1.0, 0.02, 1.5)
+        };
+        let (prompt, late) = (at(0.0), at(0.02));
+        assert!(
+            late.overshoot_pct > prompt.overshoot_pct + 10.0,
+            "{prompt:?} {late:?}"
         );
     }
 }
