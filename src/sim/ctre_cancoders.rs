@@ -65,22 +65,7 @@ impl CtreSimCancoders {
     /// when they changed: each input waits for CTRE's next samples). Returns when (simulator
     /// clock) the magnet was at that angle.
     fn sync(&mut self, id: u8) -> Result<Duration, CtreError> {
-        let reading = self.physics.read(id)?;
-        let cfg = self.physics.config(id)?;
-        let sign = match cfg.sensor_direction {
-            SensorDirection::CounterClockwisePositive => 1,
-            SensorDirection::ClockwisePositive => -1,
-        };
-        let counts = model::COUNTS_PER_ROTATION;
-        let without_offset = ((reading.absolute_position_rotations - cfg.magnet_offset_rotations)
-            * counts as f64)
-            .round() as i64;
-        let raw = (sign * without_offset).rem_euclid(counts);
-        let velocity = if sign < 0 {
-            -reading.velocity_rps
-        } else {
-            reading.velocity_rps
-        };
+        let (raw, velocity, reading) = self.magnet(id)?;
         let last = self.inputs.get(&id).copied();
         if last.is_none_or(|(r, _)| r != raw) {
             self.ctre
@@ -95,6 +80,62 @@ impl CtreSimCancoders {
         self.inputs.insert(id, (raw, velocity));
         Ok(reading.timestamp)
     }
+
+    /// Hands the magnet of CANcoder `id` to CTRE's device without waiting for the device to
+    /// report it (for a Talon FX reading this CANcoder as its remote sensor: on a real robot the
+    /// magnet turns whether or not anyone reads the CANcoder, and the Talon sees its next frame).
+    /// The first time, it waits as [`CancoderBackend::read`] does.
+    pub(super) fn feed(&mut self, id: u8) -> Result<(), CtreError> {
+        if !self.inputs.contains_key(&id) {
+            return self.sync(id).map(|_| ());
+        }
+        let (raw, velocity, _) = self.magnet(id)?;
+        if self.inputs.get(&id) != Some(&(raw, velocity)) {
+            self.ctre
+                .feed_raw(id, raw as f64 * model::ROTATIONS_PER_COUNT, velocity)?;
+            self.inputs.insert(id, (raw, velocity));
+        }
+        Ok(())
+    }
+
+    /// The raw count and raw velocity of CANcoder `id`'s magnet now, and the simulator's reading
+    /// they come from.
+    fn magnet(&mut self, id: u8) -> Result<(i64, f64, CancoderReading), CtreError> {
+        let reading = self.physics.read(id)?;
+        let cfg = self.physics.config(id)?;
+        let sign = match cfg.sensor_direction {
+            SensorDirection::CounterClockwisePositive => 1,
+            SensorDirection::ClockwisePositive => -1,
+        };
+        let counts = model::COUNTS_PER_ROTATION;
+        let without_offset = ((reading.absolute_position_rotations - cfg.magnet_offset_rotations)
+            * counts as f64)
+            .round() as i64;
+        let wrapped = (sign * without_offset).rem_euclid(counts);
+        // A CANcoder counts whole turns since power-up (its `Position` is continuous; only
+        // `AbsolutePosition` wraps), so the magnet is handed over continuous: the turn nearest
+        // the last count handed over. Wrapping it would make CTRE's `Position` jump a rotation
+        // each time the wheel crosses the wrap (and a Talon FX reading it as its remote sensor
+        // would chase the jump).
+        let raw = match self.inputs.get(&id) {
+            Some(&(last, _)) => {
+                let step = (wrapped - last).rem_euclid(counts);
+                let step = if step >= counts / 2 {
+                    step - counts
+                } else {
+                    step
+                };
+                last + step
+            }
+            None => wrapped,
+        };
+        let velocity = if sign < 0 {
+            -reading.velocity_rps
+        } else {
+            reading.velocity_rps
+        };
+        Ok((raw, velocity, reading))
+    }
 }
 
 impl CancoderBackend for CtreSimCancoders {
@@ -108,9 +149,20 @@ impl CancoderBackend for CtreSimCancoders {
     }
 
     fn read(&mut self, id: u8) -> Result<CancoderReading, CtreError> {
-        let at = self.sync(id)?;
-        let mut r = self.ctre.read(id)?;
-        r.timestamp = at;
+        if !self.inputs.contains_key(&id) {
+            // The first read waits for CTRE's device to report the magnet.
+            let at = self.sync(id)?;
+            let mut r = self.ctre.read(id)?;
+            r.timestamp = at;
+            return Ok(r);
+        }
+        // Afterwards, as the Talon FX glue does (`ctre_devices`): the magnet is handed over and
+        // the latest frame read, neither waiting on CTRE's real-time clock while the
+        // simulator's stands still. The frame is as old on the simulator's clock as on CTRE's.
+        self.feed(id)?;
+        let mut r = self.ctre.read_latest(id)?;
+        let age = CancoderBackend::now(&self.ctre).saturating_sub(r.timestamp);
+        r.timestamp = self.physics.now().saturating_sub(age);
         Ok(r)
     }
 

@@ -14,6 +14,14 @@
 //! caller's business, TALONFX.md §3), so the glue negates nothing; the mechanical linkage (a
 //! module built the other way) is the simulator's, as for every motor.
 //!
+//! After a device's first exchange nothing here waits on CTRE's clock: the rotor is handed over
+//! with [`TalonFxSimInputs::feed_rotor`] (a real Talon's motor turns whether or not anyone
+//! waits for the next status frame) and the status read is the latest frame, stamped as old on
+//! the simulator's clock as it is on CTRE's; and the simulator's bus clock is kept from running
+//! ahead of CTRE's real-time one ([`Pace`]). (Waiting for two fresh frames per exchange, as the
+//! setters do, cost 20–30 ms of real time per Talon per read: the rig's 8 Talons every 5 ms of
+//! bus time made `check --ctre-sim` run about 40 times slower than real time.)
+//!
 //! Where CTRE's simulation cannot show a fault the scenario sets, the glue keeps it: a Talon
 //! the scenario makes missing or silent answers nothing (CTRE's sim would create it on demand),
 //! an FRC-locked one is never driven (CTRE's simulated devices cannot be FRC-locked) and reports
@@ -57,6 +65,36 @@ pub struct CtreSimTalons {
     /// CTRE's simulated CANcoders, fed their magnets before a Talon whose feedback is a remote
     /// CANcoder is used (CTRE's Talon reads CTRE's CANcoder, not the simulator's).
     cancoders: super::ctre_cancoders::CtreSimCancoders,
+    pace: Pace,
+}
+
+/// Keeps the simulator's bus clock from running ahead of CTRE's runtime, which runs on real
+/// time (its devices publish status and run their closed loops by the wall clock). On a manual
+/// bus clock the tool's waits cost no real time, so without this a 5 ms wait on the bus would
+/// let the simulator's motors turn 5 ms under a bridge voltage CTRE's Talon computed once —
+/// a Talon whose loop answers many times slower than a real one. When the bus falls behind (a call
+/// into CTRE's runtime waited in real time while the bus clock stood still), the bus is not
+/// hurried to catch up: from then on it is kept in step again.
+#[derive(Debug, Default)]
+struct Pace {
+    /// A moment both clocks agreed on: (bus time, CTRE runtime time).
+    anchor: Option<(Duration, Duration)>,
+}
+
+impl Pace {
+    fn keep(&mut self, bus: Duration, real: Duration) {
+        match self.anchor {
+            Some((b0, r0)) => {
+                let (db, dr) = (bus.saturating_sub(b0), real.saturating_sub(r0));
+                if db > dr {
+                    std::thread::sleep(db.saturating_sub(dr));
+                } else {
+                    self.anchor = Some((bus, real));
+                }
+            }
+            None => self.anchor = Some((bus, real)),
+        }
+    }
 }
 
 impl std::fmt::Debug for CtreSimTalons {
@@ -76,6 +114,7 @@ impl CtreSimTalons {
             cancoders: super::ctre_cancoders::CtreSimCancoders::open(physics.cancoders())?,
             physics,
             started: HashSet::new(),
+            pace: Pace::default(),
         })
     }
 
@@ -100,12 +139,13 @@ impl CtreSimTalons {
         // makes missing or silent is simply not updated.
         let remote = self.physics.lock().talon_remote_cancoder(id);
         if let Some(cc) = remote {
-            match crate::devices::ctre_phoenix::CancoderBackend::read(&mut self.cancoders, cc) {
-                Ok(_) | Err(CtreError::NotResponding { .. }) => {}
+            match self.cancoders.feed(cc) {
+                Ok(()) | Err(CtreError::NotResponding { .. }) => {}
                 Err(e) => return Err(e),
             }
         }
-        if self.started.insert(id) {
+        let first = self.started.insert(id);
+        if first {
             TalonFxSimInputs::set_supply_voltage(&mut self.ctre, id, vbus)?;
             // What the device came up with: the scenario's persisted configuration (a fresh
             // simulated Talon is at factory defaults, unless ./ctre_sim/ kept an earlier run's).
@@ -119,8 +159,17 @@ impl CtreSimTalons {
             self.ctre.sim_motor_voltage(id)?
         };
         self.physics.lock().talon_drive_externally(id, volts)?;
-        self.ctre.set_rotor_velocity(id, vel)?;
-        self.ctre.set_raw_rotor_position(id, pos)?;
+        if first {
+            // The first status must already carry the rotor (the device waits for it).
+            self.ctre.set_rotor_velocity(id, vel)?;
+            self.ctre.set_raw_rotor_position(id, pos)?;
+        } else {
+            // Afterwards the rotor turns under the device as a real motor does: its next
+            // status frame carries it, and nobody waits for that frame.
+            self.ctre.feed_rotor(id, pos, vel)?;
+        }
+        let bus = self.physics.lock().now();
+        self.pace.keep(bus, TalonFxBackend::now(&self.ctre));
         Ok(())
     }
 }
@@ -165,7 +214,9 @@ impl TalonFxBackend for CtreSimTalons {
             let r = self.physics.lock();
             (r.now(), r.talon_frc_locked(id).unwrap_or(false))
         };
-        s.timestamp = now;
+        // As old on the bus clock as it is on CTRE's (the clocks are kept in step).
+        let age = TalonFxBackend::now(&self.ctre).saturating_sub(s.timestamp);
+        s.timestamp = now.saturating_sub(age);
         if locked {
             s.device_enabled = false;
             s.robot_enabled = false;
@@ -229,11 +280,17 @@ impl CtreSimPigeon2 {
             let (yaw, rate) = r.pigeon_raw_yaw(id)?;
             (yaw, rate, r.now(), r.spec().bus_voltage)
         };
-        if self.started.insert(id) {
+        if !self.started.contains(&id) {
             Pigeon2SimInputs::set_supply_voltage(&mut self.ctre, id, vbus)?;
         }
-        self.ctre.set_angular_velocity_z(id, rate)?;
-        self.ctre.set_raw_yaw(id, yaw)?;
+        if self.started.insert(id) {
+            // The first reading must already carry the yaw.
+            self.ctre.set_angular_velocity_z(id, rate)?;
+            self.ctre.set_raw_yaw(id, yaw)?;
+        } else {
+            // Afterwards the chassis turns under the device (see the Talon FX glue).
+            self.ctre.feed_yaw(id, yaw, rate)?;
+        }
         Ok(now)
     }
 }
@@ -248,7 +305,9 @@ impl Pigeon2Backend for CtreSimPigeon2 {
     fn read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError> {
         let at = self.sync(id)?;
         let mut r = self.ctre.read(id)?;
-        r.timestamp = at;
+        // As old on the simulator's clock as on CTRE's (the Talon FX glue keeps them in step).
+        let age = Pigeon2Backend::now(&self.ctre).saturating_sub(r.timestamp);
+        r.timestamp = at.saturating_sub(age);
         Ok(r)
     }
     fn mount_pose(&mut self, id: u8) -> Result<MountPose, CtreError> {

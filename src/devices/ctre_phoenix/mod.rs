@@ -360,6 +360,14 @@ pub trait CancoderSimInputs {
 
     /// Sets the reported magnet health.
     fn set_magnet_health(&mut self, id: u8, health: MagnetHealth) -> Result<(), CtreError>;
+
+    /// The raw position and velocity together, **without waiting** for the device to report
+    /// them: as a magnet turns under a real CANcoder, its next frames carry it. (The default is
+    /// the setters above; a backend whose setters wait overrides it.)
+    fn feed_raw(&mut self, id: u8, rotations: f64, rps: f64) -> Result<(), CtreError> {
+        self.set_raw_position(id, rotations)?;
+        self.set_raw_velocity(id, rps)
+    }
 }
 
 /// Checks a CTRE device ID.

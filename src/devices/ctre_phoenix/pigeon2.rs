@@ -111,4 +111,12 @@ pub trait Pigeon2SimInputs {
 
     /// `AngularVelocityZ`, degrees per second.
     fn set_angular_velocity_z(&mut self, id: u8, dps: f64) -> Result<(), CtreError>;
+
+    /// `RawYaw` and `AngularVelocityZ` together, **without waiting** for the device to report
+    /// them: as a chassis turns under a real Pigeon 2, its next frames carry it. (The default is
+    /// the setters above; a backend whose setters wait overrides it.)
+    fn feed_yaw(&mut self, id: u8, deg: f64, dps: f64) -> Result<(), CtreError> {
+        self.set_angular_velocity_z(id, dps)?;
+        self.set_raw_yaw(id, deg)
+    }
 }

@@ -464,6 +464,14 @@ pub trait TalonFxSimInputs {
     /// `RotorVelocity`, rotor rotations per second.
     fn set_rotor_velocity(&mut self, id: u8, rps: f64) -> Result<(), CtreError>;
 
+    /// `RawRotorPosition` and `RotorVelocity` together, **without waiting** for the device to
+    /// report them: as a motor turns under a real Talon, the next status frame carries it. (The
+    /// default is the waiting setters; a backend whose setters wait overrides it.)
+    fn feed_rotor(&mut self, id: u8, rotations: f64, rps: f64) -> Result<(), CtreError> {
+        self.set_rotor_velocity(id, rps)?;
+        self.set_raw_rotor_position(id, rotations)
+    }
+
     /// `MotorVoltage`: the volts the simulated bridge applies now (what a physics model turns
     /// into motion).
     fn sim_motor_voltage(&mut self, id: u8) -> Result<f64, CtreError>;
