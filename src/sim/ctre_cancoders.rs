@@ -149,20 +149,9 @@ impl CancoderBackend for CtreSimCancoders {
     }
 
     fn read(&mut self, id: u8) -> Result<CancoderReading, CtreError> {
-        if !self.inputs.contains_key(&id) {
-            // The first read waits for CTRE's device to report the magnet.
-            let at = self.sync(id)?;
-            let mut r = self.ctre.read(id)?;
-            r.timestamp = at;
-            return Ok(r);
-        }
-        // Afterwards, as the Talon FX glue does (`ctre_devices`): the magnet is handed over and
-        // the latest frame read, neither waiting on CTRE's real-time clock while the
-        // simulator's stands still. The frame is as old on the simulator's clock as on CTRE's.
-        self.feed(id)?;
-        let mut r = self.ctre.read_latest(id)?;
-        let age = CancoderBackend::now(&self.ctre).saturating_sub(r.timestamp);
-        r.timestamp = self.physics.now().saturating_sub(age);
+        let at = self.sync(id)?;
+        let mut r = self.ctre.read(id)?;
+        r.timestamp = at;
         Ok(r)
     }
 

@@ -280,17 +280,11 @@ impl CtreSimPigeon2 {
             let (yaw, rate) = r.pigeon_raw_yaw(id)?;
             (yaw, rate, r.now(), r.spec().bus_voltage)
         };
-        if !self.started.contains(&id) {
+        if self.started.insert(id) {
             Pigeon2SimInputs::set_supply_voltage(&mut self.ctre, id, vbus)?;
         }
-        if self.started.insert(id) {
-            // The first reading must already carry the yaw.
-            self.ctre.set_angular_velocity_z(id, rate)?;
-            self.ctre.set_raw_yaw(id, yaw)?;
-        } else {
-            // Afterwards the chassis turns under the device (see the Talon FX glue).
-            self.ctre.feed_yaw(id, yaw, rate)?;
-        }
+        self.ctre.set_angular_velocity_z(id, rate)?;
+        self.ctre.set_raw_yaw(id, yaw)?;
         Ok(now)
     }
 }
@@ -305,9 +299,7 @@ impl Pigeon2Backend for CtreSimPigeon2 {
     fn read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError> {
         let at = self.sync(id)?;
         let mut r = self.ctre.read(id)?;
-        // As old on the simulator's clock as on CTRE's (the Talon FX glue keeps them in step).
-        let age = Pigeon2Backend::now(&self.ctre).saturating_sub(r.timestamp);
-        r.timestamp = at.saturating_sub(age);
+        r.timestamp = at;
         Ok(r)
     }
     fn mount_pose(&mut self, id: u8) -> Result<MountPose, CtreError> {

@@ -904,25 +904,6 @@ impl PhoenixBackend {
         self.signals_of(Model::Cancoder, id, spns, Some(timeout), action)
     }
 
-    /// CANcoder `id`'s latest position, velocity and magnet health, without waiting for a fresh
-    /// frame (CTRE's `refresh()`; [`CancoderBackend::read`] waits for one): for the simulator's
-    /// glue, which keeps its own clock beside CTRE's.
-    pub fn read_latest(&mut self, id: u8) -> Result<CancoderReading, CtreError> {
-        let [position, velocity, health] = self.signals_of(
-            Model::Cancoder,
-            id,
-            [spn::ABSOLUTE_POSITION, spn::VELOCITY, spn::MAGNET_HEALTH],
-            None,
-            "reading position, velocity and magnet health",
-        )?;
-        Ok(CancoderReading {
-            absolute_position_rotations: position.value,
-            velocity_rps: velocity.value,
-            magnet_health: MagnetHealth::from_ctre(health.value.round() as i64),
-            timestamp: runtime_secs(position.sw_timestamp_s),
-        })
-    }
-
     /// The firmware version of `model` `id` (SPN `VERSION_FULL`, packed major first).
     fn firmware_of(&mut self, model: Model, id: u8) -> Result<FirmwareVersion, CtreError> {
         let [version] = self.signals_of(
@@ -1402,11 +1383,6 @@ impl Pigeon2SimInputs for PhoenixBackend {
 
     fn set_angular_velocity_z(&mut self, id: u8, dps: f64) -> Result<(), CtreError> {
         self.set_sim_input_of(Model::Pigeon2, id, c"AngularVelocityZ", dps)
-    }
-
-    fn feed_yaw(&mut self, id: u8, deg: f64, dps: f64) -> Result<(), CtreError> {
-        self.set_sim_input_of(Model::Pigeon2, id, c"AngularVelocityZ", dps)?;
-        self.set_sim_input_of(Model::Pigeon2, id, c"RawYaw", deg)
     }
 }
 
