@@ -272,6 +272,25 @@ fn talon_and_spark_keys_are_refused_where_they_do_not_apply_naming_the_place() {
         )),
         "{r}"
     );
+    // A direction reversed in software only cannot be the Talon's CANcoder loop's: refused at
+    // the module's encoder_inverted (positive feedback would run the module away).
+    let t = SHIPPED.replacen("encoder_inverted = false", "encoder_inverted = true", 1);
+    let r = refused(&t);
+    assert!(
+        r.contains(
+            "has encoder_inverted = true, but drivetrain.spin_feedback = \"remote-cancoder\""
+        ) && r.contains("positive feedback")
+            && r.contains("SensorDirection"),
+        "{r}"
+    );
+    assert!(
+        r.contains(&format!("t.toml:{}", loc(&t, "encoder_inverted = true"))),
+        "{r}"
+    );
+    // On the rotor, the tool's own loop reverses the encoder itself: allowed.
+    let rotor = t.replace(FEEDBACK, "spin_feedback = \"rotor\"");
+    let (p, report) = profile::check_text(&rotor, "t.toml");
+    assert!(p.is_some(), "{}", report.render());
     // Every refusal above is an error, none a warning in disguise.
     let (_, report) = profile::check_text(&t, "t.toml");
     assert!(

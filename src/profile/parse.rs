@@ -248,6 +248,8 @@ struct RawModule {
     module: Module,
     span: Span,
     offset_span: Span,
+    /// Span of `encoder_inverted`'s value (or of the module's table when it is not written).
+    encoder_inverted_span: Span,
     /// Span of each history entry's `spread_deg` (or of the entry).
     spread_spans: Vec<Span>,
     ok: bool,
@@ -1574,6 +1576,8 @@ impl Walker {
             },
             span: range(tab.span),
             offset_span: offset.and_then(|o| o.1),
+            encoder_inverted_span: Self::get(tab, "encoder_inverted")
+                .map_or_else(|| range(tab.span), |(_, span)| span),
             spread_spans,
             ok,
         }
@@ -1804,6 +1808,25 @@ impl Walker {
                     && !matches!(enc, Encoder::Cancoder { .. })
                 {
                     self.error(&format!("corners.{}.encoder", key_text(&c.name)), format!("drivetrain.spin_feedback = \"{}\" needs a CANcoder at every corner, but corner `{}` reads a {} encoder", dt.spin_feedback.name(), c.name, enc.name()), span.clone(), Some("use spin_feedback = \"rotor\", or a CANcoder here".into()));
+                }
+            }
+        }
+        // A Talon FX's spin loop on the CANcoder reads the CANcoder as the device reports it
+        // (after its own SensorDirection), so a direction the tool reverses in software
+        // (`encoder_inverted`) would be positive feedback there: the module would run away.
+        // CTRE's swerve API keeps the direction in the CANcoder for the same reason (its
+        // CANcoder configuration: `SensorDirection` = `encoder_inverted`, TALONFX.md §4).
+        if let Some(dt) = drivetrain
+            && dt.spin_feedback.uses_cancoder()
+        {
+            for c in corners {
+                let Some((serial, _)) = &c.module else {
+                    continue;
+                };
+                if let Some(m) = modules.iter().find(|m| m.module.serial == *serial)
+                    && m.module.calibration.encoder_inverted
+                {
+                    self.error(&format!("modules.\"{serial}\".encoder_inverted"), format!("module \"{serial}\" (at corner `{}`) has encoder_inverted = true, but drivetrain.spin_feedback = \"{}\" closes the spin Talon FX's loop on the CANcoder as the device reads it: reversing it in software only would turn the loop into positive feedback and run the module away", c.name, dt.spin_feedback.name()), m.encoder_inverted_span.clone(), Some("set the CANcoder's direction on the device instead (SensorDirection = Clockwise_Positive, in Tuner X) and encoder_inverted = false, or use spin_feedback = \"rotor\"".into()));
                 }
             }
         }
