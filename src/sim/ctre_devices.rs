@@ -253,6 +253,8 @@ pub struct CtreSimPigeon2 {
     ctre: PhoenixBackend,
     physics: SimHandle,
     started: HashSet<u8>,
+    /// The raw yaw and yaw rate last handed to each CTRE device.
+    inputs: std::collections::HashMap<u8, (f64, f64)>,
 }
 
 impl std::fmt::Debug for CtreSimPigeon2 {
@@ -271,6 +273,7 @@ impl CtreSimPigeon2 {
             ctre: PhoenixBackend::open_simulation()?.with_timeouts(timeouts()),
             physics,
             started: HashSet::new(),
+            inputs: std::collections::HashMap::new(),
         })
     }
 
@@ -283,8 +286,15 @@ impl CtreSimPigeon2 {
         if self.started.insert(id) {
             Pigeon2SimInputs::set_supply_voltage(&mut self.ctre, id, vbus)?;
         }
-        self.ctre.set_angular_velocity_z(id, rate)?;
-        self.ctre.set_raw_yaw(id, yaw)?;
+        // Only what changed, as the CANcoder glue does: each `RawYaw` waits for two fresh
+        // frames, and a robot on blocks that does not turn has nothing new to report.
+        let last = self.inputs.insert(id, (yaw, rate));
+        if last.is_none_or(|(_, r)| r != rate) {
+            self.ctre.set_angular_velocity_z(id, rate)?;
+        }
+        if last.is_none_or(|(y, _)| y != yaw) {
+            self.ctre.set_raw_yaw(id, yaw)?;
+        }
         Ok(now)
     }
 }
