@@ -289,10 +289,10 @@ impl CtreSimPigeon2 {
         // Only what changed, as the CANcoder glue does: each `RawYaw` waits for two fresh
         // frames, and a robot on blocks that does not turn has nothing new to report.
         let last = self.inputs.insert(id, (yaw, rate));
-        if last.is_none_or(|(_, r)| r != rate) {
+        if last.is_none_or(|(_, r)| r.to_bits() != rate.to_bits()) {
             self.ctre.set_angular_velocity_z(id, rate)?;
         }
-        if last.is_none_or(|(y, _)| y != yaw) {
+        if last.is_none_or(|(y, _)| y.to_bits() != yaw.to_bits()) {
             self.ctre.set_raw_yaw(id, yaw)?;
         }
         Ok(now)
