@@ -1549,4 +1549,242 @@ mod tests {
             "{prompt:?} {late:?}"
         );
     }
+
+    /// A fully coupled symmetric 3×3 matrix needs many Jacobi rotations, each mixing the
+    /// eigenvector columns already rotated. Checked against an independent computation: the
+    /// eigenvalues as the roots of the characteristic polynomial (the trigonometric solution of
+    /// a cubic with three real roots, Smith, "Eigenvalues of a symmetric 3×3 matrix", CACM 4(4),
+    /// 1961), each eigenvector as the cross product of two rows of `A − λI`, itself checked by
+    /// `A·v = λ·v`. The second matrix's first pivot has nearly equal diagonal entries (a
+    /// rotation of almost exactly 45°).
+    #[test]
+    fn excitation_of_fully_coupled_matrices() {
+        for m in [
+            [[6.0, -2.0, 1.0], [-2.0, 3.0, 2.5], [1.0, 2.5, -1.0]],
+            [[5.0, 3.0, 0.5], [3.0, 5.001, 1.0], [0.5, 1.0, -2.0]],
+        ] {
+            excitation_agrees_with_the_characteristic_polynomial(m);
+        }
+    }
+
+    /// Diagonal entries equal but for 1e-60, coupled by 1: one rotation of exactly 45° (`t =
+    /// 1/(|θ| + √(θ² + 1))` with θ = 5e-61) diagonalises the pair, to eigenvalues ±1 with
+    /// eigenvectors (1, ±1)/√2, so `λ ·` the largest component is ±1/√2. A rotation angle
+    /// that is only nearly right for small θ converges too slowly to get there in the
+    /// iteration's 100 rotations.
+    #[test]
+    fn excitation_of_a_nearly_equal_diagonal_pair() {
+        let mut got: Vec<f64> = excitation([[0.0, 1.0, 0.0], [1.0, 1e-60, 0.0], [0.0, 0.0, 2.0]])
+            .iter()
+            .map(|x| x.1.abs())
+            .collect();
+        got.sort_by(f64::total_cmp);
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        assert!(
+            got.iter()
+                .zip([h, h, 2.0])
+                .all(|(g, w)| (g - w).abs() < 1e-12),
+            "{got:?}"
+        );
+    }
+
+    fn excitation_agrees_with_the_characteristic_polynomial(m: [[f64; 3]; 3]) {
+        let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+        let off = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
+        let p = (((0..3).map(|i| (m[i][i] - q).powi(2)).sum::<f64>() + 2.0 * off) / 6.0).sqrt();
+        let b = |i: usize, j: usize| (m[i][j] - if i == j { q } else { 0.0 }) / p;
+        let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1))
+            - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+            + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+        let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+        let lambdas = [0.0, 1.0, 2.0].map(|k: f64| q + 2.0 * p * (phi + k * TAU / 3.0).cos());
+        let mut want: Vec<(usize, f64)> = lambdas
+            .iter()
+            .map(|&l| {
+                // The longest cross product of two rows of A − λI (two rows may be parallel).
+                let row = |i: usize| [0, 1, 2].map(|j| m[i][j] - if i == j { l } else { 0.0 });
+                let cross = |a: [f64; 3], b: [f64; 3]| {
+                    [
+                        a[1] * b[2] - a[2] * b[1],
+                        a[2] * b[0] - a[0] * b[2],
+                        a[0] * b[1] - a[1] * b[0],
+                    ]
+                };
+                let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let v = [(0, 1), (0, 2), (1, 2)]
+                    .map(|(a, b)| cross(row(a), row(b)))
+                    .into_iter()
+                    .max_by(|a, b| norm(*a).total_cmp(&norm(*b)))
+                    .unwrap();
+                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let v = v.map(|c| c / n);
+                for i in 0..3 {
+                    let av: f64 = (0..3).map(|j| m[i][j] * v[j]).sum();
+                    assert!((av - l * v[i]).abs() < 1e-12, "the oracle: λ {l}, v {v:?}");
+                }
+                let j = (0..3)
+                    .max_by(|&x, &y| v[x].abs().total_cmp(&v[y].abs()))
+                    .unwrap();
+                (j, (l * v[j]).abs())
+            })
+            .collect();
+        // Eigenvalues at least 3 apart (7.01, 3.57, −2.58; 8.11, 2.03, −2.14): none degenerate.
+        assert!(
+            lambdas
+                .iter()
+                .all(|&l| lambdas.iter().filter(|&&k| (k - l).abs() < 0.5).count() == 1)
+        );
+        let mut got: Vec<(usize, f64)> = excitation(m).iter().map(|&(j, x)| (j, x.abs())).collect();
+        want.sort_by(|a, b| a.1.total_cmp(&b.1));
+        got.sort_by(|a, b| a.1.total_cmp(&b.1));
+        assert_eq!(got.len(), 3);
+        for (g, w) in got.iter().zip(&want) {
+            assert_eq!(g.0, w.0, "{m:?}: {got:?} {want:?}");
+            assert!((g.1 - w.1).abs() < 1e-12, "{m:?}: {got:?} {want:?}");
+        }
+    }
+
+    /// The sample times, exactly: with no inertia (kA = 0) and no limit, a saturated loop
+    /// (`kP` = 1000) moves the rotor at full speed, 12 V / kV = 1 unit/s, from the first period
+    /// on; the first period's trapezoid (speed 0 → 1) makes the position at the end of period n
+    /// `(n − ½)·dt`. With 10 ms periods a 1-unit step with a 0.05 band is first inside the band
+    /// at the end of period 96 (0.955; period 95 ends at 0.945) and never leaves it: settled at
+    /// 0.96 s. 10 % is reached at the end of period 11 (0.105), 90 % at the end of period 91
+    /// (0.905): a 0.8 s rise. Past the target (1.005 at the end of period 101) the loop
+    /// reverses, and a speed that would cross zero stops at rest (the friction model) for that
+    /// period, so the rotor coasts half a period's travel further: a 1.01 peak, 1 % overshoot,
+    /// then chatter within ±0.01. A settling time counted a period early or late is off by
+    /// 10 ms.
+    #[test]
+    fn position_step_times_its_samples_exactly() {
+        let plant = Plant {
+            ks: 0.0,
+            kv: 12.0,
+            ka: 0.0,
+        };
+        let drive = Drive {
+            full_v: 12.0,
+            current_limit_a: 1e6,
+            resistance_ohm: 0.1,
+            period_s: 0.01,
+            delay_s: 0.0,
+        };
+        let r = position_step(plant, drive, 1000.0, 0.0, 1.0, 0.05, 1.5);
+        assert!((r.settling_s.unwrap() - 0.96).abs() < 1e-9, "{r:?}");
+        assert!((r.rise_s.unwrap() - 0.8).abs() < 1e-9, "{r:?}");
+        assert!((r.overshoot_pct - 1.0).abs() < 1e-9, "{r:?}");
+    }
+
+    /// One grid point of the gain search, measured as the search's contract describes it.
+    #[derive(Debug, Clone, Copy)]
+    struct Candidate {
+        kp: f64,
+        kd: f64,
+        /// The fitted plant's worst settling time (`None`: some step never settles).
+        settle: Option<f64>,
+        /// The fitted plant's worst overshoot, %.
+        over: f64,
+        /// The pessimistic plant's (kS and kA +30 %, twice the delay) worst overshoot, %.
+        pess_over: f64,
+        /// Whether the pessimistic plant settled every step.
+        pess_settled: bool,
+    }
+
+    impl Candidate {
+        fn measure(plant: Plant, drive: Drive, steps: &[f64], band: f64, kp: f64, kd: f64) -> Self {
+            let pess = Plant {
+                ks: plant.ks * 1.3,
+                ka: plant.ka * 1.3,
+                ..plant
+            };
+            let pess_drive = Drive {
+                delay_s: drive.delay_s * 2.0,
+                ..drive
+            };
+            let mut c = Candidate {
+                kp,
+                kd,
+                settle: Some(0.0),
+                over: 0.0,
+                pess_over: 0.0,
+                pess_settled: true,
+            };
+            for &s in steps {
+                let r = position_step(plant, drive, kp, kd, s, band, 1.5);
+                let p = position_step(pess, pess_drive, kp, kd, s, band, 1.5);
+                c.settle = c.settle.zip(r.settling_s).map(|(a, b)| a.max(b));
+                c.over = c.over.max(r.overshoot_pct);
+                c.pess_over = c.pess_over.max(p.overshoot_pct);
+                c.pess_settled &= p.settling_s.is_some();
+            }
+            c
+        }
+
+        /// Both plants settle, ≤ 5 % overshoot on the fitted one, ≤ 10 % on the pessimistic.
+        fn meets_the_limits(&self) -> bool {
+            self.settle.is_some() && self.pess_settled && self.over <= 5.0 && self.pess_over <= 10.0
+        }
+    }
+
+    /// A plant and grid where the limits decide: a 40 A limit, kP up to 5 and kD up to 0.02
+    /// (the same NEO fit). Every grid point that settles sooner overshoots more than 5 % on the
+    /// fitted plant or 10 % on the pessimistic one, and some only the latter; the shortest
+    /// settling that meets both is reached by two grid points, and the first searched (the
+    /// smaller gains) is chosen. Derived here from the documented contract over the whole grid
+    /// (kP outer, kD inner).
+    #[test]
+    fn the_limits_and_the_tie_rule_decide_the_chosen_gains() {
+        let plant = Plant {
+            ks: 0.25,
+            kv: 0.1268,
+            ka: 0.0033,
+        };
+        let drive = Drive {
+            current_limit_a: 40.0,
+            ..neo_drive()
+        };
+        let steps = [3.2, 1.07, 0.36];
+        let (band, range, kd_max): (f64, (f64, f64), f64) = (0.071, (0.2, 5.0), 0.02);
+        let grid: Vec<Candidate> = (0..16_u8)
+            .flat_map(|i| (0..11_u8).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let kp = range.0 * (range.1 / range.0).powf(f64::from(i) / 15.0);
+                let kd = kd_max * f64::from(j) / 10.0;
+                Candidate::measure(plant, drive, &steps, band, kp, kd)
+            })
+            .collect();
+        let half = drive.period_s * 0.5;
+        let best = grid
+            .iter()
+            .filter(|c| c.meets_the_limits())
+            .filter_map(|c| c.settle)
+            .fold(f64::INFINITY, f64::min);
+        let winners: Vec<&Candidate> = grid
+            .iter()
+            .filter(|c| c.meets_the_limits() && c.settle.is_some_and(|s| s < best + half))
+            .collect();
+        assert!(winners.len() >= 2, "a tie: {winners:?}");
+        // The limits bind: every point that settles sooner fails one, some only the pessimistic.
+        let faster: Vec<&Candidate> = grid
+            .iter()
+            .filter(|c| c.pess_settled && c.settle.is_some_and(|s| s < best - half))
+            .collect();
+        assert!(faster.iter().all(|c| !c.meets_the_limits()), "{faster:?}");
+        assert!(
+            faster.iter().any(|c| c.over <= 5.0 && c.pess_over > 10.0),
+            "{faster:?}"
+        );
+        let g = choose_position_gains(plant, drive, &steps, band, range, kd_max).unwrap();
+        let first = winners[0];
+        assert_eq!(
+            (
+                g.kp,
+                g.kd,
+                Some(g.predicted_settling_s),
+                g.predicted_overshoot_pct
+            ),
+            (first.kp, first.kd, first.settle, first.over),
+            "{g:?}, the first of {winners:?}"
+        );
+    }
 }
