@@ -23,6 +23,7 @@ use crate::bringup::safety::{ArmGuard, StopFlag};
 use crate::bringup::{Event, Observer};
 use crate::can::{Bus, LogWriter, Recorder};
 use crate::devices::ctre_phoenix::CancoderBackend;
+use crate::devices::ctre_phoenix::talonfx::TalonFxBackend;
 use crate::devices::navx::driver::{NavxConfig, Opener};
 use crate::profile::{self, Encoder, GyroKind, Profile};
 use crate::serial::{Link, Port, Recorded};
@@ -35,6 +36,7 @@ pub const SEED_PROFILE_NAME: &str = "<built-in a05annex-mk4-2022>";
 
 /// Options shared by every command that talks to a robot.
 #[derive(Debug, Clone, Default, Args)]
+#[allow(clippy::struct_excessive_bools)] // independent command-line flags
 pub struct BusArgs {
     /// The robot profile (TOML) [default: ./swerve.toml if it exists; else, with --sim only, the
     /// built-in seed robot]. The profile used is named on stderr.
@@ -68,6 +70,14 @@ pub struct BusArgs {
     #[arg(long, value_enum, value_name = "WHICH", requires = "sim")]
     #[allow(clippy::doc_markdown)] // --help text: no Markdown
     pub cancoders: Option<SimCancoderChoice>,
+
+    /// With --sim: every CTRE device of the profile (CANcoders, Pigeon 2, Talon FX) on CTRE's
+    /// own simulation (Phoenix 6 simulation runtime, needs phoenix6), the simulator's physics
+    /// turning them; configuration persists in ./ctre_sim/. `--cancoders ctre-sim` is the same
+    /// for the CANcoders alone.
+    #[arg(long, requires = "sim")]
+    #[allow(clippy::doc_markdown)] // --help text: no Markdown
+    pub ctre_sim: bool,
 
     /// Print every profile warning (by default they are shown once per change of the profile,
     /// and a one-line count otherwise).
@@ -248,6 +258,9 @@ pub struct Session {
     pub cancoders: Option<Box<dyn CancoderBackend>>,
     /// Why there is no CANcoder backend although the profile has CANcoders.
     pub cancoder_error: Option<String>,
+    /// The Talon FX backend (CTRE's Phoenix 6 runtime), when the profile has Talon FX motors
+    /// and one could be opened.
+    pub talons: Option<Box<dyn TalonFxBackend>>,
     /// The simulated robot, under `--sim`.
     pub sim: Option<SimHandle>,
     /// The profile's gyro, when it is not on CAN (a navX on USB serial, a Pigeon 2 through
@@ -300,9 +313,13 @@ impl Session {
     ) -> Result<Self> {
         let output = Output::detect(args.json);
         let (profile, profile_path, profile_name) = load_profile(args)?;
-        if let Some(command) = moving {
-            refuse_unsupported_motors(&profile, command)?;
-        }
+        // A real robot's Talons through Phoenix 6, checked before anything is opened; the
+        // simulated robot's come with it (`sim_ctre_backends`).
+        let mut talons = if args.sim {
+            None
+        } else {
+            talons_for(&profile, args, moving)?
+        };
         let stop = match StopFlag::install() {
             Ok(f) => f,
             Err(e) => {
@@ -312,6 +329,7 @@ impl Session {
         };
         let mut sim_navx = None;
         let mut sim_clock = None;
+        let mut sim_pigeon2 = None;
         let (bus, cancoders, cancoder_error, sim): Opened = if args.sim {
             let scenario = match &args.scenario {
                 Some(p) => sim::Scenario::load(p).map_err(|e| anyhow!("scenario {e}"))?,
@@ -324,19 +342,10 @@ impl Session {
             let s = sim::in_process(spec, &scenario).map_err(|e| anyhow!("simulator: {e}"))?;
             sim_navx.clone_from(&s.navx);
             sim_clock = Some(s.clock.clone());
-            let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(&profile) {
-                None
-            } else if args.cancoders == Some(SimCancoderChoice::CtreSim) {
-                eprintln!(
-                    "CANcoders: CTRE's simulated CANcoders (Phoenix 6 simulation runtime; \
-                     configuration kept in ./ctre_sim/)"
-                );
-                let c = sim::ctre_cancoders::CtreSimCancoders::open(s.sim.cancoders())
-                    .map_err(|e| anyhow!("--cancoders ctre-sim: {e}"))?;
-                Some(Box::new(c))
-            } else {
-                Some(Box::new(s.sim.cancoders()))
-            };
+            let ctre = sim_ctre_backends(&profile, &s.sim, args)?;
+            sim_pigeon2 = ctre.pigeon2;
+            talons = ctre.talons;
+            let cancoders = ctre.cancoders;
             // The scenario's link faults (an unplugged adapter, a frozen laptop) wrap the
             // tool's end of the bus.
             let bus = sim::link::tool_bus(s.bus, &s.clock, &scenario);
@@ -378,15 +387,20 @@ impl Session {
             let t0 = std::time::Instant::now();
             std::sync::Arc::new(move || t0.elapsed())
         };
-        let heading = gyro_source(&GyroContext {
-            profile: &profile,
-            args,
-            simulated: sim.is_some(),
-            sim_navx: sim_navx.as_ref(),
-            cfg: navx,
-            clock: &clock,
-            now: bus.now(),
-        })?;
+        let heading = match (sim_pigeon2, profile.gyro.kind) {
+            (Some(p), GyroKind::Pigeon2 { id }) => {
+                Some(Box::new(Pigeon2Heading::new(id, p)) as Box<dyn HeadingSource>)
+            }
+            _ => gyro_source(&GyroContext {
+                profile: &profile,
+                args,
+                simulated: sim.is_some(),
+                sim_navx: sim_navx.as_ref(),
+                cfg: navx,
+                clock: &clock,
+                now: bus.now(),
+            })?,
+        };
         Ok(Self {
             profile,
             profile_path,
@@ -394,6 +408,7 @@ impl Session {
             bus,
             cancoders,
             cancoder_error,
+            talons,
             sim,
             heading,
             output,
@@ -417,8 +432,14 @@ impl Session {
     /// Runs `f` on a [`Rig`] over this session's bus (through a fresh, disarmed [`ArmGuard`]
     /// that may enable the profile's SPARKs), CANcoders and gyro.
     pub fn with_rig<T>(&mut self, f: impl FnOnce(&mut Rig<'_>) -> T) -> T {
-        let sparks = Rig::profile_sparks(&self.profile);
-        let guard = ArmGuard::new(&mut *self.bus, &sparks, self.stop.clone());
+        let guard = arm_guard(
+            &mut *self.bus,
+            &self.profile,
+            self.talons
+                .as_deref_mut()
+                .map(|t| t as &mut dyn TalonFxBackend),
+            self.stop.clone(),
+        );
         let cancoders = self
             .cancoders
             .as_deref_mut()
@@ -642,31 +663,144 @@ fn load_profile(args: &BusArgs) -> Result<(Profile, Option<PathBuf>, String)> {
     Ok((profile, choice.path().map(Path::to_path_buf), name))
 }
 
-/// The one place the procedures that move motors refuse motor controllers they cannot drive yet:
-/// today every procedure speaks REV SPARK frames, and a Talon FX has no public CAN protocol (it is
-/// driven through CTRE's Phoenix 6 runtime, `devices::ctre_phoenix::talonfx`, which the
-/// procedures do not use yet). Refusing here keeps a Talon FX robot from being sent SPARK
-/// heartbeats and setpoints it would ignore, and says what works instead.
-pub fn refuse_unsupported_motors(p: &Profile, command: &str) -> Result<()> {
+/// A disarmed [`ArmGuard`] on `bus` for `profile`'s motor controllers: its SPARKs by the SPARK
+/// heartbeat, its Talon FXs (through `talons`) by Phoenix 6's enable; both fed only by the
+/// control loop ([`crate::bringup::safety`]).
+pub fn arm_guard<'a>(
+    bus: &'a mut dyn Bus,
+    profile: &Profile,
+    talons: Option<&'a mut dyn TalonFxBackend>,
+    stop: StopFlag,
+) -> ArmGuard<'a> {
+    let guard = ArmGuard::new(bus, &Rig::profile_sparks(profile), stop);
+    match talons {
+        Some(t) => guard.with_talons(t, &Rig::profile_talons(profile)),
+        None => guard,
+    }
+}
+
+/// The Talon FX backend of a real robot: none for a profile without Talon FX motors, else CTRE's
+/// Phoenix 6 runtime on the profile's interface (`--sim` gets its own: [`sim_ctre_backends`]).
+/// `Err` says why the profile's Talons cannot be reached.
+fn talon_backend(
+    p: &Profile,
+    args: &BusArgs,
+) -> std::result::Result<Option<Box<dyn TalonFxBackend>>, String> {
+    if Rig::profile_talons(p).is_empty() {
+        return Ok(None);
+    }
+    let iface = args
+        .iface
+        .clone()
+        .unwrap_or_else(|| p.bus.interface.clone());
+    crate::devices::ctre_phoenix::phoenix::PhoenixBackend::open(&iface)
+        .map(|b| Some(Box::new(b) as Box<dyn TalonFxBackend>))
+        .map_err(|e| e.to_string())
+}
+
+/// [`talon_backend`] for a session: a procedure that moves (`moving`) is refused without one;
+/// any other command warns and goes on (it reads what it can).
+fn talons_for(
+    profile: &Profile,
+    args: &BusArgs,
+    moving: Option<&str>,
+) -> Result<Option<Box<dyn TalonFxBackend>>> {
+    match talon_backend(profile, args) {
+        Ok(t) => Ok(t),
+        Err(why) => {
+            if let Some(command) = moving {
+                return Err(no_talon_backend(profile, command, &why));
+            }
+            eprintln!(
+                "warning: this profile's Talon FX motors cannot be reached, so nothing can move \
+                 them or read them: {why}"
+            );
+            Ok(None)
+        }
+    }
+}
+
+/// The CTRE devices `--sim` gives a session, each `None` when the profile has none: the
+/// simulator's own models (in-process, CTRE's semantics: `sim::node`), or with `--ctre-sim`
+/// (`--cancoders ctre-sim` for the CANcoders alone) CTRE's simulated devices turned by the
+/// simulator's physics (`sim::ctre_cancoders`, `sim::ctre_devices`; one Phoenix 6 runtime).
+pub struct SimCtreBackends {
+    pub cancoders: Option<Box<dyn CancoderBackend>>,
+    pub talons: Option<Box<dyn crate::devices::ctre_phoenix::talonfx::TalonFxBackend>>,
+    pub pigeon2: Option<Box<dyn crate::devices::ctre_phoenix::pigeon2::Pigeon2Backend>>,
+}
+
+/// [`SimCtreBackends`] for `profile`'s robot simulated as `sim` (see `--ctre-sim`).
+pub fn sim_ctre_backends(
+    profile: &Profile,
+    sim: &SimHandle,
+    args: &BusArgs,
+) -> Result<SimCtreBackends> {
+    let all = args.ctre_sim;
+    let ctre_cancoders = all || args.cancoders == Some(SimCancoderChoice::CtreSim);
+    let flag = if all {
+        "--ctre-sim"
+    } else {
+        "--cancoders ctre-sim"
+    };
+    let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(profile) {
+        None
+    } else if ctre_cancoders {
+        eprintln!(
+            "CANcoders: CTRE's simulated CANcoders (Phoenix 6 simulation runtime; configuration \
+             kept in ./ctre_sim/)"
+        );
+        let c = sim::ctre_cancoders::CtreSimCancoders::open(sim.cancoders())
+            .map_err(|e| anyhow!("{flag}: {e}"))?;
+        Some(Box::new(c))
+    } else {
+        Some(Box::new(sim.cancoders()))
+    };
+    let dt = &profile.drivetrain;
+    let talons: Option<Box<dyn crate::devices::ctre_phoenix::talonfx::TalonFxBackend>> =
+        if dt.drive_controller.is_spark() && dt.spin_controller.is_spark() {
+            None
+        } else if all {
+            eprintln!("Talon FX: CTRE's simulated Talon FXs, turned by the simulator's motors");
+            let t = sim::ctre_devices::CtreSimTalons::open(sim.clone())
+                .map_err(|e| anyhow!("{flag}: {e}"))?;
+            Some(Box::new(t))
+        } else {
+            Some(Box::new(sim.talons()))
+        };
+    let pigeon2: Option<Box<dyn crate::devices::ctre_phoenix::pigeon2::Pigeon2Backend>> =
+        match profile.gyro.kind {
+            GyroKind::Pigeon2 { .. } if all => {
+                eprintln!("Pigeon 2: CTRE's simulated Pigeon 2, turned by the simulator's chassis");
+                let p = sim::ctre_devices::CtreSimPigeon2::open(sim.clone())
+                    .map_err(|e| anyhow!("{flag}: {e}"))?;
+                Some(Box::new(p))
+            }
+            GyroKind::Pigeon2 { .. } => Some(Box::new(sim.pigeon2())),
+            _ => None,
+        };
+    Ok(SimCtreBackends {
+        cancoders,
+        talons,
+        pigeon2,
+    })
+}
+
+/// Why `command` cannot run: the profile's Talon FX motors are driven through CTRE's Phoenix 6
+/// runtime, and there is none (exit 2, before anything moves).
+fn no_talon_backend(p: &Profile, command: &str, why: &str) -> anyhow::Error {
     let dt = &p.drivetrain;
-    let talons: Vec<&str> = [("drive", dt.drive_controller), ("spin", dt.spin_controller)]
+    let roles: Vec<&str> = [("drive", dt.drive_controller), ("spin", dt.spin_controller)]
         .into_iter()
         .filter(|(_, c)| !c.is_spark())
         .map(|(role, _)| role)
         .collect();
-    if talons.is_empty() {
-        return Ok(());
-    }
-    Err(anyhow!(
-        "`swerve {command}` cannot drive Talon FX motors yet: this profile's {} controller{} \
-         {} talonfx, and the procedures that move motors drive REV SPARKs only so far (the Talon \
-         FX motor-controller seam is a later part of issue 12). With this profile today: \
-         `swerve profile check`, `swerve probe`, `swerve offsets` (CANcoders), `swerve gyro` \
-         (Pigeon 2) and `swerve profile export` (YAGSL, WPILib, --format tuner-constants) work",
-        talons.join(" and "),
-        if talons.len() > 1 { "s" } else { "" },
-        if talons.len() > 1 { "are" } else { "is" },
-    ))
+    anyhow!(
+        "`swerve {command}` drives this profile's {} motors through CTRE's Phoenix 6 runtime \
+         (Talon FX), which is not available: {why}. `swerve doctor` checks the runtime \
+         (`python3 -m pip install phoenix6`)",
+        roles.join(" and "),
+    )
 }
 
 fn has_cancoders(p: &Profile) -> bool {
@@ -813,13 +947,10 @@ fn gyro_source(g: &GyroContext<'_>) -> Result<Option<Box<dyn HeadingSource>>> {
     let (profile, args) = (g.profile, g.args);
     match profile.gyro.kind {
         GyroKind::None | GyroKind::Canandgyro { .. } => Ok(None),
+        // Under --sim the session's Pigeon 2 is the simulator's (`sim_ctre_backends`).
         GyroKind::Pigeon2 { id } if g.simulated => Ok(Some(Box::new(Unavailable {
             kind: "pigeon2",
-            why: format!(
-                "the simulator has no Pigeon 2 (ID {id}): its CAN protocol is not public \
-                 (`tests/ctre_pigeon2_sim.rs` checks the Pigeon 2 path against CTRE's own \
-                 simulated one)"
-            ),
+            why: format!("the simulated robot's Pigeon 2 (ID {id}) has no backend"),
         }))),
         GyroKind::Pigeon2 { id } => {
             let iface = args
