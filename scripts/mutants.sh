@@ -40,7 +40,7 @@ command -v cargo-mutants >/dev/null || {
 # run: each mutant rebuilds the library and links only these).
 declare -A TESTS=(
     [swerve]="--lib --test=swerve_props --test=swerve_wpilib_vectors --test=seed_equivalence --test=seed_figures"
-    [safety]="--lib --test=drive_sim"
+    [safety]="--lib --test=drive_sim --test=bringup_talon"
     [rev]="--lib --test=devices_rev_conformance --test=devices_roundtrip"
     [edit]="--lib --test=profile_edit --test=profile_edit_relative"
 )
