@@ -1244,3 +1244,26 @@ fn cli_check_on_the_simulated_ctre_robot_passes_clean_and_names_each_faulty_corn
         );
     }
 }
+
+/// The guard keeps each Talon FX CAN ID once, and only 0–62 (the IDs `with_talons` documents;
+/// 63 is not a device ID): arming and disarming talk to exactly those Talons. A guard without
+/// a Talon FX backend says so (`probe` asks before it reads a Talon).
+#[test]
+fn the_guard_keeps_each_talon_id_once_and_only_0_to_62() {
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    assert!(!ArmGuard::new(&mut bus, &[], StopFlag::new()).has_talons());
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new())
+        .with_talons(&mut fake, &[63, 12, 200, 0, 12, 62]);
+    assert!(g.has_talons());
+    assert_eq!(g.talon_ids(), [0, 12, 62]);
+    g.arm().unwrap();
+    g.disarm(DisarmReason::Requested);
+    drop(g);
+    let mut sent: Vec<u8> = probe.controls().iter().map(|c| c.0).collect();
+    assert!(!sent.is_empty(), "a disarm sends NeutralOut");
+    sent.sort_unstable();
+    sent.dedup();
+    assert_eq!(sent, [0, 12, 62]);
+}
