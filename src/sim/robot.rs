@@ -427,6 +427,12 @@ impl Built {
     }
 }
 
+/// A fault names motor `what` in a role it does not have on this robot.
+fn not_a_motor(at: &str, what: &str, spin: Option<bool>) -> SimError {
+    let role = if spin == Some(true) { "spin" } else { "drive" };
+    fault_err(at, format!("{what} is not a {role} motor on this robot"))
+}
+
 fn fault_err(at: &str, message: impl Into<String>) -> SimError {
     SimError {
         at: at.to_string(),
@@ -711,39 +717,39 @@ impl SimRobot {
             Target::Corners(cs) => cs.iter().map(|c| self.module_index(*c, at)).collect(),
             Target::Device(DeviceRef::Encoder(c)) => Ok(vec![self.module_index(*c, at)?]),
             Target::Device(DeviceRef::Spark(id)) => {
-                let slot = self.spark_slot(*id, at)?;
-                let found = self.modules.iter().position(|m| match spin {
-                    Some(true) => m.spin_slot == Some(slot),
-                    Some(false) => m.drive_slot == Some(slot),
-                    None => m.spin_slot == Some(slot) || m.drive_slot == Some(slot),
-                });
-                found.map(|i| vec![i]).ok_or_else(|| {
-                    let role = if spin == Some(true) { "spin" } else { "drive" };
-                    fault_err(
-                        at,
-                        format!("SPARK {id} is not a {role} motor on this robot"),
-                    )
-                })
+                let slot = Some(self.spark_slot(*id, at)?);
+                self.module_of_motor(spin, |m| (m.spin_slot == slot, m.drive_slot == slot))
+                    .ok_or_else(|| not_a_motor(at, &format!("SPARK {id}"), spin))
             }
             Target::Device(DeviceRef::TalonFx(id)) => {
-                let slot = self.talon_slot(*id, at)?;
-                let found = self.modules.iter().position(|m| match spin {
-                    Some(true) => m.spin_talon == Some(slot),
-                    Some(false) => m.drive_talon == Some(slot),
-                    None => m.spin_talon == Some(slot) || m.drive_talon == Some(slot),
-                });
-                found.map(|i| vec![i]).ok_or_else(|| {
-                    let role = if spin == Some(true) { "spin" } else { "drive" };
-                    fault_err(
-                        at,
-                        format!("Talon FX {id} is not a {role} motor on this robot"),
-                    )
-                })
+                let slot = Some(self.talon_slot(*id, at)?);
+                self.module_of_motor(spin, |m| (m.spin_talon == slot, m.drive_talon == slot))
+                    .ok_or_else(|| not_a_motor(at, &format!("Talon FX {id}"), spin))
             }
             Target::Device(DeviceRef::Gyro) | Target::Robot => {
                 Err(fault_err(at, "this fault needs corners or a module device"))
             }
         }
+    }
+
+    /// The module whose motor a fault names, as `[index]`: `is` says of a module whether the
+    /// motor is its (spin, drive) motor; `spin` which of the two the fault needs (`None`: either).
+    fn module_of_motor(
+        &self,
+        spin: Option<bool>,
+        is: impl Fn(&ModuleSim) -> (bool, bool),
+    ) -> Option<Vec<usize>> {
+        self.modules
+            .iter()
+            .position(|m| {
+                let (s, d) = is(m);
+                match spin {
+                    Some(true) => s,
+                    Some(false) => d,
+                    None => s || d,
+                }
+            })
+            .map(|i| vec![i])
     }
 
     fn talon_slot(&self, id: u8, at: &str) -> Result<usize, SimError> {
