@@ -43,15 +43,7 @@ fn robot(scenario: &str) -> InProcessSim {
     in_process(spec, &sc).unwrap()
 }
 
-fn angle_deg(s: &InProcessSim, c: Corner) -> f64 {
-    let t = s.sim.truth();
-    t.modules
-        .iter()
-        .find(|m| m.corner == c)
-        .unwrap()
-        .angle_rad
-        .to_degrees()
-}
+use support::ctre_robot::angle_deg;
 
 #[test]
 fn ctres_talon_turns_the_simulated_module_through_our_motor_physics() {
