@@ -25,7 +25,7 @@
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-use crate::devices::ctre_phoenix::talonfx::{Control, TalonFxStatus};
+use crate::devices::ctre_phoenix::talonfx::{Control, FeedbackSource, TalonFxStatus};
 use crate::devices::rev::{SetpointKind, SparkMessage};
 use crate::profile::{Encoder, Profile, SpinFeedback};
 
@@ -159,22 +159,23 @@ pub fn family_for(profile: &Profile, role: MotorRole) -> Box<dyn MotorFamily> {
     let mut scale = BTreeMap::new();
     let mut device_inverted = BTreeMap::new();
     for c in &profile.corners {
-        match role {
-            MotorRole::Drive => {
-                scale.insert(c.drive_id, 1.0);
-            }
-            MotorRole::Spin => {
-                // A spin loop on the CANcoder works in module rotations (`profile::talonfx`):
-                // one is `steer_ratio` motor rotations, and the device is inverted itself.
-                let on_cancoder = matches!(c.encoder, Encoder::Cancoder { .. })
-                    && dt.spin_feedback != SpinFeedback::Rotor;
-                if on_cancoder {
-                    scale.insert(c.spin_id, dt.steer_ratio);
-                    device_inverted.insert(c.spin_id, true);
-                } else {
-                    scale.insert(c.spin_id, 1.0);
-                }
-            }
+        // The configuration `configure` applies (`profile::talonfx`) says what the device's
+        // mechanism is: one mechanism rotation is `RotorToSensorRatio × SensorToMechanismRatio`
+        // motor rotations (the steer ratio for a spin loop on the CANcoder, whose mechanism is the
+        // module; 1 on the rotor), and a loop on the CANcoder is inverted in the device itself.
+        let (id, config) = match role {
+            MotorRole::Drive => (
+                c.drive_id,
+                crate::profile::talonfx::drive_config(profile, c),
+            ),
+            MotorRole::Spin => (c.spin_id, crate::profile::talonfx::spin_config(profile, c)),
+        };
+        scale.insert(
+            id,
+            config.rotor_to_sensor_ratio * config.sensor_to_mechanism_ratio,
+        );
+        if config.feedback != FeedbackSource::Rotor {
+            device_inverted.insert(id, true);
         }
     }
     Box::new(TalonMotors {
