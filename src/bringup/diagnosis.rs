@@ -164,10 +164,9 @@ pub fn judge_wiring(
 ) -> Vec<Verdict> {
     let ratio = ratio_finding(profile, map);
     // The controllers as the user knows them (`SPARK 7`, `Talon FX 7`): the profile's kinds.
-    let word = |c: crate::profile::MotorController| if c.is_spark() { "SPARK" } else { "Talon FX" };
     let (dw, sw) = (
-        word(profile.drivetrain.drive_controller),
-        word(profile.drivetrain.spin_controller),
+        profile.drivetrain.drive_controller.family_word(),
+        profile.drivetrain.spin_controller.family_word(),
     );
     let mut out = Vec::new();
     for c in &profile.corners {

@@ -316,6 +316,16 @@ impl MotorController {
         }
     }
 
+    /// The word a user knows the controller by in messages (`SPARK 7`, `Talon FX 7`): REV's
+    /// SPARK MAX and SPARK Flex speak the same protocol, so both are `SPARK`.
+    #[must_use]
+    pub const fn family_word(self) -> &'static str {
+        match self {
+            Self::SparkMax | Self::SparkFlex => "SPARK",
+            Self::TalonFx => "Talon FX",
+        }
+    }
+
     /// Whether this is a REV SPARK (which can host an absolute encoder on its data port).
     #[must_use]
     pub fn is_spark(self) -> bool {
