@@ -517,6 +517,11 @@ static RUNTIME: Mutex<Option<&'static Runtime>> = Mutex::new(None);
 /// The simulated devices created in this process's runtime.
 static SIM_CREATED: Mutex<Vec<(Model, u8)>> = Mutex::new(Vec::new());
 
+/// Set once a simulated Talon FX has not answered `FrcLock` (CTRE's simulation, 26.3.0, never
+/// publishes it): the process's other simulated Talons are not waited for.
+static SIM_FRC_LOCK_UNPUBLISHED: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
 impl Runtime {
     /// Loads (once per process) and returns the runtime for `target`.
     fn get(target: Target, search: &Search) -> Result<&'static Self, CtreError> {
@@ -1188,6 +1193,35 @@ fn config_matches(written: &MagnetConfig, read: &MagnetConfig) -> bool {
         && expected.sensor_direction == read.sensor_direction
 }
 
+impl PhoenixBackend {
+    /// CANcoder `id`'s latest position, velocity and magnet health **without waiting** for a
+    /// fresh frame (CTRE's `refresh()`): stamped when the frame arrived, on [`Self::now`]'s
+    /// clock. For CTRE's simulation glue, which stamps it on the simulator's clock itself.
+    pub fn read_latest(&mut self, id: u8) -> Result<CancoderReading, CtreError> {
+        self.cancoder_reading(id, None)
+    }
+
+    fn cancoder_reading(
+        &mut self,
+        id: u8,
+        wait: Option<Duration>,
+    ) -> Result<CancoderReading, CtreError> {
+        let [position, velocity, health] = self.signals_of(
+            Model::Cancoder,
+            id,
+            [spn::ABSOLUTE_POSITION, spn::VELOCITY, spn::MAGNET_HEALTH],
+            wait,
+            "reading position, velocity and magnet health",
+        )?;
+        Ok(CancoderReading {
+            absolute_position_rotations: position.value,
+            velocity_rps: velocity.value,
+            magnet_health: MagnetHealth::from_ctre(health.value.round() as i64),
+            timestamp: runtime_secs(position.sw_timestamp_s),
+        })
+    }
+}
+
 impl CancoderBackend for PhoenixBackend {
     fn name(&self) -> &str {
         &self.name
@@ -1198,18 +1232,7 @@ impl CancoderBackend for PhoenixBackend {
     }
 
     fn read(&mut self, id: u8) -> Result<CancoderReading, CtreError> {
-        let [position, velocity, health] = self.signals(
-            id,
-            [spn::ABSOLUTE_POSITION, spn::VELOCITY, spn::MAGNET_HEALTH],
-            self.timeouts.signal,
-            "reading position, velocity and magnet health",
-        )?;
-        Ok(CancoderReading {
-            absolute_position_rotations: position.value,
-            velocity_rps: velocity.value,
-            magnet_health: MagnetHealth::from_ctre(health.value.round() as i64),
-            timestamp: runtime_secs(position.sw_timestamp_s),
-        })
+        self.cancoder_reading(id, Some(self.timeouts.signal))
     }
 
     fn config(&mut self, id: u8) -> Result<MagnetConfig, CtreError> {
@@ -1383,6 +1406,11 @@ impl Pigeon2SimInputs for PhoenixBackend {
 
     fn set_angular_velocity_z(&mut self, id: u8, dps: f64) -> Result<(), CtreError> {
         self.set_sim_input_of(Model::Pigeon2, id, c"AngularVelocityZ", dps)
+    }
+
+    fn feed_yaw(&mut self, id: u8, deg: f64, dps: f64) -> Result<(), CtreError> {
+        self.set_sim_input_of(Model::Pigeon2, id, c"AngularVelocityZ", dps)?;
+        self.set_sim_input_of(Model::Pigeon2, id, c"RawYaw", deg)
     }
 }
 
@@ -1723,6 +1751,17 @@ impl TalonFxBackend for PhoenixBackend {
     }
 
     fn frc_lock(&mut self, id: u8) -> FrcLock {
+        // CTRE's simulation is one runtime per process: once one of its Talons has not answered
+        // FrcLock, none will (below), so the next ones are not waited for. A real Talon is
+        // always asked.
+        let sim = self.rt.target == Target::Simulation;
+        if sim && SIM_FRC_LOCK_UNPUBLISHED.load(std::sync::atomic::Ordering::Relaxed) {
+            return FrcLock::Unknown(
+                "the device does not publish FrcLock, SPN 830 (CTRE's simulated Talon FX: \
+                 none answered it in this process)"
+                    .to_owned(),
+            );
+        }
         match self.signals_of(
             Model::TalonFx,
             id,
@@ -1736,9 +1775,14 @@ impl TalonFxBackend for PhoenixBackend {
             Ok([v]) => FrcLock::Unknown(format!("FrcLock reads {}", v.value)),
             // CTRE's simulated Talon (26.3.0) never answers it (RxTimeout): CTRE's Python has no
             // getter for the lock, so a device need not publish it.
-            Err(CtreError::NotResponding { detail, .. }) => FrcLock::Unknown(format!(
-                "the device does not publish FrcLock, SPN 830: {detail}"
-            )),
+            Err(CtreError::NotResponding { detail, .. }) => {
+                if sim {
+                    SIM_FRC_LOCK_UNPUBLISHED.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+                FrcLock::Unknown(format!(
+                    "the device does not publish FrcLock, SPN 830: {detail}"
+                ))
+            }
             Err(e) => FrcLock::Unknown(e.to_string()),
         }
     }
