@@ -743,6 +743,9 @@ pub fn sim_ctre_backends(
     } else {
         "--cancoders ctre-sim"
     };
+    // One record of what CTRE's CANcoders were handed, for the tool's reads and for CTRE's
+    // Talons reading them as their remote sensor.
+    let mut ctre_cc = None;
     let cancoders: Option<Box<dyn CancoderBackend>> = if !has_cancoders(profile) {
         None
     } else if ctre_cancoders {
@@ -752,6 +755,7 @@ pub fn sim_ctre_backends(
         );
         let c = sim::ctre_cancoders::CtreSimCancoders::open(sim.cancoders())
             .map_err(|e| anyhow!("{flag}: {e}"))?;
+        ctre_cc = Some(c.clone());
         Some(Box::new(c))
     } else {
         Some(Box::new(sim.cancoders()))
@@ -762,8 +766,11 @@ pub fn sim_ctre_backends(
             None
         } else if all {
             eprintln!("Talon FX: CTRE's simulated Talon FXs, turned by the simulator's motors");
-            let t = sim::ctre_devices::CtreSimTalons::open(sim.clone())
-                .map_err(|e| anyhow!("{flag}: {e}"))?;
+            let t = match &ctre_cc {
+                Some(cc) => sim::ctre_devices::CtreSimTalons::open_sharing(sim.clone(), cc),
+                None => sim::ctre_devices::CtreSimTalons::open(sim.clone()),
+            }
+            .map_err(|e| anyhow!("{flag}: {e}"))?;
             Some(Box::new(t))
         } else {
             Some(Box::new(sim.talons()))

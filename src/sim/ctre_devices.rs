@@ -18,7 +18,7 @@
 //! with [`TalonFxSimInputs::feed_rotor`] (a real Talon's motor turns whether or not anyone
 //! waits for the next status frame) and the status read is the latest frame, stamped as old on
 //! the simulator's clock as it is on CTRE's; and the simulator's bus clock is kept from running
-//! ahead of CTRE's real-time one ([`Pace`]). (Waiting for two fresh frames per exchange, as the
+//! ahead of CTRE's real-time one ([`super::ctre_cancoders::Pace`]). (Waiting for two fresh frames per exchange, as the
 //! setters do, cost 20–30 ms of real time per Talon per read: the rig's 8 Talons every 5 ms of
 //! bus time made `check --ctre-sim` run about 40 times slower than real time.)
 //!
@@ -65,36 +65,7 @@ pub struct CtreSimTalons {
     /// CTRE's simulated CANcoders, fed their magnets before a Talon whose feedback is a remote
     /// CANcoder is used (CTRE's Talon reads CTRE's CANcoder, not the simulator's).
     cancoders: super::ctre_cancoders::CtreSimCancoders,
-    pace: Pace,
-}
-
-/// Keeps the simulator's bus clock from running ahead of CTRE's runtime, which runs on real
-/// time (its devices publish status and run their closed loops by the wall clock). On a manual
-/// bus clock the tool's waits cost no real time, so without this a 5 ms wait on the bus would
-/// let the simulator's motors turn 5 ms under a bridge voltage CTRE's Talon computed once —
-/// a Talon whose loop answers many times slower than a real one. When the bus falls behind (a call
-/// into CTRE's runtime waited in real time while the bus clock stood still), the bus is not
-/// hurried to catch up: from then on it is kept in step again.
-#[derive(Debug, Default)]
-struct Pace {
-    /// A moment both clocks agreed on: (bus time, CTRE runtime time).
-    anchor: Option<(Duration, Duration)>,
-}
-
-impl Pace {
-    fn keep(&mut self, bus: Duration, real: Duration) {
-        match self.anchor {
-            Some((b0, r0)) => {
-                let (db, dr) = (bus.saturating_sub(b0), real.saturating_sub(r0));
-                if db > dr {
-                    std::thread::sleep(db.saturating_sub(dr));
-                } else {
-                    self.anchor = Some((bus, real));
-                }
-            }
-            None => self.anchor = Some((bus, real)),
-        }
-    }
+    pace: super::ctre_cancoders::Pace,
 }
 
 impl std::fmt::Debug for CtreSimTalons {
@@ -109,12 +80,22 @@ impl CtreSimTalons {
     /// Loads CTRE's simulation runtime (once per process) and puts `physics`' Talon FX motors
     /// under CTRE's simulated Talons.
     pub fn open(physics: SimHandle) -> Result<Self, CtreError> {
+        let cancoders = super::ctre_cancoders::CtreSimCancoders::open(physics.cancoders())?;
+        Self::open_sharing(physics, &cancoders)
+    }
+
+    /// [`Self::open`], the remote CANcoders fed through `cancoders` (the ones the tool reads:
+    /// one record of what each CTRE CANcoder was handed).
+    pub fn open_sharing(
+        physics: SimHandle,
+        cancoders: &super::ctre_cancoders::CtreSimCancoders,
+    ) -> Result<Self, CtreError> {
         Ok(Self {
             ctre: PhoenixBackend::open_simulation()?.with_timeouts(timeouts()),
-            cancoders: super::ctre_cancoders::CtreSimCancoders::open(physics.cancoders())?,
+            cancoders: cancoders.clone(),
             physics,
             started: HashSet::new(),
-            pace: Pace::default(),
+            pace: super::ctre_cancoders::Pace::default(),
         })
     }
 
@@ -248,6 +229,9 @@ impl TalonFxBackend for CtreSimTalons {
     }
 }
 
+/// The Pigeon 2's yaw frame period (yaw 100 Hz by default, GYRO.md's Pigeon 2 rates).
+const PIGEON2_FRAME: Duration = Duration::from_millis(10);
+
 /// CTRE's simulated Pigeon 2, turned by the simulator's chassis.
 pub struct CtreSimPigeon2 {
     ctre: PhoenixBackend,
@@ -255,6 +239,9 @@ pub struct CtreSimPigeon2 {
     started: HashSet<u8>,
     /// The raw yaw and yaw rate last handed to each CTRE device.
     inputs: std::collections::HashMap<u8, (f64, f64)>,
+    /// When each was handed over (what CTRE's frames can carry).
+    fed: std::collections::HashMap<u8, super::ctre_cancoders::Handed<()>>,
+    pace: super::ctre_cancoders::Pace,
 }
 
 impl std::fmt::Debug for CtreSimPigeon2 {
@@ -274,6 +261,8 @@ impl CtreSimPigeon2 {
             physics,
             started: HashSet::new(),
             inputs: std::collections::HashMap::new(),
+            fed: std::collections::HashMap::new(),
+            pace: super::ctre_cancoders::Pace::default(),
         })
     }
 
@@ -283,17 +272,28 @@ impl CtreSimPigeon2 {
             let (yaw, rate) = r.pigeon_raw_yaw(id)?;
             (yaw, rate, r.now(), r.spec().bus_voltage)
         };
-        if self.started.insert(id) {
+        let first = self.started.insert(id);
+        if first {
             Pigeon2SimInputs::set_supply_voltage(&mut self.ctre, id, vbus)?;
         }
-        // Only what changed, as the CANcoder glue does: each `RawYaw` waits for two fresh
-        // frames, and a robot on blocks that does not turn has nothing new to report.
+        // Only what changed, as the CANcoder glue does. The first time the device is waited for
+        // (its first frames must carry the chassis); afterwards the chassis turns under it as
+        // under a real Pigeon 2, and its next frames carry it.
+        let since = Pigeon2Backend::now(&self.ctre);
         let last = self.inputs.insert(id, (yaw, rate));
-        if last.is_none_or(|(_, r)| r.to_bits() != rate.to_bits()) {
+        let changed =
+            last.is_none_or(|(y, r)| y.to_bits() != yaw.to_bits() || r.to_bits() != rate.to_bits());
+        if first {
             self.ctre.set_angular_velocity_z(id, rate)?;
-        }
-        if last.is_none_or(|(y, _)| y.to_bits() != yaw.to_bits()) {
             self.ctre.set_raw_yaw(id, yaw)?;
+        } else if changed {
+            self.ctre.feed_yaw(id, yaw, rate)?;
+        }
+        if changed {
+            self.fed
+                .entry(id)
+                .or_insert_with(super::ctre_cancoders::Handed::new)
+                .push(since, now, ());
         }
         Ok(now)
     }
@@ -306,10 +306,23 @@ impl Pigeon2Backend for CtreSimPigeon2 {
     fn now(&self) -> Duration {
         self.physics.lock().now()
     }
+    /// CTRE's latest frame (no waiting, as [`Pigeon2Backend::read`] promises), stamped on the
+    /// simulator's clock when the chassis was where it says: the newest yaw handed over at least
+    /// one frame period ([`PIGEON2_FRAME`]) before CTRE's device sent it
+    /// — erring old, as the frame may carry an older one.
     fn read(&mut self, id: u8) -> Result<Pigeon2Reading, CtreError> {
         let at = self.sync(id)?;
+        let ctre = Pigeon2Backend::now(&self.ctre);
+        self.pace.keep(at, ctre);
         let mut r = self.ctre.read(id)?;
-        r.timestamp = at;
+        let ctre = Pigeon2Backend::now(&self.ctre);
+        let bus = self.physics.lock().now();
+        let fed = self.fed.get(&id);
+        let stamp = |frame| fed.and_then(|h| h.stamp(frame, |()| true, bus, ctre));
+        // The first frames after the first (waited-for) input are only as old as it.
+        r.timestamp = stamp(r.timestamp.saturating_sub(PIGEON2_FRAME))
+            .or_else(|| stamp(r.timestamp))
+            .unwrap_or(Duration::ZERO);
         Ok(r)
     }
     fn mount_pose(&mut self, id: u8) -> Result<MountPose, CtreError> {
