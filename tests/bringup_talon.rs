@@ -1267,3 +1267,63 @@ fn the_guard_keeps_each_talon_id_once_and_only_0_to_62() {
     sent.dedup();
     assert_eq!(sent, [0, 12, 62]);
 }
+
+/// The worst overshoot (percent) and whether `swerve step --sim --arm` passed, on the shipped
+/// CTRE profile with its `[spin]` section's `kd` replaced by `kd`.
+fn own_model_step_with_spin_kd(kd: &str) -> (f64, bool) {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let shipped = std::fs::read_to_string(root.join("profiles/mk4i-kraken-pigeon2.toml")).unwrap();
+    let spin = shipped.find("[spin]").unwrap();
+    let at = spin + shipped[spin..].find("\nkd = ").unwrap() + 1;
+    let end = at + shipped[at..].find('\n').unwrap();
+    let text = format!("{}kd = {kd}{}", &shipped[..at], &shipped[end..]);
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("robot.toml");
+    std::fs::write(&p, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swerve"))
+        .current_dir(dir.path())
+        .args(["step", "--sim", "--arm", "--json", "--profile"])
+        .arg(&p)
+        .env("SWERVE_QUIET", "1")
+        .env_remove("SWERVE_PROFILE")
+        .output()
+        .unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("kd {kd}: {e}: {out:?}"));
+    let worst = v["corners"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|c| c["steps"].as_array().unwrap())
+        .filter_map(|s| s["overshoot_pct"].as_f64())
+        .fold(0.0, f64::max);
+    (worst, out.status.code() == Some(0))
+}
+
+/// The simulator is not kinder than the robot: a Talon FX closing its spin loop on a remote
+/// CANcoder hears the module only at the CANcoder's frame rate (100 Hz, CTRE's
+/// `core_cancoder.py` "Default Rates"), so the seed's P gain alone rings past `step`'s 25%
+/// overshoot limit on the project's own Talon model, as it does (worse) on CTRE's simulated
+/// Talon; the shipped profile's D gain damps it. (A model that heard the CANcoder every
+/// millisecond overshot 20% with P alone and passed.)
+#[test]
+fn the_own_talon_model_rings_without_the_shipped_spin_kd_and_settles_with_it() {
+    let (ringing, passed) = own_model_step_with_spin_kd("0.0");
+    assert!(
+        !passed && ringing > 25.0,
+        "P alone: worst overshoot {ringing:.1}%"
+    );
+    let shipped = profile::load(
+        &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("profiles/mk4i-kraken-pigeon2.toml"),
+    )
+    .unwrap()
+    .profile;
+    let kd = shipped.spin.kd;
+    assert!(kd > 0.0, "the shipped profile has a spin D gain");
+    let (damped, passed) = own_model_step_with_spin_kd(&kd.to_string());
+    assert!(
+        passed && damped < 10.0,
+        "kd {kd}: worst overshoot {damped:.1}%"
+    );
+}

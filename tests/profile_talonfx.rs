@@ -231,7 +231,10 @@ fn talon_and_spark_keys_are_refused_where_they_do_not_apply_naming_the_place() {
         "{r}"
     );
     // A closed-loop ramp the tool does not set on a Talon yet.
-    let t = SHIPPED.replace("kd = 0.0\nidle", "kd = 0.0\nclosed_loop_ramp_s = 0.2\nidle");
+    let t = SHIPPED.replace(
+        "kd = 0.008\nidle",
+        "kd = 0.008\nclosed_loop_ramp_s = 0.2\nidle",
+    );
     let r = refused(&t);
     assert!(r.contains("closed-loop ramp"), "{r}");
     assert!(

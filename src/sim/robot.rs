@@ -1821,9 +1821,14 @@ impl SimRobot {
         let remote = self
             .talon_remote_cancoder(self.talons[i].talon.id)
             .and_then(|id| self.cancoder_on_can(id));
+        let now = self.now;
         let t = &mut self.talons[i];
-        t.talon
-            .observe(t.motor.position_rot, t.motor.velocity_rpm / 60.0, remote);
+        t.talon.observe(
+            now,
+            t.motor.position_rot,
+            t.motor.velocity_rpm / 60.0,
+            remote,
+        );
     }
 
     /// What a Talon FX's configuration holds.

@@ -28,8 +28,9 @@
 //! * **inversion in the device** (`MotorOutput.Inverted`, SPN 1901): clockwise-positive negates
 //!   both the output and the rotor sensor as the device reports them;
 //! * **ratios** (§1(b)): mechanism rotations = sensor rotations / `SensorToMechanismRatio`; the
-//!   sensor is the rotor, or the remote CANcoder's continuous position (`RemoteCANcoder`);
-//!   `RotorToSensorRatio` only matters to a fused sensor;
+//!   sensor is the rotor, or the remote CANcoder's continuous position (`RemoteCANcoder`),
+//!   heard only as often as the CANcoder sends it ([`REMOTE_FRAME_PERIOD`]: the loop acts on
+//!   the last frame meanwhile); `RotorToSensorRatio` only matters to a fused sensor;
 //! * **fused CANcoder needs Pro** (§2): this is an unlicensed device (what a team's Talons are
 //!   unless they bought Pro), so `FusedCANcoder` falls back to the remote CANcoder and raises
 //!   `UsingFusedCANcoderWhileUnlicensed`. (CTRE's simulation needs no license, so CTRE's
@@ -90,6 +91,12 @@ impl MotorFigures {
     }
 }
 
+/// How often a remote CANcoder's position reaches the Talon FX: the CANcoder's `Position` /
+/// `Velocity` frames, 100 Hz by default on CAN 2.0 (CTRE's `core_cancoder.py`, "Default Rates").
+/// A Talon closing its loop on a remote CANcoder sees the module's angle only this often (CTRE's
+/// simulated Talon does too: `tests/sim_talonfx_conformance.rs`).
+pub const REMOTE_FRAME_PERIOD: Duration = Duration::from_millis(10);
+
 /// A remote CANcoder as the Talon hears it over CAN: its absolute position (rotations, after its
 /// own offset and direction) and velocity; `None` when it is not on the bus.
 pub type RemoteSample = Option<(f64, f64)>;
@@ -113,9 +120,12 @@ pub struct TalonFxSim {
     rotor_rps: f64,
     /// The (inverted) rotor reading that the device calls zero (power-up, `set_position`).
     rotor_zero: f64,
-    /// The remote CANcoder's continuous position, unwrapped from its absolute readings.
+    /// The remote CANcoder's continuous position, unwrapped from its absolute readings, as its
+    /// last frame carried it.
     remote: Option<(f64, f64)>,
     remote_missing: bool,
+    /// When the remote CANcoder's next frame reaches the Talon ([`REMOTE_FRAME_PERIOD`]).
+    remote_frame_due: Duration,
     integral: f64,
     last_mode: i32,
     enabled: bool,
@@ -149,6 +159,7 @@ impl TalonFxSim {
             rotor_zero: 0.0,
             remote: None,
             remote_missing: false,
+            remote_frame_due: Duration::ZERO,
             integral: 0.0,
             last_mode: control_mode::DISABLED_OUTPUT,
             enabled: false,
@@ -197,13 +208,23 @@ impl TalonFxSim {
         self.supply_v = volts.max(4.0);
     }
 
-    /// What the physics says the rotor does now (counter-clockwise positive, rotor rotations and
-    /// rotations per second), and what the remote CANcoder the configuration names reads.
-    pub fn observe(&mut self, raw_rotor_rot: f64, rotor_rps: f64, remote: RemoteSample) {
+    /// What the physics says the rotor does at `now` (counter-clockwise positive, rotor rotations
+    /// and rotations per second), and what the remote CANcoder the configuration names reads.
+    /// The rotor is the Talon's own sensor, seen at once; the CANcoder is another device on the
+    /// bus, heard only when its next `Position` frame arrives ([`REMOTE_FRAME_PERIOD`]).
+    pub fn observe(
+        &mut self,
+        now: Duration,
+        raw_rotor_rot: f64,
+        rotor_rps: f64,
+        remote: RemoteSample,
+    ) {
         self.raw_rotor_rot = raw_rotor_rot;
         self.rotor_rps = rotor_rps;
         match remote {
+            Some(_) if self.remote.is_some() && now < self.remote_frame_due => {}
             Some((abs, vel)) => {
+                self.remote_frame_due = now + REMOTE_FRAME_PERIOD;
                 self.remote_missing = false;
                 self.remote = Some(match self.remote {
                     None => (abs, vel),
@@ -619,13 +640,13 @@ impl TalonFxSimInputs for TalonBench {
     fn set_raw_rotor_position(&mut self, id: u8, rotations: f64) -> Result<(), CtreError> {
         let t = self.talon(id)?;
         let vel = t.rotor_rps;
-        t.observe(rotations, vel, None);
+        t.observe(Duration::ZERO, rotations, vel, None);
         Ok(())
     }
     fn set_rotor_velocity(&mut self, id: u8, rps: f64) -> Result<(), CtreError> {
         let t = self.talon(id)?;
         let pos = t.raw_rotor_rot;
-        t.observe(pos, rps, None);
+        t.observe(Duration::ZERO, pos, rps, None);
         Ok(())
     }
     fn sim_motor_voltage(&mut self, id: u8) -> Result<f64, CtreError> {
@@ -693,7 +714,7 @@ mod tests {
         t.set_control(Control::Voltage { volts: 3.0 });
         assert_eq!(t.step(0.001, true).0, Some(-3.0));
         assert!((t.status(Duration::ZERO).motor_voltage_v - 3.0).abs() < 1e-12);
-        t.observe(-2.0, -1.0, None);
+        t.observe(Duration::ZERO, -2.0, -1.0, None);
         assert_eq!(t.mechanism(), (2.0, 1.0));
     }
 
@@ -721,7 +742,7 @@ mod tests {
             feedback: FeedbackSource::FusedCancoder { id: 11 },
             ..TalonFxConfig::default()
         });
-        t.observe(5.0, 0.0, Some((0.25, 0.0)));
+        t.observe(Duration::ZERO, 5.0, 0.0, Some((0.25, 0.0)));
         t.step(0.001, true);
         assert!((t.mechanism().0 - 0.25).abs() < 1e-12);
         assert!(
@@ -729,10 +750,10 @@ mod tests {
                 .active
                 .contains(&"UsingFusedCANcoderWhileUnlicensed")
         );
-        // The remote CANcoder unwraps across its discontinuity.
-        t.observe(5.0, 0.0, Some((0.95, 0.0)));
+        // The remote CANcoder unwraps across its discontinuity (at its next frame).
+        t.observe(REMOTE_FRAME_PERIOD, 5.0, 0.0, Some((0.95, 0.0)));
         assert!((t.mechanism().0 + 0.05).abs() < 1e-9);
-        t.observe(5.0, 0.0, None);
+        t.observe(REMOTE_FRAME_PERIOD * 2, 5.0, 0.0, None);
         t.set_control(Control::PositionVoltage {
             position_rot: 1.0,
             velocity_rps: 0.0,
@@ -740,6 +761,44 @@ mod tests {
         });
         assert_eq!(t.step(0.001, true).0, None);
         assert!(t.faults().active.contains(&"MissingRemoteSensor"));
+    }
+
+    /// A Talon closing its loop on a remote CANcoder hears the module only when the CANcoder's
+    /// next `Position` frame arrives (100 Hz by default on CAN 2.0): between frames the loop
+    /// acts on the last one, as on the robot; its own rotor it sees at once.
+    #[test]
+    fn a_remote_cancoder_is_heard_only_at_its_frame_rate() {
+        let ms = Duration::from_millis;
+        let mut t = TalonFxSim::new(1, KRAKEN, 12.0);
+        t.store_config(&TalonFxConfig {
+            feedback: FeedbackSource::RemoteCancoder { id: 11 },
+            slot0: Slot0 {
+                kp: 10.0,
+                ..Slot0::default()
+            },
+            ..TalonFxConfig::default()
+        });
+        t.set_control(Control::PositionVoltage {
+            position_rot: 0.0,
+            velocity_rps: 0.0,
+            feedforward_v: 0.0,
+        });
+        t.observe(ms(0), 0.0, 0.0, Some((0.1, 0.0)));
+        assert!((t.mechanism().0 - 0.1).abs() < 1e-12);
+        for k in 1..10 {
+            t.observe(ms(k), 3.0, 1.0, Some((0.1 + 0.01 * k as f64, 0.5)));
+            assert!((t.mechanism().0 - 0.1).abs() < 1e-12, "{k} ms: heard early");
+            let v = t.step(0.001, true).0.unwrap();
+            assert!((v + 1.0).abs() < 1e-9, "acts on the last frame: {v}");
+        }
+        t.observe(REMOTE_FRAME_PERIOD, 3.0, 1.0, Some((0.2, 0.5)));
+        assert!((t.mechanism().0 - 0.2).abs() < 1e-12);
+        assert!((t.mechanism().1 - 0.5).abs() < 1e-12);
+        // The rotor is the Talon's own sensor (seen at once): with the rotor as feedback it follows.
+        let mut r = TalonFxSim::new(2, KRAKEN, 12.0);
+        r.observe(ms(0), 0.0, 0.0, None);
+        r.observe(ms(1), 3.0, 1.0, None);
+        assert!((r.mechanism().0 - 3.0).abs() < 1e-12);
     }
 
     #[test]
