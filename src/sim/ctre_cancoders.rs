@@ -133,6 +133,11 @@ impl<V: Copy> Handed<V> {
         Some(aged.clamp(lower, upper))
     }
 
+    /// When (simulator's clock) the newest input was handed over.
+    pub(super) fn last_bus(&self) -> Option<Duration> {
+        self.inputs.back().map(|e| e.1)
+    }
+
     /// Forgets every input (the device's frames mean something else from now on).
     pub(super) fn clear(&mut self) {
         self.inputs.clear();

@@ -18,9 +18,12 @@
 //! with [`TalonFxSimInputs::feed_rotor`] (a real Talon's motor turns whether or not anyone
 //! waits for the next status frame) and the status read is the latest frame, stamped as old on
 //! the simulator's clock as it is on CTRE's; and the simulator's bus clock is kept from running
-//! ahead of CTRE's real-time one ([`super::ctre_cancoders::Pace`]). (Waiting for two fresh frames per exchange, as the
-//! setters do, cost 20–30 ms of real time per Talon per read: the rig's 8 Talons every 5 ms of
-//! bus time made `check --ctre-sim` run about 40 times slower than real time.)
+//! ahead of CTRE's real-time one ([`super::ctre_cancoders::Pace`]). (Waiting for two fresh
+//! frames per exchange, as the setters do, cost 20–30 ms of real time per Talon per read: the
+//! rig's 8 Talons every 5 ms of bus time made `check --ctre-sim` run about 40 times slower than
+//! real time.) The Pigeon 2 and the CANcoders are read the same way: the input handed over
+//! without waiting, the reading CTRE's latest frame, stamped when the physics was where the frame
+//! says ([`super::ctre_cancoders::Handed`]).
 //!
 //! Where CTRE's simulation cannot show a fault the scenario sets, the glue keeps it: a Talon
 //! the scenario makes missing or silent answers nothing (CTRE's sim would create it on demand),
@@ -283,7 +286,14 @@ impl CtreSimPigeon2 {
         let last = self.inputs.insert(id, (yaw, rate));
         let changed =
             last.is_none_or(|(y, r)| y.to_bits() != yaw.to_bits() || r.to_bits() != rate.to_bits());
-        if first {
+        // A chassis turned in no bus time (by hand, between two reads at one instant): no
+        // device could have reported it yet, so it is waited for, as the first time.
+        let instant = self
+            .fed
+            .get(&id)
+            .and_then(super::ctre_cancoders::Handed::last_bus)
+            .is_some_and(|t| t == now);
+        if first || (changed && instant) {
             self.ctre.set_angular_velocity_z(id, rate)?;
             self.ctre.set_raw_yaw(id, yaw)?;
         } else if changed {
