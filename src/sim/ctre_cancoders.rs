@@ -246,13 +246,12 @@ impl Glue {
     /// where the frame says ([`Handed::stamp`]); `None` when the frame is older than every
     /// magnet position handed over.
     fn latest(&mut self, id: u8) -> Result<Option<CancoderReading>, CtreError> {
-        let cfg = match self.ctre_config.get(&id) {
-            Some(c) => *c,
-            None => {
-                let c = self.ctre.config(id)?;
-                self.ctre_config.insert(id, c);
-                c
-            }
+        let cfg = if let Some(c) = self.ctre_config.get(&id) {
+            *c
+        } else {
+            let c = self.ctre.config(id)?;
+            self.ctre_config.insert(id, c);
+            c
         };
         let mut r = self.ctre.read_latest(id)?;
         let counts = model::COUNTS_PER_ROTATION;
@@ -406,5 +405,58 @@ impl Glue {
     fn firmware(&mut self, id: u8) -> Result<FirmwareVersion, CtreError> {
         self.sync(id)?;
         self.ctre.firmware(id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ms(n: u64) -> Duration {
+        Duration::from_millis(n)
+    }
+
+    /// Inputs 1, 2, 3 handed over at CTRE 10/20/30 ms (bus 5/10/15 ms).
+    fn handed() -> Handed<i64> {
+        let mut h = Handed::new();
+        for (c, b, v) in [(10, 5, 1), (20, 10, 2), (30, 15, 3)] {
+            h.push(ms(c), ms(b), v);
+        }
+        h
+    }
+
+    #[test]
+    fn a_frame_is_stamped_within_the_time_its_input_was_true_erring_old() {
+        let h = handed();
+        // Carries 2, sent at CTRE 25 ms: 2 was true on the bus from 10 to 15 ms; 15 ms old on
+        // CTRE's clock says bus 5 ms, so the earliest moment of 2.
+        assert_eq!(h.stamp(ms(25), |v| v == 2, ms(20), ms(40)), Some(ms(10)));
+        // Carries 3 (still the physics now), sent at CTRE 35 ms, 1 ms ago: bus 19 ms.
+        assert_eq!(h.stamp(ms(35), |v| v == 3, ms(20), ms(36)), Some(ms(19)));
+        // Never later than the next input (the physics changed then).
+        assert_eq!(h.stamp(ms(29), |v| v == 2, ms(20), ms(29)), Some(ms(15)));
+    }
+
+    #[test]
+    fn a_frame_older_than_its_value_or_than_every_input_carries_none() {
+        let h = handed();
+        // 3 was handed over at CTRE 30 ms: a frame sent at 25 ms cannot carry it.
+        assert_eq!(h.stamp(ms(25), |v| v == 3, ms(20), ms(40)), None);
+        assert_eq!(h.stamp(ms(5), |_| true, ms(20), ms(40)), None);
+        let mut h = h;
+        h.clear();
+        assert_eq!(h.stamp(ms(35), |_| true, ms(20), ms(40)), None);
+        assert_eq!(h.last_bus(), None);
+    }
+
+    #[test]
+    fn only_the_newest_inputs_are_kept() {
+        let mut h = Handed::new();
+        for i in 0..(HANDED_KEPT as u64 + 10) {
+            h.push(ms(i), ms(i), i);
+        }
+        assert_eq!(h.inputs.len(), HANDED_KEPT);
+        assert_eq!(h.last_bus(), Some(ms(HANDED_KEPT as u64 + 9)));
+        assert_eq!(h.stamp(ms(5), |v| v == 5, ms(500), ms(500)), None);
     }
 }
