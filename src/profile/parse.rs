@@ -206,6 +206,17 @@ pub fn key_text(key: &str) -> String {
     }
 }
 
+/// `name` as a message quotes it: at most [`QUOTED_NAME_CHARS`] characters, then `…`.
+fn clipped(name: &str) -> std::borrow::Cow<'_, str> {
+    match name.char_indices().nth(QUOTED_NAME_CHARS) {
+        Some((at, _)) => format!("{}…", &name[..at]).into(),
+        None => name.into(),
+    }
+}
+
+/// The longest key or table name a message quotes whole.
+const QUOTED_NAME_CHARS: usize = 80;
+
 fn join(parent: &str, key: &str) -> String {
     if parent.is_empty() {
         key_text(key)
@@ -294,10 +305,13 @@ impl Walker {
                 None => format!("expected one of: {}", allowed.join(", ")),
             };
             let full = join(path, k);
+            // A name can be as long as the file: the message quotes its start (the snippet
+            // underlines all of it).
+            let name = clipped(&full);
             let what = match item {
-                Item::Table(t) if !t.is_dotted() => format!("unknown table [{full}]"),
-                Item::ArrayOfTables(_) => format!("unknown array of tables [[{full}]]"),
-                _ => format!("unknown key `{full}`"),
+                Item::Table(t) if !t.is_dotted() => format!("unknown table [{name}]"),
+                Item::ArrayOfTables(_) => format!("unknown array of tables [[{name}]]"),
+                _ => format!("unknown key `{name}`"),
             };
             self.error(&full, what, span, Some(label));
         }
@@ -2078,3 +2092,35 @@ fn corner_rank(name: &str) -> (usize, String) {
 }
 
 use toml_edit::Table;
+
+#[cfg(test)]
+mod tests {
+    /// A table or key name as long as the file is quoted by its start (found by
+    /// `tests/hostile_fuzz.rs`: a 1021-byte refusal).
+    #[test]
+    fn a_very_long_unknown_name_is_clipped_in_the_message() {
+        let seed = include_str!("../../profiles/mk4i-kraken-pigeon2.toml");
+        for extra in [
+            format!("\n[robot{}]\n", "k".repeat(1000)),
+            format!("\n[robot]\n\"x{}\" = 1\n", "é".repeat(500)),
+        ] {
+            let text = if extra.contains("[robot]") {
+                seed.replacen("[robot]\n", &extra[1..], 1)
+            } else {
+                format!("{seed}{extra}")
+            };
+            let (p, report) = crate::profile::check_text(&text, "t.toml");
+            assert!(p.is_none());
+            let d = report.to_json();
+            let m = d
+                .iter()
+                .find(|d| d.message.starts_with("unknown"))
+                .unwrap_or_else(|| panic!("{}", report.render()));
+            assert!(
+                m.message.chars().count() < 120 && m.message.contains('…'),
+                "{}",
+                m.message
+            );
+        }
+    }
+}
