@@ -18,8 +18,8 @@ use std::time::{Duration, Instant};
 use swerve_bringup::bringup::configure::MotorRole;
 use swerve_bringup::bringup::rig::{MotorRef, Rig};
 use swerve_bringup::bringup::safety::{
-    ARM_LISTEN, ArmGuard, DisarmReason, HEARTBEAT_PERIOD, STALL_LIMIT, SafetyError, StopFlag,
-    TALON_ENABLE_TIMEOUT, stale_limit,
+    ARM_LISTEN, ArmGuard, DisarmReason, FRC_LOCK_WINDOW, HEARTBEAT_PERIOD, STALL_LIMIT,
+    SafetyError, StopFlag, TALON_ENABLE_TIMEOUT, stale_limit,
 };
 use swerve_bringup::can::clock::ManualClock;
 use swerve_bringup::can::mem::{MemBus, MemHub};
@@ -63,6 +63,10 @@ struct State {
     drive_rps: std::collections::BTreeMap<u8, f64>,
     /// Drive Talons mounted the other way round (their rotor turns against the request).
     drive_reversed: Vec<u8>,
+    /// Sets this stop flag during the n-th feed (counting from 1): a Ctrl-C mid-procedure.
+    stop_at_feed: Option<(usize, StopFlag)>,
+    /// The faults every Talon reports (none until a test sets some).
+    faults: TalonFxFaults,
 }
 
 /// A Kraken X60's free speed, rotations per second (CTRE: 6000 rpm).
@@ -258,7 +262,7 @@ impl TalonFxBackend for Fake {
         })
     }
     fn faults(&mut self, _: u8) -> Result<TalonFxFaults, CtreError> {
-        Ok(TalonFxFaults::default())
+        Ok(self.state().faults.clone())
     }
     fn firmware(&mut self, _: u8) -> Result<FirmwareVersion, CtreError> {
         Ok(FirmwareVersion::from_packed(0x1A03_0000))
@@ -275,6 +279,16 @@ impl TalonFxBackend for Fake {
         let mut s = self.state();
         s.calls.push(Call::Feed(timeout, now));
         s.enabled_until = Some(now + timeout);
+        let feeds = s
+            .calls
+            .iter()
+            .filter(|c| matches!(c, Call::Feed(..)))
+            .count();
+        if let Some((n, stop)) = &s.stop_at_feed
+            && *n == feeds
+        {
+            stop.set();
+        }
         Ok(())
     }
     fn enable_fed(&self) -> bool {
@@ -570,6 +584,105 @@ fn the_frc_lock_check_feeds_the_enable_with_neutral_only_and_ends_disabled() {
         g2.arm().unwrap();
         assert!(g2.probe_talon_enable(&IDS).is_err());
     }
+}
+
+/// The guard's Talon port hands every call but the enable to the backend unchanged: status,
+/// faults, firmware, the lock signal, configuration and position, on the backend's clock and
+/// under its name.
+#[test]
+fn the_talon_port_is_the_backend_without_its_enable() {
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    fake.state().faults = TalonFxFaults {
+        active: vec!["Undervoltage"],
+        sticky: vec!["BootDuringEnable"],
+    };
+    fake.state().lock_signal = Some(true);
+    let probe = fake.clone();
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
+    clock.advance(Duration::from_millis(7));
+    let mut port = g.talon_port().expect("a guard with Talons has a port");
+    assert_eq!(port.name(), "fake");
+    assert_eq!(format!("{port:?}"), r#"TalonPort { backend: "fake" }"#);
+    assert_eq!(port.now(), Duration::from_millis(7));
+    let config = TalonFxConfig {
+        clockwise_positive: true,
+        brake: true,
+        ..TalonFxConfig::default()
+    };
+    port.apply_config(11, &config).unwrap();
+    assert_eq!(probe.state().applied, 1);
+    assert_eq!(port.read_config(11).unwrap(), config);
+    port.set_position(11, 2.5).unwrap();
+    let st = port.status(11).unwrap();
+    assert_eq!(st.position_rot, 2.5);
+    assert_eq!(st.timestamp, Duration::from_millis(7));
+    assert_eq!(port.faults(11).unwrap(), probe.state().faults);
+    assert_eq!(port.firmware(11).unwrap().packed(), 0x1A03_0000);
+    assert_eq!(port.frc_lock(11), FrcLock::Locked);
+    assert!(probe.feeds().is_empty(), "the port never feeds the enable");
+    drop(g);
+    assert!(
+        ArmGuard::new(&mut bus, &[], StopFlag::new())
+            .talon_port()
+            .is_none(),
+        "no Talon backend, no port"
+    );
+}
+
+/// The FRC-lock check feeds the enable once a period for its whole window (bus clock) and
+/// then 0, so a Talon gets all of [`FRC_LOCK_WINDOW`] to report `DeviceEnable`.
+#[test]
+fn the_frc_lock_check_feeds_once_a_period_for_its_whole_window() {
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let probe = fake.clone();
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
+    assert_eq!(g.probe_talon_enable(&IDS).unwrap(), vec![Some(true); 2]);
+    assert_eq!(clock.now(), FRC_LOCK_WINDOW);
+    let periods = (FRC_LOCK_WINDOW.as_millis() / HEARTBEAT_PERIOD.as_millis()) as u32;
+    let mut expected: Vec<_> = (0..=periods)
+        .map(|k| (TALON_ENABLE_TIMEOUT, HEARTBEAT_PERIOD * k))
+        .collect();
+    expected.push((Duration::ZERO, FRC_LOCK_WINDOW));
+    assert_eq!(probe.feeds(), expected);
+    assert_disabled_at_once(&probe, FRC_LOCK_WINDOW, "the end of the FRC-lock check");
+}
+
+/// A stop (Ctrl-C, SIGTERM) requested during the FRC-lock check's window ends it at once, not
+/// at the window's end: no feed after the one during which the stop came, then the enable fed 0
+/// and `NeutralOut` to every Talon at that moment. Once stopped, the check is refused.
+#[test]
+fn a_stop_during_the_frc_lock_check_ends_its_window_at_once() {
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    let stop = StopFlag::new();
+    // The second feed is one period into the window.
+    fake.state().stop_at_feed = Some((2, stop.clone()));
+    let probe = fake.clone();
+    let mut g = ArmGuard::new(&mut bus, &[], stop).with_talons(&mut fake, &IDS);
+    let _ = g.probe_talon_enable(&IDS);
+    let at = HEARTBEAT_PERIOD;
+    assert!(at < FRC_LOCK_WINDOW);
+    assert_eq!(clock.now(), at, "the window went on after the stop");
+    let fed: Vec<_> = probe
+        .feeds()
+        .into_iter()
+        .filter(|(t, _)| !t.is_zero())
+        .collect();
+    assert_eq!(
+        fed,
+        vec![
+            (TALON_ENABLE_TIMEOUT, Duration::ZERO),
+            (TALON_ENABLE_TIMEOUT, at)
+        ]
+    );
+    assert_disabled_at_once(&probe, at, "a stop during the FRC-lock check");
+    assert!(matches!(
+        g.probe_talon_enable(&IDS),
+        Err(SafetyError::Stopped(DisarmReason::Signal))
+    ));
+    assert_eq!(probe.feeds().len(), 3, "a refused check feeds nothing");
 }
 
 fn kraken() -> Profile {
