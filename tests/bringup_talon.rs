@@ -615,7 +615,8 @@ fn the_talon_port_is_the_backend_without_its_enable() {
     assert_eq!(port.read_config(11).unwrap(), config);
     port.set_position(11, 2.5).unwrap();
     let st = port.status(11).unwrap();
-    assert_eq!(st.position_rot, 2.5);
+    // Passed through, so bit for bit.
+    assert_eq!(st.position_rot.to_bits(), 2.5_f64.to_bits());
     assert_eq!(st.timestamp, Duration::from_millis(7));
     assert_eq!(port.faults(11).unwrap(), probe.state().faults);
     assert_eq!(port.firmware(11).unwrap().packed(), 0x1A03_0000);
