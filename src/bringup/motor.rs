@@ -108,6 +108,14 @@ pub trait MotorFamily: Send {
         false
     }
 
+    /// Whether motor `id`'s position loop closes on the corner's absolute encoder (not on the
+    /// motor's own encoder). Such a loop turns into positive feedback when the motor is inverted
+    /// against that encoder (it runs away instead of holding), so a procedure judging an
+    /// unknown motor's direction must move it open-loop.
+    fn position_loop_on_absolute_encoder(&self, _id: u8) -> bool {
+        false
+    }
+
     /// Turns on the reports procedures read from `id` (its motor encoder; on a SPARK hosting
     /// `encoder` on its data port, that encoder too). Changes only what it reports.
     fn start_reports(
@@ -347,6 +355,12 @@ impl MotorFamily for TalonMotors {
 
     fn inverts_in_device(&self, id: u8) -> bool {
         self.device_inverted.get(&id).copied().unwrap_or(false)
+    }
+
+    /// `device_inverted` holds exactly the Talons whose feedback is the CANcoder (remote or
+    /// fused): their PositionVoltage loop closes on it.
+    fn position_loop_on_absolute_encoder(&self, id: u8) -> bool {
+        self.device_inverted.contains_key(&id)
     }
 
     fn start_reports(

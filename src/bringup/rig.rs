@@ -845,6 +845,14 @@ impl<'a> Rig<'a> {
         self.request(m, request)
     }
 
+    /// Whether motor `m`'s position loop closes on its corner's absolute encoder
+    /// ([`super::motor::MotorFamily::position_loop_on_absolute_encoder`]): inverted against
+    /// that encoder, such a loop runs away instead of holding.
+    #[must_use]
+    pub fn position_loop_on_absolute_encoder(&self, m: MotorRef) -> bool {
+        self.family(m.role).position_loop_on_absolute_encoder(m.id)
+    }
+
     /// Motor `m`'s position in its own sense (rotations), if heard.
     #[must_use]
     pub fn motor_position(&self, m: MotorRef) -> Option<f64> {

@@ -38,6 +38,19 @@ pub const SAMPLE: Duration = Duration::from_millis(100);
 /// Scatter of an encoder's readings at rest (standard deviation, degrees) above which it is
 /// called noisy.
 pub const NOISY_DEG: f64 = 1.0;
+/// Largest duty of an open-loop spin move (a pulse ramps up to it). A spin motor whose position
+/// loop closes on the absolute encoder ([`Rig::position_loop_on_absolute_encoder`]: a Talon FX
+/// on its CANcoder) is moved open-loop here: inverted against that encoder, its own loop would
+/// be positive feedback and run the module away instead of holding it. 0.10 of 12 V turns an
+/// MK4/MK4i module at a few hundred degrees per second at most; the pulse stops as soon as an
+/// encoder has moved the angle asked.
+pub const PULSE_DUTY: f64 = 0.10;
+/// Where a pulse's duty starts (a third of [`PULSE_DUTY`]) and how long it takes to reach
+/// [`PULSE_DUTY`]: a module that turns freely moves before the duty is high, a stiff one gets
+/// more.
+const PULSE_RAMP: Duration = Duration::from_millis(500);
+/// Longest pulse per 15° asked (a module that does not follow times out, neutral).
+const PULSE_LIMIT: Duration = Duration::from_millis(1000);
 
 /// Settings.
 #[derive(Debug, Clone, Copy)]
@@ -197,6 +210,44 @@ fn hold(
     Ok(())
 }
 
+/// An open-loop move of `active` (own sense, `direction` ±1): a duty ramping from a third of
+/// [`PULSE_DUTY`] to all of it over [`PULSE_RAMP`], until some absolute encoder has moved
+/// `angle` (radians) from where it was or `limit` passes; then neutral. Every other motor stays
+/// at neutral throughout.
+fn pulse(
+    rig: &mut Rig<'_>,
+    active: MotorRef,
+    direction: f64,
+    angle: f64,
+    limit: Duration,
+) -> Result<(), RigError> {
+    let start = angles_now(rig);
+    let t0 = rig.now();
+    loop {
+        let t = rig.now().saturating_sub(t0);
+        if t >= limit {
+            break;
+        }
+        let ramp = (t.as_secs_f64() / PULSE_RAMP.as_secs_f64()).min(1.0);
+        let duty = direction * PULSE_DUTY * (1.0 + 2.0 * ramp) / 3.0;
+        hold(rig, active, MotorCommand::Duty(duty), CYCLE)?;
+        let moved = start
+            .iter()
+            .zip(angles_now(rig))
+            .filter_map(|(a, b)| Some(wrap_pi(b? - (*a)?).abs()))
+            .fold(0.0, f64::max);
+        if moved >= angle {
+            break;
+        }
+    }
+    hold(rig, active, MotorCommand::Duty(0.0), CYCLE)
+}
+
+/// The longest pulse for a move of `deg` degrees.
+fn pulse_limit(deg: f64) -> Duration {
+    PULSE_LIMIT.mul_f64((deg.abs() / 15.0).max(1.0))
+}
+
 fn profile_first(rig: &Rig<'_>) -> MotorRef {
     MotorRef::spin(rig.profile.corners.first().map_or(0, |c| c.spin_id))
 }
@@ -259,16 +310,46 @@ pub fn map(
             continue;
         };
         let delta = profile.drivetrain.steer_ratio.abs() * opts.turn_deg / 360.0;
+        // A loop on the absolute encoder is not trusted before its direction is known: the
+        // moves are open-loop pulses, each judged by the direction commanded (the motor's own
+        // reading may be that encoder's, which cannot show the motor inverted against it).
+        let open = rig.position_loop_on_absolute_encoder(id);
         let a0 = hold_sampled(rig, id, MotorCommand::Duty(0.0), SAMPLE)?;
         let m0 = rig.motor_position(id).unwrap_or(m0);
-        let a1 = hold_sampled(rig, id, MotorCommand::Position(m0 + delta), opts.hold)?;
-        let m1 = rig.motor_position(id).unwrap_or(m0);
-        let a2 = hold_sampled(rig, id, MotorCommand::Position(m0 - delta), opts.hold * 2)?;
-        let m2 = rig.motor_position(id).unwrap_or(m1);
-        hold(rig, id, MotorCommand::Position(m0), opts.hold)?;
+        let (a1, m1, a2, m2) = if open {
+            let turn = opts.turn_deg.to_radians();
+            let limit = pulse_limit(opts.turn_deg);
+            pulse(rig, id, 1.0, turn, limit)?;
+            let a1 = hold_sampled(rig, id, MotorCommand::Duty(0.0), opts.hold)?;
+            let m1 = rig.motor_position(id).unwrap_or(m0);
+            pulse(rig, id, -1.0, 2.0 * turn, limit * 2)?;
+            let a2 = hold_sampled(rig, id, MotorCommand::Duty(0.0), opts.hold)?;
+            let m2 = rig.motor_position(id).unwrap_or(m1);
+            pulse(rig, id, 1.0, turn, limit)?;
+            (a1, m1, a2, m2)
+        } else {
+            let a1 = hold_sampled(rig, id, MotorCommand::Position(m0 + delta), opts.hold)?;
+            let m1 = rig.motor_position(id).unwrap_or(m0);
+            let a2 = hold_sampled(rig, id, MotorCommand::Position(m0 - delta), opts.hold * 2)?;
+            let m2 = rig.motor_position(id).unwrap_or(m1);
+            hold(rig, id, MotorCommand::Position(m0), opts.hold)?;
+            (a1, m1, a2, m2)
+        };
         hold(rig, id, MotorCommand::Duty(0.0), CYCLE)?;
-        let dm = m2 - m1;
-        let turned = (m1 - m0).abs() > 0.3 * delta && dm.abs() > 0.3 * delta;
+        // Open-loop: the return move was commanded backwards (own sense); its size is the
+        // motor's reading.
+        let mut dm = if open { -(m2 - m1).abs() } else { m2 - m1 };
+        let mut turned = (m1 - m0).abs() > 0.3 * delta && dm.abs() > 0.3 * delta;
+        if open && !turned {
+            // A loop on the absolute encoder reports that encoder as its position (the profile's
+            // corner's), which stands still when the motor turns another module: an encoder
+            // that followed the pulses both ways says it turned. Its size is then that
+            // encoder's move at the profile's steer ratio (declared, not measured).
+            if let Some(&(_, d)) = followed(&a0, &a1, &a2).first() {
+                turned = true;
+                dm = -(d.abs() / TAU * profile.drivetrain.steer_ratio.abs());
+            }
+        }
         let f = if turned {
             followed(&a0, &a1, &a2)
         } else {
@@ -417,7 +498,17 @@ pub fn which_is_inverted(
     let (Some(ratio), Some(m0)) = (link.ratio, rig.motor_position(spin)) else {
         return Ok(none("the spin motor's move was not measured".into()));
     };
-    hold_spin(rig, corner, m0, Duration::from_millis(100))?;
+    // A loop on the absolute encoder, whose direction is in doubt here, is not closed: the
+    // spin motor stays at neutral and turns by open-loop pulses (see [`map`]).
+    let open = rig.position_loop_on_absolute_encoder(spin);
+    let keep = |rig: &mut Rig<'_>, target: f64, d: Duration| {
+        if open {
+            hold(rig, spin, MotorCommand::Duty(0.0), d)
+        } else {
+            hold_spin(rig, corner, target, d)
+        }
+    };
+    keep(rig, m0, Duration::from_millis(100))?;
     let Some(a0) = rig
         .read_abs(corner)
         .ok()
@@ -432,18 +523,35 @@ pub fn which_is_inverted(
         let before = rig.heading();
         while rig.now().saturating_sub(t0) < Duration::from_millis(500) {
             rig.heartbeat()?;
-            rig.command_motor(spin, MotorCommand::Position(spin_target))?;
+            let spin_command = if open {
+                MotorCommand::Duty(0.0)
+            } else {
+                MotorCommand::Position(spin_target)
+            };
+            rig.command_motor(spin, spin_command)?;
             rig.command_motor(drive, MotorCommand::Duty(drive_raw))?;
             rig.pump(CYCLE)?;
         }
-        hold_spin(rig, corner, spin_target, Duration::from_millis(250))?;
+        keep(rig, spin_target, Duration::from_millis(250))?;
         Ok(before.zip(rig.heading()).map(|(a, b)| b - a))
     };
     let t0 = push(rig, m0)?;
     let quarter = sign(corner.calibration.spin_inverted) * ratio / 4.0;
-    hold_spin(rig, corner, m0 + quarter, Duration::from_millis(700))?;
+    if open {
+        // The same quarter turn of the spin motor, open-loop: until the encoder has moved 90°.
+        let q = TAU / 4.0;
+        pulse(rig, spin, quarter.signum(), q, pulse_limit(90.0))?;
+        keep(rig, m0 + quarter, Duration::from_millis(300))?;
+    } else {
+        hold_spin(rig, corner, m0 + quarter, Duration::from_millis(700))?;
+    }
     let t1 = push(rig, m0 + quarter)?;
-    hold_spin(rig, corner, m0, Duration::from_millis(700))?;
+    if open {
+        pulse(rig, spin, -quarter.signum(), TAU / 4.0, pulse_limit(90.0))?;
+        keep(rig, m0, Duration::from_millis(300))?;
+    } else {
+        hold_spin(rig, corner, m0, Duration::from_millis(700))?;
+    }
     hold(rig, spin, MotorCommand::Duty(0.0), CYCLE)?;
     let yaw_deg = (t0.map(f64::to_degrees), t1.map(f64::to_degrees));
     let (Some(y0), Some(y1)) = (t0, t1) else {
