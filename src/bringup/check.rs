@@ -51,7 +51,7 @@ use super::heading::{GyroReading, GyroState};
 use super::motion::{self, Module};
 use super::offsets::{self, OffsetsOptions};
 use super::probe::{self, ProbeOptions};
-use super::rig::{Rig, RigError, wrap_pi};
+use super::rig::{MotorRef, Rig, RigError, wrap_pi};
 use super::step::{self, StepOptions};
 use super::wiring::{self, WiringOptions};
 use super::{Event, ModuleState, Observer};
@@ -796,11 +796,37 @@ pub fn check(
             Err(e) => r.push("wiring", CheckStatus::Fail, e.to_string(), dt),
         }
     }
+    // Corners whose spin loop must not be closed again in this run (the wiring map predicts a
+    // runaway): they are not stepped, and the later motion checks leave them at neutral.
+    let not_closed = runaway_corners(rig, r.measured.wiring.as_ref());
+    let step_corners: Vec<String> = if not_closed.is_empty() {
+        Vec::new()
+    } else {
+        rig.profile
+            .corners
+            .iter()
+            .filter(|c| !not_closed.contains_key(&c.name))
+            .map(|c| c.name.clone())
+            .collect()
+    };
     if plan.wants("step") {
+        for (corner, why) in &not_closed {
+            let deps = [format!("wiring.{corner}"), "wiring".to_string()];
+            r.fail_with(
+                &format!("step.{corner}"),
+                &[(format!("not run: {why}"), String::new())],
+                &deps,
+                Duration::ZERO,
+                None,
+            );
+        }
+    }
+    if plan.wants("step") && !(step_corners.is_empty() && !not_closed.is_empty()) {
         let t0 = rig.now();
         match step::step(
             rig,
             &StepOptions {
+                corners: step_corners,
                 sequence: plan.step.sequence_deg.clone(),
                 arm: true,
                 no_configure: opts.no_configure,
@@ -834,18 +860,26 @@ pub fn check(
                         // A module whose wiring is wrong fails its steps because of that: the
                         // step's own guesses (an inversion) would be advice against the fix.
                         let deps = [format!("wiring.{}", c.corner), "wiring".to_string()];
-                        let findings: Vec<(String, String)> = if r.failed_among(&deps).is_empty() {
-                            c.problems
-                                .iter()
-                                .map(|p| (p.clone(), String::new()))
-                                .collect()
-                        } else {
-                            let failed = c.steps.iter().filter(|s| !s.passed).count();
-                            vec![(
-                                format!("{failed} of {} steps failed", c.steps.len()),
-                                String::new(),
-                            )]
-                        };
+                        let mut findings: Vec<(String, String)> =
+                            if r.failed_among(&deps).is_empty() {
+                                c.problems
+                                    .iter()
+                                    .map(|p| (p.clone(), String::new()))
+                                    .collect()
+                            } else {
+                                let failed = c.steps.iter().filter(|s| !s.passed).count();
+                                vec![(
+                                    format!("{failed} of {} steps failed", c.steps.len()),
+                                    String::new(),
+                                )]
+                            };
+                        // A runaway the step stopped is said whatever else failed: it is what
+                        // the module did.
+                        if let Some(run) = c.problems.iter().find(|p| p.starts_with("runaway at"))
+                            && !findings.iter().any(|(w, _)| w == run)
+                        {
+                            findings.insert(0, (run.clone(), String::new()));
+                        }
                         r.fail_with(&name, &findings, &deps, dt, None);
                     }
                 }
@@ -891,6 +925,11 @@ pub fn check(
             });
         }
     };
+    for m in &mut modules {
+        if let Some(why) = not_closed.get(&m.corner.name) {
+            m.stop(format!("not moved: {why}"));
+        }
+    }
     // The gyro is watched too when it can be read: gyro_sign and drive_direction measure by it.
     let heading = gyro.as_ref().is_some_and(|g| g.0.usable().is_some());
     let result = motion::arm(rig, &modules, heading, r.obs)
@@ -919,6 +958,51 @@ pub fn check(
         checks: r.checks,
         measured: r.measured,
     })
+}
+
+/// The corners whose spin loop would run away if closed, from the wiring map, with why. A
+/// position loop that closes on the absolute encoder is closed only on an encoder the wiring
+/// map saw follow that motor the right way: when they disagree in sign (one of them inverted
+/// against the profile) its feedback is positive, and when the encoder does not follow the
+/// motor at all (it turns another module, or the encoder is frozen) nothing stops it. (A loop
+/// on the motor's own encoder still reaches its setpoint, if the wrong way: that corner is
+/// stepped, and its steps fail.)
+fn runaway_corners(rig: &Rig<'_>, map: Option<&wiring::WiringMap>) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    let Some(map) = map else {
+        return out;
+    };
+    for c in &rig.profile.corners {
+        let Some(link) = map.spin_of(&c.name) else {
+            continue;
+        };
+        if !rig.position_loop_on_absolute_encoder(MotorRef::spin(c.spin_id)) {
+            continue;
+        }
+        let own = link.turns.as_deref() == Some(c.name.as_str());
+        if own && link.rad_per_rotation.is_some_and(|k| k < 0.0) {
+            out.insert(
+                c.name.clone(),
+                format!(
+                    "its spin motor turns the module the other way from its absolute encoder \
+                     (wiring.{}), and its position loop closes on that encoder: closed, it would \
+                     run the module away",
+                    c.name
+                ),
+            );
+        } else if !own && link.motor_rotations.is_some() {
+            out.insert(
+                c.name.clone(),
+                format!(
+                    "its spin motor turned but its own absolute encoder did not follow it \
+                     (wiring.{}), and its position loop closes on that encoder: closed, it would \
+                     drive the motor without end",
+                    c.name
+                ),
+            );
+        }
+    }
+    out
 }
 
 /// Arms with every profile corner's devices watched (`heading`: the gyro too), as

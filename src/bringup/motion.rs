@@ -8,7 +8,7 @@ use std::time::Duration;
 use crate::profile::Corner;
 use crate::swerve::{SpinCommand, SpinControl, SpinMode};
 
-use super::rig::{Rig, RigError, wrap_pi};
+use super::rig::{MotorCommand, MotorRef, Rig, RigError, wrap_pi};
 use super::safety::DisarmReason;
 use super::{Event, Observer};
 
@@ -17,6 +17,18 @@ use super::{Event, Observer};
 pub const CYCLE: Duration = Duration::from_millis(10);
 /// How long seeding waits for a fresh motor-encoder and absolute-encoder sample.
 pub const FRESH_TIMEOUT: Duration = Duration::from_millis(500);
+/// The runaway stop's margin, degrees of module angle. A spin position loop is watched on its
+/// own feedback: the absolute encoder for a loop that closes on it (a Talon FX on its
+/// CANcoder), the motor's encoder otherwise (a SPARK). A healthy loop only closes in on its
+/// setpoint (an overshoot is of the setpoint, so never farther than the start); a loop whose
+/// feedback moves away from the setpoint is pushing the wrong way (positive feedback: the motor
+/// is inverted against that sensor) and would keep turning, faster and faster. 30° past the
+/// start is far outside the encoders' noise (`wiring::NOISY_DEG`, 1°) and the loop's ripple,
+/// and stops a runaway within a twelfth of a turn of anywhere a healthy loop could be (the
+/// module coasts a little further after neutral: 40-50° on the simulated MK4i, measured).
+/// A loop on the motor's own encoder that turns the module the wrong way (an inverted spin
+/// motor on a SPARK) still reaches its setpoint: that is not a runaway, and its steps fail.
+pub const RUNAWAY_MARGIN_DEG: f64 = 30.0;
 
 /// A module under control: its corner, the core's Step 1–3 spin controller, and the readings it
 /// was seeded from.
@@ -40,6 +52,15 @@ pub struct Module<'p> {
     pub drive: Option<f64>,
     /// Drive duty to send each cycle (software sense). 0 unless a test drives.
     pub drive_duty: f64,
+    /// Why this module is no longer moved (a runaway [`cycle`] stopped, or a caller's reason
+    /// given to [`Module::stop`]): from then on its spin and drive motors get neutral.
+    pub stopped: Option<String>,
+    /// The spin target the runaway watch measures against, and the module's distance from it
+    /// (radians) when it was commanded.
+    watch: (f64, f64),
+    /// The spin motor's position loop closes on the absolute encoder
+    /// ([`Rig::position_loop_on_absolute_encoder`]): the runaway watch reads that encoder.
+    loop_on_encoder: bool,
 }
 
 impl Module<'_> {
@@ -49,6 +70,50 @@ impl Module<'_> {
         let cmd = self.spin.command(1.0, angle_rad, mode);
         self.target_motor = cmd.spin_motor_rotations;
         cmd
+    }
+
+    /// Stops moving this module for the rest of the procedure (`why`, in words): its spin and
+    /// drive motors get neutral every [`cycle`] from now on.
+    pub fn stop(&mut self, why: String) {
+        if self.stopped.is_none() {
+            self.stopped = Some(why);
+        }
+    }
+
+    /// The module angle the spin target commands (unwrapped, continuous with
+    /// [`Self::abs_unwrapped`]), radians.
+    #[must_use]
+    pub fn goal(&self) -> f64 {
+        self.relative_angle(self.target_motor)
+    }
+
+    /// A runaway's description when the module is farther from its goal than a loop reaching
+    /// its own setpoint can take it ([`RUNAWAY_MARGIN_DEG`]).
+    fn runaway(&self) -> Option<String> {
+        let (_, start) = self.watch;
+        let err = self.feedback_error();
+        (err > start + RUNAWAY_MARGIN_DEG.to_radians()).then(|| {
+            format!(
+                "runaway at {}: commanded to {:.0}°, the module turned away from it until it was \
+                 {:.0}° off (it started {:.0}° off): its spin loop pushes the wrong way (the \
+                 spin motor is inverted against its absolute encoder: spin_inverted, or the \
+                 encoder's direction, encoder_inverted); stopped at once (neutral)",
+                self.corner.name,
+                wrap_pi(self.goal()).to_degrees(),
+                err.to_degrees(),
+                start.to_degrees()
+            )
+        })
+    }
+
+    /// How far the spin loop's own feedback is from its setpoint, radians of module angle: the
+    /// absolute encoder's for a loop on it, the motor encoder's otherwise.
+    fn feedback_error(&self) -> f64 {
+        if self.loop_on_encoder {
+            (self.goal() - self.abs_unwrapped).abs()
+        } else {
+            ((self.target_motor - self.motor) / self.spin.steer_ratio() * TAU).abs()
+        }
     }
 
     /// The relative-encoder angle from a motor position.
@@ -114,6 +179,9 @@ pub fn seed<'p>(
             target_motor: motor,
             drive: rig.drive_position(c).map(|d| d.0),
             drive_duty: 0.0,
+            stopped: None,
+            watch: (motor, 0.0),
+            loop_on_encoder: rig.position_loop_on_absolute_encoder(MotorRef::spin(c.spin_id)),
         });
     }
     Ok(out)
@@ -180,11 +248,20 @@ pub fn disarm(rig: &mut Rig<'_>, obs: &mut dyn Observer) {
 /// [`CYCLE`] reading the bus, then update every module's readings.
 /// The heartbeat goes through [`Rig::heartbeat`], so a watched device silent past its stale
 /// limit disarms here with [`RigError::Silent`].
+///
+/// The runaway stop: every module's distance from its spin target is watched from the cycle
+/// the target was set (on the loop's own feedback); one farther than that start plus
+/// [`RUNAWAY_MARGIN_DEG`] is
+/// stopped at once ([`Module::stopped`] says why), and a stopped module's spin and drive motors
+/// get neutral every cycle after.
 pub fn cycle(rig: &mut Rig<'_>, modules: &mut [Module<'_>]) -> Result<(), RigError> {
     rig.heartbeat()?;
-    for m in modules.iter() {
-        rig.command_spin(m.corner, m.target_motor)?;
-        rig.command_drive_duty(m.corner, m.drive_duty)?;
+    for m in modules.iter_mut() {
+        #[allow(clippy::float_cmp)] // a new target is a new value, bit for bit
+        if m.watch.0 != m.target_motor {
+            m.watch = (m.target_motor, m.feedback_error());
+        }
+        send(rig, m)?;
     }
     rig.pump(CYCLE)?;
     for m in modules.iter_mut() {
@@ -198,6 +275,24 @@ pub fn cycle(rig: &mut Rig<'_>, modules: &mut [Module<'_>]) -> Result<(), RigErr
             m.rel_unwrapped = Some(m.relative_angle(p));
         }
         m.drive = rig.drive_position(m.corner).map(|d| d.0);
+        if m.stopped.is_none()
+            && let Some(why) = m.runaway()
+        {
+            m.stopped = Some(why);
+            send(rig, m)?;
+        }
     }
     Ok(())
+}
+
+/// One module's commands for this cycle: its spin target and drive duty, or neutral to both
+/// when it is stopped.
+fn send(rig: &mut Rig<'_>, m: &Module<'_>) -> Result<(), RigError> {
+    if m.stopped.is_some() {
+        rig.command_motor(MotorRef::spin(m.corner.spin_id), MotorCommand::Duty(0.0))?;
+        rig.command_drive_duty(m.corner, 0.0)
+    } else {
+        rig.command_spin(m.corner, m.target_motor)?;
+        rig.command_drive_duty(m.corner, m.drive_duty)
+    }
 }

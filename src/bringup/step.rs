@@ -389,6 +389,9 @@ fn assess(
         }
     }
     let mut problems = Vec::new();
+    if let Some(why) = &m.stopped {
+        problems.push(why.clone());
+    }
     let direction_ok = if wrong_way + right_way == 0 {
         None
     } else {
