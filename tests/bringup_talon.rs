@@ -83,7 +83,17 @@ struct Module {
     cancoder: u8,
     raw_at_forward: f64,
     target: Option<f64>,
+    /// Open-loop speed from a duty or voltage request, module rotations per second at positive
+    /// output (the Kraken's free speed through the MK4i's steering).
+    open_rps: f64,
+    /// Where it started and the farthest it has been from there (module rotations): a
+    /// runaway shows here.
+    start: f64,
+    excursion: f64,
 }
+
+/// The MK4i's steering reduction (SDS: 150/7:1), as the fake's open-loop spin physics use it.
+const FAKE_STEER_RATIO: f64 = 150.0 / 7.0;
 
 /// How fast a fake module follows its position loop (first order).
 const MODULE_TAU_S: f64 = 0.04;
@@ -104,11 +114,15 @@ impl State {
         }
         let k = 1.0 - (-dt / MODULE_TAU_S).exp();
         for (id, m) in &mut self.modules {
-            let Some(target) = m.target else { continue };
             let cw = self.config.get(id).is_some_and(|c| c.clockwise_positive);
             let s = if cw == m.mounted_cw { 1.0 } else { -1.0 };
-            let pos = m.angle + m.raw_at_forward;
-            m.angle += s * (target - pos) * k;
+            if let Some(target) = m.target {
+                let pos = m.angle + m.raw_at_forward;
+                m.angle += s * (target - pos) * k;
+            } else {
+                m.angle += s * m.open_rps * dt;
+            }
+            m.excursion = m.excursion.max((m.angle - m.start).abs());
         }
     }
 }
@@ -214,6 +228,11 @@ impl TalonFxBackend for Fake {
                 Control::PositionVoltage { position_rot, .. } => Some(position_rot),
                 _ => None,
             };
+            m.open_rps = match control {
+                Control::DutyCycle { output } => output * FREE_RPS / FAKE_STEER_RATIO,
+                Control::Voltage { volts } => volts / 12.0 * FREE_RPS / FAKE_STEER_RATIO,
+                _ => 0.0,
+            };
         } else if !s.modules.is_empty() {
             // A drive Talon (when the fake plays the physics): it turns at its request.
             let rps = match control {
@@ -314,6 +333,9 @@ impl Fake {
                         cancoder: id,
                         raw_at_forward: c.calibration.offset_rotations().unwrap(),
                         target: None,
+                        open_rps: 0.0,
+                        start,
+                        excursion: 0.0,
                     },
                 );
             }
@@ -1034,8 +1056,10 @@ fn step_runs_unchanged_on_talons_and_names_a_mis_inverted_corner() {
 
 /// `check --arm` on a Talon FX robot, unchanged, including the wiring map (motors moved one at a
 /// time by ID in their own sense): a healthy robot passes every wiring, step and drive-direction
-/// check; a spin motor mounted the other way fails at its corner (`inverted_spin`; named, though
-/// diagnosed as a noisy encoder: see below), a drive motor
+/// check; a spin motor mounted the other way fails at its corner's wiring as a sign
+/// disagreement (`inverted_spin` or `inverted_encoder`: no gyro here to tell which), and that
+/// corner's loop on the CANcoder is never closed (its step is not run, its drive check is
+/// skipped, and the module stays within the wiring map's small moves); a drive motor
 /// mounted the other way fails its drive check (`inverted_drive`). The profile's Pigeon 2 is not
 /// played here: its checks fail for want of a reading, which is what they should do.
 #[test]
@@ -1097,16 +1121,21 @@ fn check_runs_unchanged_on_talons_and_names_the_corner() {
                 want(fault == Some("inverted_spin")),
                 "wiring.{n} {what}"
             );
-            if fault != Some("inverted_spin") {
+            if fault != Some("inverted_spin") || !faulty {
                 assert_eq!(
                     status(&format!("step.{n}")),
                     CheckStatus::Pass,
                     "step.{n} {what}"
                 );
             }
+            let drive_want = if faulty && fault == Some("inverted_spin") {
+                CheckStatus::Skip
+            } else {
+                want(fault == Some("inverted_drive"))
+            };
             assert_eq!(
                 status(&format!("drive_direction.{n}")),
-                want(fault == Some("inverted_drive")),
+                drive_want,
                 "drive_direction.{n} {what}"
             );
         }
@@ -1130,14 +1159,26 @@ fn check_runs_unchanged_on_talons_and_names_the_corner() {
                 assert!(detail.contains("drive_inverted"), "{detail}");
             }
             // A spin loop closed on the CANcoder runs away when the motor is mounted the other
-            // way (positive feedback), so the map sees a wildly moving encoder rather than a
-            // sign disagreement: the corner is named, not yet the cause (the map would need
-            // the rotor's own position, which the Talon backend does not read).
+            // way (positive feedback); the map moves that motor open-loop, so it sees the sign
+            // disagreement (not a noisy encoder, as it did while it closed the loop), and check
+            // never closes that loop: the module moved no more than the map's pulses (15° out,
+            // 30° back, plus what it coasts), where a runaway turns it without end.
             if f == "inverted_spin" {
                 assert!(
-                    detail.contains("inverted_spin") || detail.contains("noisy_encoder"),
+                    detail.contains("inverted_spin or inverted_encoder"),
                     "{detail}"
                 );
+                assert!(!detail.contains("noisy"), "{detail}");
+                let step_row = r
+                    .checks
+                    .iter()
+                    .find(|c| c.name == format!("step.{bad}"))
+                    .unwrap();
+                assert_eq!(step_row.status, CheckStatus::Fail, "{step_row:?}");
+                assert!(step_row.detail.contains("not run"), "{step_row:?}");
+                let spin = p.corner(bad).unwrap().spin_id;
+                let excursion = probe.state().modules[&spin].excursion;
+                assert!(excursion < 40.0 / 360.0, "{} deg", excursion * 360.0);
             }
         }
         assert!(!probe.enabled(), "ends disabled");

@@ -53,6 +53,8 @@ fn root() -> PathBuf {
 struct Run {
     code: Option<i32>,
     checks: Vec<(String, String)>,
+    /// Each check's detail, by name.
+    details: std::collections::BTreeMap<String, String>,
     stderr: String,
 }
 
@@ -108,9 +110,21 @@ fn check(scenario: Option<&str>) -> Run {
             )
         })
         .collect();
+    let details = json["checks"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|c| {
+            (
+                c["name"].as_str().unwrap_or_default().to_owned(),
+                c["detail"].as_str().unwrap_or_default().to_owned(),
+            )
+        })
+        .collect();
     Run {
         code,
         checks,
+        details,
         stderr,
     }
 }
@@ -149,8 +163,9 @@ fn finish(child: &mut std::process::Child, what: &str) -> (String, String, Optio
     (out.join().unwrap(), err.join().unwrap(), status.code())
 }
 
-/// Checks `scenario` fails with exit 1 and a failed check naming `corner`.
-fn fails_at(test: &str, scenario: &str, corner: &str) {
+/// Checks `scenario` fails with exit 1 and a failed check naming `corner`; each `(check,
+/// words)` of `said` must fail with a detail containing `words`.
+fn fails_at(test: &str, scenario: &str, corner: &str, said: &[(&str, &str)]) {
     if !ctre_sim(test) {
         return;
     }
@@ -165,6 +180,17 @@ fn fails_at(test: &str, scenario: &str, corner: &str) {
         "{scenario}: no failed check names {corner}: {failed:?}\n{}",
         r.stderr
     );
+    for (name, words) in said {
+        assert!(
+            failed.contains(name),
+            "{scenario}: {name} did not fail: {failed:?}"
+        );
+        let detail = r.details.get(*name).map_or("", String::as_str);
+        assert!(
+            detail.contains(words),
+            "{scenario}: {name} does not say {words:?}: {detail}"
+        );
+    }
 }
 
 /// The clean robot: exit 0, nothing failed, and the motion checks really ran at every corner
@@ -207,6 +233,12 @@ fn ctre_sim_check_names_the_corner_of_an_inverted_spin_motor() {
         "ctre_sim_check_names_the_corner_of_an_inverted_spin_motor",
         "inverted_spin",
         "front_left",
+        // The SPARK robot's verdict (the wiring map moves the spin Talon open-loop: its loop on
+        // the CANcoder would run away), and that loop is not closed again.
+        &[
+            ("wiring.front_left", "inverted_spin at front_left"),
+            ("step.front_left", "not run"),
+        ],
     );
 }
 
@@ -216,6 +248,7 @@ fn ctre_sim_check_names_the_corner_of_an_inverted_drive_motor() {
         "ctre_sim_check_names_the_corner_of_an_inverted_drive_motor",
         "inverted_drive",
         "back_right",
+        &[],
     );
 }
 
@@ -225,6 +258,7 @@ fn ctre_sim_check_names_the_corner_of_swapped_talons() {
         "ctre_sim_check_names_the_corner_of_swapped_talons",
         "swapped_corners",
         "front_left",
+        &[("wiring.front_left", "swapped_corners")],
     );
 }
 

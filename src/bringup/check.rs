@@ -1104,6 +1104,16 @@ fn motion_tests(
         hold(rig, modules, settle, &mut *r.obs)?;
         for i in 0..modules.len() {
             let name = format!("drive_direction.{}", modules[i].corner.name);
+            // A module held at neutral cannot steer forward first: its push would say nothing.
+            if let Some(why) = &modules[i].stopped {
+                r.push(
+                    &name,
+                    CheckStatus::Skip,
+                    format!("not run (its wheel cannot be steered forward first): {why}"),
+                    Duration::ZERO,
+                );
+                continue;
+            }
             let y = modules[i].corner.position.y_m;
             let before_drive = modules[i].drive;
             let before_heading = rig.heading();
