@@ -67,6 +67,9 @@ struct State {
     stop_at_feed: Option<(usize, StopFlag)>,
     /// The faults every Talon reports (none until a test sets some).
     faults: TalonFxFaults,
+    /// Sends a roboRIO heartbeat from this endpoint during the n-th feed (counting from 1): a
+    /// roboRIO powered up mid-procedure.
+    rio_at_feed: Option<(usize, MemBus)>,
 }
 
 /// A Kraken X60's free speed, rotations per second (CTRE: 6000 rpm).
@@ -288,6 +291,11 @@ impl TalonFxBackend for Fake {
             && *n == feeds
         {
             stop.set();
+        }
+        if let Some((n, rio)) = &mut s.rio_at_feed
+            && *n == feeds
+        {
+            rio.send(&roborio_heartbeat()).unwrap();
         }
         Ok(())
     }
@@ -537,12 +545,16 @@ fn a_panic_disables_at_once() {
     assert_disabled_at_once(&probe, clock.now(), "panic");
 }
 
+/// A roboRIO's heartbeat frame (its ID is all that marks it).
+fn roborio_heartbeat() -> Frame {
+    Frame::extended(roborio::HEARTBEAT_ID, &[0, 0, 0, 0, 0x10, 0, 0, 0]).unwrap()
+}
+
 #[test]
 fn a_roborio_refuses_arming_and_nothing_is_fed() {
     let (hub, mut bus, clock) = hub();
     let mut rio = hub.endpoint("rio");
-    let hb = Frame::extended(roborio::HEARTBEAT_ID, &[0, 0, 0, 0, 0x10, 0, 0, 0]).unwrap();
-    rio.send(&hb).unwrap();
+    rio.send(&roborio_heartbeat()).unwrap();
     let mut fake = Fake::new(&clock);
     let probe = fake.clone();
     let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
@@ -662,7 +674,13 @@ fn a_stop_during_the_frc_lock_check_ends_its_window_at_once() {
     fake.state().stop_at_feed = Some((2, stop.clone()));
     let probe = fake.clone();
     let mut g = ArmGuard::new(&mut bus, &[], stop).with_talons(&mut fake, &IDS);
-    let _ = g.probe_talon_enable(&IDS);
+    assert!(
+        matches!(
+            g.probe_talon_enable(&IDS),
+            Err(SafetyError::Stopped(DisarmReason::Signal))
+        ),
+        "a window cut short gives no verdict"
+    );
     let at = HEARTBEAT_PERIOD;
     assert!(at < FRC_LOCK_WINDOW);
     assert_eq!(clock.now(), at, "the window went on after the stop");
@@ -684,6 +702,81 @@ fn a_stop_during_the_frc_lock_check_ends_its_window_at_once() {
         Err(SafetyError::Stopped(DisarmReason::Signal))
     ));
     assert_eq!(probe.feeds().len(), 3, "a refused check feeds nothing");
+}
+
+/// A roboRIO heard during the FRC-lock check's window ends it at once — no further feed (a
+/// locked Talon would follow the roboRIO's Driver Station), then fed 0 and `NeutralOut` — and
+/// the check gives no verdict.
+#[test]
+fn a_roborio_heard_during_the_frc_lock_check_ends_it_at_once_without_a_verdict() {
+    let (hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    // Sent during the second feed, one period into the window.
+    fake.state().rio_at_feed = Some((2, hub.endpoint("rio")));
+    let probe = fake.clone();
+    let mut g = ArmGuard::new(&mut bus, &[], StopFlag::new()).with_talons(&mut fake, &IDS);
+    assert!(matches!(
+        g.probe_talon_enable(&IDS),
+        Err(SafetyError::RoborioPresent)
+    ));
+    let at = HEARTBEAT_PERIOD;
+    assert_eq!(clock.now(), at, "the window went on after the roboRIO");
+    let fed: Vec<_> = probe
+        .feeds()
+        .into_iter()
+        .filter(|(t, _)| !t.is_zero())
+        .collect();
+    assert_eq!(
+        fed,
+        vec![
+            (TALON_ENABLE_TIMEOUT, Duration::ZERO),
+            (TALON_ENABLE_TIMEOUT, at)
+        ]
+    );
+    assert_disabled_at_once(&probe, at, "a roboRIO during the FRC-lock check");
+    assert_eq!(g.roborio_seen(), Some(at));
+}
+
+/// `probe` on Talons that would read as locked: a stop during the enable test leaves their
+/// lock unknown (no "FRC-locked" problem, no fix), saying why, instead of a verdict from a
+/// window cut short (a real Talon reports `DeviceEnable` some tens of ms after the feed).
+#[test]
+fn probe_gives_no_frc_lock_verdict_from_an_interrupted_enable_test() {
+    use swerve_bringup::bringup::probe::{self, ProbeOptions};
+    let p = kraken();
+    let talons = Rig::profile_talons(&p);
+    let (_hub, mut bus, clock) = hub();
+    let mut fake = Fake::new(&clock);
+    fake.state().locked = true;
+    let stop = StopFlag::new();
+    fake.state().stop_at_feed = Some((2, stop.clone()));
+    let guard = ArmGuard::new(&mut bus, &[], stop).with_talons(&mut fake, &talons);
+    let mut rig = Rig::new(guard, &p, None);
+    let r = probe::probe(
+        &mut rig,
+        &ProbeOptions::default(),
+        &mut swerve_bringup::bringup::Quiet,
+    )
+    .unwrap();
+    let locks: Vec<_> = r
+        .devices
+        .iter()
+        .filter_map(|d| d.frc_lock.as_ref())
+        .collect();
+    assert_eq!(locks.len(), 8, "{:?}", r.devices);
+    for l in locks {
+        assert_eq!(l.state, "unknown", "{l:?}");
+        assert_eq!(l.fix, None, "{l:?}");
+        assert!(
+            l.detail.contains("no verdict from the enable test"),
+            "{l:?}"
+        );
+    }
+    assert!(
+        !r.problems.iter().any(|m| m.contains("FRC-locked")),
+        "{:?}",
+        r.problems
+    );
 }
 
 fn kraken() -> Profile {

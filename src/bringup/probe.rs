@@ -195,7 +195,7 @@ fn probe_frc_locks(rig: &mut Rig<'_>, devices: &mut [DeviceReport], problems: &m
             Err(e) => {
                 for &i in &unknown {
                     let l = devices[i].frc_lock.as_mut().expect("a Talon's entry");
-                    l.detail = format!("{}; enable test not run: {e}", l.detail);
+                    l.detail = format!("{}; no verdict from the enable test: {e}", l.detail);
                 }
             }
         }

@@ -384,7 +384,9 @@ impl<'a> ArmGuard<'a> {
     /// request is sent before the first feed and again each period, and nothing else may be
     /// sent meanwhile (the guard is not armed, so [`Self::talon_control`] refuses anything but
     /// neutral). Refused while armed, with a roboRIO on the bus (an FRC-locked Talon would
-    /// follow the Driver Station instead), or with a stop requested.
+    /// follow the Driver Station instead), or with a stop requested; when either comes during
+    /// the window, the window ends at once (no further feed, then fed 0) and the check is an
+    /// error, not a verdict.
     pub fn probe_talon_enable(&mut self, ids: &[u8]) -> Result<Vec<Option<bool>>, SafetyError> {
         if self.is_armed() {
             return Err(SafetyError::NotArmed(DisarmReason::Requested));
@@ -400,7 +402,11 @@ impl<'a> ArmGuard<'a> {
             return Ok(seen);
         }
         let deadline = self.bus.now() + FRC_LOCK_WINDOW;
-        let result = loop {
+        let result = 'window: loop {
+            // A stop or a roboRIO that came during the last wait: no further feed.
+            if let Err(e) = self.frc_lock_interrupted() {
+                break Err(e);
+            }
             let Some(b) = self.talons.as_deref_mut() else {
                 break Ok(());
             };
@@ -417,8 +423,11 @@ impl<'a> ArmGuard<'a> {
                     seen[i] = Some(seen[i].unwrap_or(false) || st.device_enabled);
                 }
             }
+            if let Err(e) = self.frc_lock_interrupted() {
+                break Err(e);
+            }
             let now = self.bus.now();
-            if now >= deadline || self.roborio_seen.is_some() || self.stop.is_set() {
+            if now >= deadline {
                 break Ok(());
             }
             let until = (now + HEARTBEAT_PERIOD).min(deadline);
@@ -427,14 +436,31 @@ impl<'a> ArmGuard<'a> {
                     Ok(Some(f)) => {
                         self.observe(&f);
                         self.pending.push_back(f);
+                        // A roboRIO heard mid-window ends it now, not at the next feed.
+                        if let Err(e) = self.frc_lock_interrupted() {
+                            break 'window Err(e);
+                        }
                     }
                     Ok(None) => break,
-                    Err(e) => return Err(e.into()),
+                    Err(e) => break 'window Err(e.into()),
                 }
             }
         };
         self.talons_off();
         result.map(|()| seen)
+    }
+
+    /// Why the FRC-lock window must end before its time: a roboRIO heard (a locked Talon would
+    /// follow its Driver Station) or a stop requested. The check then gives no verdict: a Talon
+    /// slow to report `DeviceEnable` would read as locked after a window cut short.
+    fn frc_lock_interrupted(&self) -> Result<(), SafetyError> {
+        if self.roborio_seen.is_some() {
+            return Err(SafetyError::RoborioPresent);
+        }
+        if self.stop.is_set() {
+            return Err(SafetyError::Stopped(DisarmReason::Signal));
+        }
+        Ok(())
     }
 
     /// The SPARKs this guard controls.
