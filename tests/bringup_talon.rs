@@ -684,7 +684,19 @@ fn a_stop_during_the_frc_lock_check_ends_its_window_at_once() {
     let at = HEARTBEAT_PERIOD;
     assert!(at < FRC_LOCK_WINDOW);
     assert_eq!(clock.now(), at, "the window went on after the stop");
-    let fed: Vec<_> = probe
+    assert_fed_at_the_first_two_periods_only(&probe, at);
+    assert_disabled_at_once(&probe, at, "a stop during the FRC-lock check");
+    assert!(matches!(
+        g.probe_talon_enable(&IDS),
+        Err(SafetyError::Stopped(DisarmReason::Signal))
+    ));
+    assert_eq!(probe.feeds().len(), 3, "a refused check feeds nothing");
+}
+
+/// The FRC-lock check cut short one period into its window (`at`): the enable was fed at its
+/// start and at `at`, and never again but with 0.
+fn assert_fed_at_the_first_two_periods_only(fake: &Fake, at: Duration) {
+    let fed: Vec<_> = fake
         .feeds()
         .into_iter()
         .filter(|(t, _)| !t.is_zero())
@@ -696,12 +708,6 @@ fn a_stop_during_the_frc_lock_check_ends_its_window_at_once() {
             (TALON_ENABLE_TIMEOUT, at)
         ]
     );
-    assert_disabled_at_once(&probe, at, "a stop during the FRC-lock check");
-    assert!(matches!(
-        g.probe_talon_enable(&IDS),
-        Err(SafetyError::Stopped(DisarmReason::Signal))
-    ));
-    assert_eq!(probe.feeds().len(), 3, "a refused check feeds nothing");
 }
 
 /// A roboRIO heard during the FRC-lock check's window ends it at once — no further feed (a
@@ -721,18 +727,7 @@ fn a_roborio_heard_during_the_frc_lock_check_ends_it_at_once_without_a_verdict()
     ));
     let at = HEARTBEAT_PERIOD;
     assert_eq!(clock.now(), at, "the window went on after the roboRIO");
-    let fed: Vec<_> = probe
-        .feeds()
-        .into_iter()
-        .filter(|(t, _)| !t.is_zero())
-        .collect();
-    assert_eq!(
-        fed,
-        vec![
-            (TALON_ENABLE_TIMEOUT, Duration::ZERO),
-            (TALON_ENABLE_TIMEOUT, at)
-        ]
-    );
+    assert_fed_at_the_first_two_periods_only(&probe, at);
     assert_disabled_at_once(&probe, at, "a roboRIO during the FRC-lock check");
     assert_eq!(g.roborio_seen(), Some(at));
 }

@@ -21,7 +21,9 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-use swerve_bringup::devices::ctre_phoenix::phoenix::{Search, Target};
+
+mod support;
+use support::ctre_sim_available as ctre_sim;
 
 /// One robot at a time (see the module docs).
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
@@ -29,21 +31,6 @@ static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 /// A run that has not finished by then is hung (a clean run takes under a minute on a 2-core
 /// machine; under load a few times that).
 const HANG: Duration = Duration::from_secs(600);
-
-/// Whether CTRE's simulation runtime is here; prints SKIPPED (or, under `CI`, fails) when not.
-fn ctre_sim(test: &str) -> bool {
-    match Search::from_environment().locate(Target::Simulation) {
-        Ok(_) => true,
-        Err(why) => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "CI must run the CTRE simulation tests, but: {why}"
-            );
-            eprintln!("SKIPPED {test}: CTRE's Phoenix 6 runtime is not available here: {why}");
-            false
-        }
-    }
-}
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -18,8 +18,10 @@ use std::process::Command;
 
 use serde_json::Value;
 use swerve_bringup::devices::ctre_phoenix::model;
-use swerve_bringup::devices::ctre_phoenix::phoenix::{Search, Target};
 use swerve_bringup::profile::{self, OffsetConvention};
+
+mod support;
+use support::ctre_sim_available as ctre_sim;
 
 const COUNT: f64 = model::ROTATIONS_PER_COUNT;
 
@@ -31,21 +33,6 @@ const TRUE: [(&str, f64); 4] = [
     ("back_left", 0.5),
     ("back_right", 0.618_5),
 ];
-
-/// Whether CTRE's simulation runtime is here; prints SKIPPED (or, under `CI`, fails) when not.
-fn ctre_sim(test: &str) -> bool {
-    match Search::from_environment().locate(Target::Simulation) {
-        Ok(_) => true,
-        Err(why) => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "CI must run the CTRE simulation tests, but: {why}"
-            );
-            eprintln!("SKIPPED {test}: CTRE's Phoenix 6 runtime is not available here: {why}");
-            false
-        }
-    }
-}
 
 /// What `swerve configure --persist` leaves in the SPARKs of the seed robot, as far as `probe`'s
 /// drift check reads it (the closed-loop sensor, the spin P 0): these tests are about the

@@ -431,3 +431,20 @@ pub fn phoenix_sim(
         }
     }
 }
+
+/// Whether CTRE's Phoenix 6 simulation runtime is here; prints SKIPPED for `test` (or, under
+/// `CI`, fails) when not.
+pub fn ctre_sim_available(test: &str) -> bool {
+    use swerve_bringup::devices::ctre_phoenix::phoenix::{Search, Target};
+    match Search::from_environment().locate(Target::Simulation) {
+        Ok(_) => true,
+        Err(why) => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI must run the CTRE simulation tests, but: {why}"
+            );
+            eprintln!("SKIPPED {test}: CTRE's Phoenix 6 runtime is not available here: {why}");
+            false
+        }
+    }
+}
