@@ -1,5 +1,5 @@
 //! Issue 12: an inverted spin motor on a robot whose spin loop closes on the absolute encoder
-//! (the shipped Kraken profile: each spin Talon FX's PositionVoltage loop reads its CANcoder)
+//! (the shipped Kraken profile: each spin Talon FX's `PositionVoltage` loop reads its CANcoder)
 //! is positive feedback: closed, the loop runs the module away. These tests play it on the
 //! project's own simulated robot (`--sim`) and read the simulator's true module angle while the
 //! procedures run:
@@ -110,7 +110,7 @@ fn on_kraken<T>(
     (out, ex.farthest_deg())
 }
 
-/// `check --sim --arm` on the Kraken robot with `talonfx/inverted_spin.toml` (front_left's spin
+/// `check --sim --arm` on the Kraken robot with `talonfx/inverted_spin.toml` (`front_left`'s spin
 /// Talon FX turns the module the other way): `wiring.front_left` gets the SPARK robot's verdict
 /// (`inverted_spin`, the gyro telling the spin motor from the encoder), not `noisy_encoder` or
 /// `frozen_encoder` (what a runaway under its own loop looked like); its step is not run, its
@@ -168,7 +168,7 @@ fn check_names_a_talons_inverted_spin_motor_and_never_closes_its_runaway_loop() 
 }
 
 /// `step --sim --arm` alone on the same robot (no wiring map to warn it): the runaway stop sees
-/// front_left's module move away from its target under its own loop and holds it at neutral,
+/// `front_left`'s module move away from its target under its own loop and holds it at neutral,
 /// naming the corner and the fix; it truly turned a bounded angle (the stop fires 30° past the
 /// start error, and the module coasts after: measured 79° from its start in all), where the
 /// loop alone turns it without end.
@@ -254,8 +254,10 @@ fn cli_check_on_the_kraken_robot_diagnoses_the_inverted_spin_motor_and_exits_1()
             .unwrap()
             .iter()
             .find(|c| c["name"] == name)
-            .map(|c| (c["status"].to_string(), c["detail"].to_string()))
-            .unwrap_or_else(|| panic!("no {name}: {v}"))
+            .map_or_else(
+                || panic!("no {name}: {v}"),
+                |c| (c["status"].to_string(), c["detail"].to_string()),
+            )
     };
     let (status, wiring) = detail("wiring.front_left");
     assert_eq!(status, "\"fail\"", "{wiring}");

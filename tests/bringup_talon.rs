@@ -87,7 +87,7 @@ struct Module {
     raw_at_forward: f64,
     target: Option<f64>,
     /// Open-loop speed from a duty or voltage request, module rotations per second at positive
-    /// output (the Kraken's free speed through the MK4i's steering).
+    /// output (the Kraken's free speed through the `MK4i`'s steering).
     open_rps: f64,
     /// Where it started and the farthest it has been from there (module rotations): a
     /// runaway shows here.
@@ -95,7 +95,7 @@ struct Module {
     excursion: f64,
 }
 
-/// The MK4i's steering reduction (SDS: 150/7:1), as the fake's open-loop spin physics use it.
+/// The `MK4i`'s steering reduction (SDS: 150/7:1), as the fake's open-loop spin physics use it.
 const FAKE_STEER_RATIO: f64 = 150.0 / 7.0;
 
 /// How fast a fake module follows its position loop (first order).
@@ -1151,6 +1151,7 @@ fn step_runs_unchanged_on_talons_and_names_a_mis_inverted_corner() {
 /// mounted the other way fails its drive check (`inverted_drive`). The profile's Pigeon 2 is not
 /// played here: its checks fail for want of a reading, which is what they should do.
 #[test]
+#[allow(clippy::too_many_lines)] // three robots, every corner's rows asserted
 fn check_runs_unchanged_on_talons_and_names_the_corner() {
     use swerve_bringup::bringup::check::{self, CheckStatus};
     let p = kraken();
@@ -1257,21 +1258,34 @@ fn check_runs_unchanged_on_talons_and_names_the_corner() {
                     "{detail}"
                 );
                 assert!(!detail.contains("noisy"), "{detail}");
-                let step_row = r
-                    .checks
-                    .iter()
-                    .find(|c| c.name == format!("step.{bad}"))
-                    .unwrap();
-                assert_eq!(step_row.status, CheckStatus::Fail, "{step_row:?}");
-                assert!(step_row.detail.contains("not run"), "{step_row:?}");
-                let spin = p.corner(bad).unwrap().spin_id;
-                let excursion = probe.state().modules[&spin].excursion;
-                assert!(excursion < 40.0 / 360.0, "{} deg", excursion * 360.0);
+                assert_loop_left_open(&r, &probe, p.corner(bad).unwrap());
             }
         }
         assert!(!probe.enabled(), "ends disabled");
         assert_eq!(probe.feeds().last().unwrap().0, Duration::ZERO);
     }
+}
+
+/// `check` did not close `corner`'s spin loop (its step "not run") and its module's true
+/// excursion stayed under 40° (the wiring map's pulses: 15° out, 30° back, and their coast).
+fn assert_loop_left_open(
+    r: &swerve_bringup::bringup::check::CheckReport,
+    fake: &Fake,
+    corner: &profile::Corner,
+) {
+    let step_row = r
+        .checks
+        .iter()
+        .find(|c| c.name == format!("step.{}", corner.name))
+        .unwrap();
+    assert_eq!(
+        step_row.status,
+        swerve_bringup::bringup::check::CheckStatus::Fail,
+        "{step_row:?}"
+    );
+    assert!(step_row.detail.contains("not run"), "{step_row:?}");
+    let excursion = fake.state().modules[&corner.spin_id].excursion;
+    assert!(excursion < 40.0 / 360.0, "{} deg", excursion * 360.0);
 }
 
 /// The drive loop on a Talon FX robot, headless: armed by the script, it drives the wheels with

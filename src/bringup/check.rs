@@ -821,7 +821,7 @@ pub fn check(
             );
         }
     }
-    if plan.wants("step") && !(step_corners.is_empty() && !not_closed.is_empty()) {
+    if plan.wants("step") && (not_closed.is_empty() || !step_corners.is_empty()) {
         let t0 = rig.now();
         match step::step(
             rig,

@@ -25,7 +25,7 @@ pub const FRESH_TIMEOUT: Duration = Duration::from_millis(500);
 /// is inverted against that sensor) and would keep turning, faster and faster. 30° past the
 /// start is far outside the encoders' noise (`wiring::NOISY_DEG`, 1°) and the loop's ripple,
 /// and stops a runaway within a twelfth of a turn of anywhere a healthy loop could be (the
-/// module coasts a little further after neutral: 40-50° on the simulated MK4i, measured).
+/// module coasts on after neutral: about 40° more on the simulated `MK4i`, measured).
 /// A loop on the motor's own encoder that turns the module the wrong way (an inverted spin
 /// motor on a SPARK) still reaches its setpoint: that is not a runaway, and its steps fail.
 pub const RUNAWAY_MARGIN_DEG: f64 = 30.0;

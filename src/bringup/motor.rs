@@ -358,7 +358,7 @@ impl MotorFamily for TalonMotors {
     }
 
     /// `device_inverted` holds exactly the Talons whose feedback is the CANcoder (remote or
-    /// fused): their PositionVoltage loop closes on it.
+    /// fused): their `PositionVoltage` loop closes on it.
     fn position_loop_on_absolute_encoder(&self, id: u8) -> bool {
         self.device_inverted.contains_key(&id)
     }

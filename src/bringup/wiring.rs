@@ -50,7 +50,7 @@ pub const PULSE_DUTY: f64 = 0.10;
 /// more.
 const PULSE_RAMP: Duration = Duration::from_millis(500);
 /// Longest pulse per 15° asked (a module that does not follow times out, neutral).
-const PULSE_LIMIT: Duration = Duration::from_millis(1000);
+const PULSE_LIMIT: Duration = Duration::from_secs(1);
 
 /// Settings.
 #[derive(Debug, Clone, Copy)]
@@ -471,6 +471,7 @@ pub struct DirectionProbe {
 /// motor's true sense. With the encoder's true sense e, θ₀ = e·(its reading) and s = e·(the
 /// measured sign, −1 here); the hypothesis whose predicted pair points along the measured pair
 /// wins. Armed only; the wheel turns back afterwards.
+#[allow(clippy::too_many_lines)] // two pushes (closed or open-loop), then the judgement
 pub fn which_is_inverted(
     rig: &mut Rig<'_>,
     corner: &Corner,
@@ -537,21 +538,9 @@ pub fn which_is_inverted(
     };
     let t0 = push(rig, m0)?;
     let quarter = sign(corner.calibration.spin_inverted) * ratio / 4.0;
-    if open {
-        // The same quarter turn of the spin motor, open-loop: until the encoder has moved 90°.
-        let q = TAU / 4.0;
-        pulse(rig, spin, quarter.signum(), q, pulse_limit(90.0))?;
-        keep(rig, m0 + quarter, Duration::from_millis(300))?;
-    } else {
-        hold_spin(rig, corner, m0 + quarter, Duration::from_millis(700))?;
-    }
+    turn_quarter(rig, corner, open, quarter.signum(), m0 + quarter)?;
     let t1 = push(rig, m0 + quarter)?;
-    if open {
-        pulse(rig, spin, -quarter.signum(), TAU / 4.0, pulse_limit(90.0))?;
-        keep(rig, m0, Duration::from_millis(300))?;
-    } else {
-        hold_spin(rig, corner, m0, Duration::from_millis(700))?;
-    }
+    turn_quarter(rig, corner, open, -quarter.signum(), m0)?;
     hold(rig, spin, MotorCommand::Duty(0.0), CYCLE)?;
     let yaw_deg = (t0.map(f64::to_degrees), t1.map(f64::to_degrees));
     let (Some(y0), Some(y1)) = (t0, t1) else {
@@ -604,6 +593,30 @@ pub fn which_is_inverted(
         yaw_deg,
         detail,
     })
+}
+
+/// Turns `corner`'s spin motor a quarter turn of the module for the gyro probe: to `target` (its
+/// own sense) in its own position control, or (`open`: a loop on the absolute encoder, not
+/// trusted here) by an open-loop pulse in `direction` until an encoder has moved 90°.
+fn turn_quarter(
+    rig: &mut Rig<'_>,
+    corner: &Corner,
+    open: bool,
+    direction: f64,
+    target: f64,
+) -> Result<(), RigError> {
+    let spin = MotorRef::spin(corner.spin_id);
+    if open {
+        pulse(rig, spin, direction, TAU / 4.0, pulse_limit(90.0))?;
+        hold(
+            rig,
+            spin,
+            MotorCommand::Duty(0.0),
+            Duration::from_millis(300),
+        )
+    } else {
+        hold_spin(rig, corner, target, Duration::from_millis(700))
+    }
 }
 
 /// Holds `corner`'s spin motor at `target` (its own sense) for `d`, its drive at neutral.
