@@ -418,3 +418,35 @@ fn a_roborio_appearing_while_armed_is_a_safety_stop_with_exit_1() {
     assert_eq!(v["arms"], 1, "{v}");
     assert_eq!(v["fault"], "roborio", "{v}");
 }
+
+/// Issue 12: `swerve drive --sim --arm --script FILE` on the Kraken robot with
+/// `talonfx/inverted_spin.toml`: `front_left`'s spin loop runs away, the drive disarms at once
+/// and ends with exit 1, `fault: "runaway"`, and the report (`runaway`, the text summary) names
+/// the corner and the fix.
+#[test]
+fn a_runaway_spin_loop_in_drive_is_a_safety_stop_with_exit_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("s.txt");
+    std::fs::write(&script, "0 arm\n0.3 drive 0.4 0.4 0\n3 quit\n").unwrap();
+    let run = |json: bool| {
+        let mut c = swerve();
+        c.args(["drive", "--sim", "--arm", "--profile"])
+            .arg(root().join("profiles/mk4i-kraken-pigeon2.toml"))
+            .args(["--scenario", &scenario("talonfx/inverted_spin"), "--script"])
+            .arg(&script);
+        if json {
+            c.arg("--json");
+        }
+        c.assert().code(1).get_output().stdout.clone()
+    };
+    let v = json_of(&run(true));
+    assert_eq!(v["fault"], "runaway", "{v}");
+    assert_eq!(v["arms"], 1, "{v}");
+    let why = v["runaway"].as_str().unwrap_or_else(|| panic!("{v}"));
+    assert!(why.starts_with("runaway at front_left"), "{why}");
+    assert!(why.contains("spin_inverted"), "{why}");
+    assert!(v["armed_s"].as_f64().unwrap() < 2.0, "{v}");
+    let text = String::from_utf8(run(false)).unwrap();
+    assert!(text.contains("safety stop: a spin loop ran away"), "{text}");
+    assert!(text.contains("runaway at front_left"), "{text}");
+}

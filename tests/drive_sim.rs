@@ -842,3 +842,106 @@ fn a_talon_robot_drives_field_relative_through_the_pigeon2_to_the_true_pose() {
     assert!(dh < 2.0, "heading: odometry {odo:?} vs truth {truth:?}");
     assert!(!talons.enable_fed(), "the Talons' enable is off at the end");
 }
+
+/// Issue 12: `drive --sim --arm --script` on the CTRE robot with `talonfx/inverted_spin.toml`
+/// (`front_left`'s spin Talon FX turns the module the other way; its `PositionVoltage` loop on
+/// the CANcoder is positive feedback). The drive loop's runaway stop (`motion::RunawayWatch`,
+/// following the target every period) sees the module turn away from its target and disarms at
+/// once: the fault is `runaway`, the report names `front_left` and the fix, and the module's
+/// true angle (the simulator's, sampled every period) stays bounded: the stop fires 30° past
+/// the watch's start and the module coasts after neutral (measured: the number printed).
+#[test]
+fn a_talon_spin_loop_running_away_in_drive_disarms_naming_the_corner() {
+    use swerve_bringup::bringup::heading::Pigeon2Heading;
+    use swerve_bringup::bringup::rig::wrap_pi;
+    use swerve_bringup::devices::ctre_phoenix::talonfx::TalonFxBackend;
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let p = profile::load(&root.join("profiles/mk4i-kraken-pigeon2.toml"))
+        .unwrap()
+        .profile;
+    let profile::GyroKind::Pigeon2 { id } = p.gyro.kind else {
+        panic!("the CTRE robot has a Pigeon 2");
+    };
+    let sc = Scenario::load(&root.join("tests/scenarios/talonfx/inverted_spin.toml")).unwrap();
+    let mut s = sim::in_process(sim_spec(&p).unwrap(), &sc).unwrap();
+    let mut cc = s.sim.cancoders();
+    let mut talons = s.sim.talons();
+    let pigeon = Pigeon2Heading::new(id, Box::new(s.sim.pigeon2()));
+    let script = "0 arm\n0.3 drive 0.4 0.4 0\n2.0 drive 0 0.6 0\n3.0 stop\n";
+    let mut src = Script::parse(script, "test-script").unwrap();
+    let cfg = DriveConfig {
+        duration: Some(Duration::from_secs_f64(3.5)),
+        ..DriveConfig::default()
+    };
+    let truth = s.sim.clone();
+    let fl_angle = move || {
+        truth
+            .truth()
+            .modules
+            .iter()
+            .find(|m| m.corner.name() == "front_left")
+            .expect("front_left")
+            .angle_rad
+    };
+    // (start, latest unwrapped, farthest from the start), radians.
+    let mut at: Option<(f64, f64, f64)> = None;
+    let mut sample = |a: f64| {
+        at = Some(match at {
+            None => (a, a, 0.0),
+            Some((start, last, far)) => {
+                let now = last + wrap_pi(a - wrap_pi(last));
+                (start, now, far.max((now - start).abs()))
+            }
+        });
+    };
+    sample(fl_angle());
+    let report = {
+        let guard = ArmGuard::new(&mut s.bus, &Rig::profile_sparks(&p), StopFlag::new())
+            .with_talons(&mut talons, &Rig::profile_talons(&p));
+        let mut rig = Rig::new(guard, &p, Some(&mut cc)).with_heading(pigeon);
+        let mut dl = DriveLoop::new(&p, cfg).unwrap();
+        dl.run(&mut rig, &mut src, &mut Quiet, &mut |_| sample(fl_angle()))
+            .unwrap()
+    };
+    // Coasting after the stop, to the end of the session and 0.5 s more.
+    let mut s2 = s.sim.lock();
+    let t = s2.now() + Duration::from_millis(500);
+    s2.advance_to(t);
+    drop(s2);
+    sample(fl_angle());
+    assert_eq!(report.arms, 1, "{:?}", report.events);
+    assert_eq!(
+        report.fault,
+        Some(DisarmReason::Runaway),
+        "{:?}",
+        report.events
+    );
+    let why = report.runaway.as_deref().expect("the runaway in words");
+    assert!(why.starts_with("runaway at front_left"), "{why}");
+    assert!(
+        why.contains("spin_inverted") && why.contains("encoder_inverted"),
+        "{why}"
+    );
+    assert!(
+        report
+            .events
+            .iter()
+            .any(|e| e.contains("runaway at front_left")),
+        "{:?}",
+        report.events
+    );
+    // Disarmed at once: armed for much less than the script's driving.
+    assert!(
+        report.armed_s < 2.0,
+        "armed {} s: {:?}",
+        report.armed_s,
+        report.events
+    );
+    assert!(!talons.enable_fed(), "the Talons' enable is off at the end");
+    let farthest = at.map_or(0.0, |x| x.2.to_degrees());
+    eprintln!("front_left truly turned at most {farthest:.0}° from its start");
+    assert!(
+        farthest < 150.0,
+        "front_left truly turned {farthest:.0}° away"
+    );
+}

@@ -40,6 +40,13 @@
 //!   while armed disarms (`fault: device_silent`, the report's `silent` names each device and
 //!   how long). The gyro is not: losing it drops to robot-relative (below), and every corner
 //!   stays controlled and observed.
+//! * Every spin position loop is watched for a runaway on its own feedback (the absolute encoder
+//!   when the loop closes on it, [`Rig::position_loop_on_absolute_encoder`], else the motor's
+//!   encoder), with the bring-up procedures' [`RunawayWatch`] following the target every period:
+//!   a module turning more than [`RUNAWAY_MARGIN_DEG`](super::motion::RUNAWAY_MARGIN_DEG) away
+//!   from where a healthy loop can be disarms at once (`fault: runaway`, the report's `runaway`
+//!   names the corner and the fix). A loop on the motor's own encoder with the motor inverted
+//!   still reaches its setpoint: that is no runaway (`check` finds it).
 //! * Odometry integrates only fresh module positions: a module whose drive or spin status is
 //!   older than its stale limit makes the odometry invalid (`pose: null`, `odometry_invalid`
 //!   says why) until the pose is reset with every module heard again — never a pose made of
@@ -67,7 +74,8 @@ use crate::swerve::{
 
 use super::configure::{self, MotionConfig, MotorRole};
 use super::heading::GyroReading;
-use super::rig::{MotorRef, Rig, RigError};
+use super::motion::{RunawayWatch, runaway_text};
+use super::rig::{MotorRef, Rig, RigError, wrap_pi};
 #[cfg(doc)]
 use super::safety::ArmGuard;
 use super::safety::{ArmState, DisarmReason, STALL_LIMIT, SafetyError, SilentDevice, stale_limit};
@@ -566,6 +574,8 @@ pub struct DriveReport {
     pub odometry_invalid: Option<String>,
     /// The devices that went silent while armed (the `device_silent` fault).
     pub silent: Vec<SilentDevice>,
+    /// The spin loop that ran away (the `runaway` fault), in words: the corner and the fix.
+    pub runaway: Option<String>,
     pub heartbeats: u64,
     /// The motor-controller configuration at the last arm (`null`: never armed).
     pub configuration: Option<MotionConfig>,
@@ -592,6 +602,62 @@ struct CornerCtl {
     /// (module angle rad, spin-motor rotations) when seeded from the absolute encoder.
     seed: Option<(f64, f64)>,
     cmd: SwerveModuleState,
+    /// The runaway watch on the spin loop, from the last seeding.
+    watch: Option<SpinWatch>,
+}
+
+/// What the runaway watch reads for one corner ([`RunawayWatch`], following the target).
+struct SpinWatch {
+    watch: RunawayWatch,
+    /// The spin loop closes on the absolute encoder
+    /// ([`Rig::position_loop_on_absolute_encoder`]): the watch reads it, else the motor's.
+    loop_on_encoder: bool,
+    /// The absolute encoder's module angle, unwrapped from the seed, radians.
+    abs_unwrapped: f64,
+    /// The feedback's module angle this period (read before the targets), radians.
+    feedback: Option<f64>,
+}
+
+impl CornerCtl {
+    /// The module angle a spin-motor position means (from the seed), radians, unwrapped.
+    fn angle_at(&self, motor: f64) -> Option<f64> {
+        let (a0, s0) = self.seed?;
+        Some(a0 + (motor - s0) / self.spin.steer_ratio() * TAU)
+    }
+
+    /// The module angle the spin loop's own feedback reads now (and, for a loop on the
+    /// absolute encoder, the latest sample folded into the unwrapped angle).
+    fn read_feedback(&mut self, rig: &mut Rig<'_>) -> Option<f64> {
+        let on_encoder = self.watch.as_ref()?.loop_on_encoder;
+        let fb = if on_encoder {
+            let w = self.watch.as_mut()?;
+            if let Ok(Some(s)) = rig.read_abs(&self.corner)
+                && let Some(a) = Rig::abs_angle(&self.corner, s.raw_rotations)
+            {
+                w.abs_unwrapped += wrap_pi(a - wrap_pi(w.abs_unwrapped));
+            }
+            Some(w.abs_unwrapped)
+        } else {
+            rig.spin_position(&self.corner)
+                .and_then(|(p, _)| self.angle_at(p))
+        };
+        if let Some(w) = self.watch.as_mut() {
+            w.feedback = fb;
+        }
+        fb
+    }
+
+    /// The runaway stop for this corner: its feedback read now against the target the watch
+    /// follows; a runaway in words (what `drive` did about it included).
+    fn runaway(&mut self, rig: &mut Rig<'_>) -> Option<String> {
+        let fb = self.read_feedback(rig)?;
+        let w = self.watch.as_ref()?;
+        let (err, start) = w.watch.runaway(fb)?;
+        Some(format!(
+            "{}; the drive disarmed at once (neutral to every motor)",
+            runaway_text(&self.corner.name, w.watch.target(), err, start)
+        ))
+    }
 }
 
 /// The drive loop's state: see the [module documentation](self).
@@ -643,6 +709,7 @@ pub struct DriveLoop {
     spin_stale: Duration,
     odometry_invalid: Option<String>,
     silent: Vec<SilentDevice>,
+    runaway: Option<String>,
 }
 
 impl std::fmt::Debug for DriveLoop {
@@ -677,6 +744,7 @@ impl DriveLoop {
                 spin: SpinControl::new(steer),
                 seed: None,
                 cmd: SwerveModuleState::default(),
+                watch: None,
             })
             .collect();
         let max_speed = profile.robot.max_speed_mps * cfg.max_speed_fraction;
@@ -739,6 +807,7 @@ impl DriveLoop {
             ))),
             odometry_invalid: None,
             silent: Vec::new(),
+            runaway: None,
         })
     }
 
@@ -840,6 +909,13 @@ impl DriveLoop {
             let steer = self.corners[i].spin.steer_ratio();
             self.corners[i].spin = SpinControl::seeded(steer, angle, spin_pos);
             self.corners[i].seed = Some((angle, spin_pos));
+            self.corners[i].watch = Some(SpinWatch {
+                watch: RunawayWatch::new(angle),
+                loop_on_encoder: rig
+                    .position_loop_on_absolute_encoder(MotorRef::spin(corner.spin_id)),
+                abs_unwrapped: angle,
+                feedback: Some(angle),
+            });
         }
         Ok(())
     }
@@ -1255,6 +1331,12 @@ impl DriveLoop {
         let mut delivered = true;
         for (c, s) in self.corners.iter_mut().zip(&states) {
             let mut cmd = c.spin.command_state(*s, SpinMode::SmallestAngleReversible);
+            if let Some(goal) = c.angle_at(cmd.spin_motor_rotations)
+                && let Some(w) = c.watch.as_mut()
+                && let Some(fb) = w.feedback
+            {
+                w.watch.follow(goal, fb);
+            }
             // WPILib-style cosine scaling: a wheel still turning towards its target pushes less
             // in the wrong direction (SWERVE.md §2.3).
             if let (Some((a0, s0)), Some((spin, _))) = (c.seed, rig.spin_position(&c.corner)) {
@@ -1322,6 +1404,13 @@ impl DriveLoop {
                 self.silent = rig.silenced().to_vec();
                 self.disarmed(obs, rig, DisarmReason::DeviceSilent);
                 self.warn(obs, rig, e.to_string());
+            } else if let Some(why) = self.corners.iter_mut().find_map(|c| c.runaway(rig)) {
+                // A spin loop pushing its module away from its target: nothing more is
+                // commanded; every motor gets neutral now.
+                rig.guard.disarm(DisarmReason::Runaway);
+                self.disarmed(obs, rig, DisarmReason::Runaway);
+                self.runaway = Some(why.clone());
+                self.warn(obs, rig, why);
             } else {
                 // Setpoints first, then the heartbeat that lets the SPARKs act on them.
                 let sent = self.command(rig, robot).and_then(|delivered| {
@@ -1474,6 +1563,7 @@ impl DriveLoop {
                 .then(|| [pose.x(), pose.y(), pose.rotation.radians()]),
             odometry_invalid: self.odometry_invalid.clone(),
             silent: self.silent.clone(),
+            runaway: self.runaway.clone(),
             heartbeats: rig.guard.heartbeats_sent(),
             configuration: self.configuration.clone(),
             field_relative: self.field_relative,

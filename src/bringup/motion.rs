@@ -30,6 +30,93 @@ pub const FRESH_TIMEOUT: Duration = Duration::from_millis(500);
 /// motor on a SPARK) still reaches its setpoint: that is not a runaway, and its steps fail.
 pub const RUNAWAY_MARGIN_DEG: f64 = 30.0;
 
+/// The runaway watch over one spin position loop, in module angle (radians, unwrapped): the
+/// target it measures against (`reference`) and the feedback's distance from it that a healthy
+/// loop may not exceed by more than [`RUNAWAY_MARGIN_DEG`] (`start`).
+///
+/// Two ways to follow the target:
+/// * [`Self::reset`] (the bring-up procedures: a target held until the module settles, and the
+///   module possibly moved open-loop between targets): each new target is watched from the
+///   feedback's distance to it when it was set.
+/// * [`Self::follow`] (`drive`: a new target every period, always under the loop). Restarting
+///   from the current distance every period would never see a runaway (its error grows by
+///   less than the margin per period while the start keeps up with it), so the start carries
+///   over: `start' = min(distance now, start + |target' − target|)`. By the triangle inequality
+///   the distance to the new target is at most the distance to the old one plus the move, so a
+///   healthy loop (never farther from its target than `start`, but for its overshoot) keeps the
+///   same bound, only tighter when the module has closed in; a loop turning away from the
+///   target gains nothing from the target's moves but the moves themselves, and is stopped once
+///   it is [`RUNAWAY_MARGIN_DEG`] farther than that.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunawayWatch {
+    reference: f64,
+    start: f64,
+}
+
+impl RunawayWatch {
+    /// A watch on a module seeded at `angle` (target and feedback there).
+    #[must_use]
+    pub const fn new(angle: f64) -> Self {
+        Self {
+            reference: angle,
+            start: 0.0,
+        }
+    }
+
+    /// The target is `goal` and the feedback reads `feedback`: a new target is watched from
+    /// the feedback's distance to it now.
+    pub fn reset(&mut self, goal: f64, feedback: f64) {
+        #[allow(clippy::float_cmp)] // a new target is a new value, bit for bit
+        if goal != self.reference {
+            *self = Self {
+                reference: goal,
+                start: (goal - feedback).abs(),
+            };
+        }
+    }
+
+    /// The target moved to `goal` under the loop (the feedback reads `feedback`): the start
+    /// carries over, widened by the target's move (see the type's documentation).
+    /// A target held (the same value) keeps its start, as [`Self::reset`]'s does.
+    pub fn follow(&mut self, goal: f64, feedback: f64) {
+        #[allow(clippy::float_cmp)] // a new target is a new value, bit for bit
+        if goal != self.reference {
+            let moved = (goal - self.reference).abs();
+            self.start = (goal - feedback).abs().min(self.start + moved);
+            self.reference = goal;
+        }
+    }
+
+    /// The target watched, radians (unwrapped).
+    #[must_use]
+    pub const fn target(&self) -> f64 {
+        self.reference
+    }
+
+    /// `Some((distance, start))` (radians) when the feedback at `feedback` is more than
+    /// [`RUNAWAY_MARGIN_DEG`] farther from the target than the watch allows.
+    #[must_use]
+    pub fn runaway(&self, feedback: f64) -> Option<(f64, f64)> {
+        let err = (self.reference - feedback).abs();
+        (err > self.start + RUNAWAY_MARGIN_DEG.to_radians()).then_some((err, self.start))
+    }
+}
+
+/// A runaway in words: the corner, its target (`goal`, radians), how far off the module got
+/// (`err`) and started (`start`), and the fix. The caller adds what it did about it.
+#[must_use]
+pub fn runaway_text(corner: &str, goal: f64, err: f64, start: f64) -> String {
+    format!(
+        "runaway at {corner}: commanded to {:.0}°, the module turned away from it until it was \
+         {:.0}° off (it started {:.0}° off): its spin loop pushes the wrong way (the spin motor \
+         is inverted against its absolute encoder: spin_inverted, or the encoder's direction, \
+         encoder_inverted)",
+        wrap_pi(goal).to_degrees(),
+        err.to_degrees(),
+        start.to_degrees()
+    )
+}
+
 /// A module under control: its corner, the core's Step 1–3 spin controller, and the readings it
 /// was seeded from.
 #[derive(Debug, Clone)]
@@ -55,9 +142,8 @@ pub struct Module<'p> {
     /// Why this module is no longer moved (a runaway [`cycle`] stopped, or a caller's reason
     /// given to [`Module::stop`]): from then on its spin and drive motors get neutral.
     pub stopped: Option<String>,
-    /// The spin target the runaway watch measures against, and the module's distance from it
-    /// (radians) when it was commanded.
-    watch: (f64, f64),
+    /// The runaway watch on this module's spin loop.
+    watch: RunawayWatch,
     /// The spin motor's position loop closes on the absolute encoder
     /// ([`Rig::position_loop_on_absolute_encoder`]): the runaway watch reads that encoder.
     loop_on_encoder: bool,
@@ -90,29 +176,22 @@ impl Module<'_> {
     /// A runaway's description when the module is farther from its goal than a loop reaching
     /// its own setpoint can take it ([`RUNAWAY_MARGIN_DEG`]).
     fn runaway(&self) -> Option<String> {
-        let (_, start) = self.watch;
-        let err = self.feedback_error();
-        (err > start + RUNAWAY_MARGIN_DEG.to_radians()).then(|| {
+        let fb = self.feedback_angle();
+        self.watch.runaway(fb).map(|(err, start)| {
             format!(
-                "runaway at {}: commanded to {:.0}°, the module turned away from it until it was \
-                 {:.0}° off (it started {:.0}° off): its spin loop pushes the wrong way (the \
-                 spin motor is inverted against its absolute encoder: spin_inverted, or the \
-                 encoder's direction, encoder_inverted); stopped at once (neutral)",
-                self.corner.name,
-                wrap_pi(self.goal()).to_degrees(),
-                err.to_degrees(),
-                start.to_degrees()
+                "{}; stopped at once (neutral)",
+                runaway_text(&self.corner.name, self.goal(), err, start)
             )
         })
     }
 
-    /// How far the spin loop's own feedback is from its setpoint, radians of module angle: the
-    /// absolute encoder's for a loop on it, the motor encoder's otherwise.
-    fn feedback_error(&self) -> f64 {
+    /// The module angle the spin loop's own feedback reads, radians (continuous with
+    /// [`Self::goal`]): the absolute encoder's for a loop on it, the motor encoder's otherwise.
+    fn feedback_angle(&self) -> f64 {
         if self.loop_on_encoder {
-            (self.goal() - self.abs_unwrapped).abs()
+            self.abs_unwrapped
         } else {
-            ((self.target_motor - self.motor) / self.spin.steer_ratio() * TAU).abs()
+            self.relative_angle(self.motor)
         }
     }
 
@@ -180,7 +259,7 @@ pub fn seed<'p>(
             drive: rig.drive_position(c).map(|d| d.0),
             drive_duty: 0.0,
             stopped: None,
-            watch: (motor, 0.0),
+            watch: RunawayWatch::new(angle),
             loop_on_encoder: rig.position_loop_on_absolute_encoder(MotorRef::spin(c.spin_id)),
         });
     }
@@ -257,10 +336,8 @@ pub fn disarm(rig: &mut Rig<'_>, obs: &mut dyn Observer) {
 pub fn cycle(rig: &mut Rig<'_>, modules: &mut [Module<'_>]) -> Result<(), RigError> {
     rig.heartbeat()?;
     for m in modules.iter_mut() {
-        #[allow(clippy::float_cmp)] // a new target is a new value, bit for bit
-        if m.watch.0 != m.target_motor {
-            m.watch = (m.target_motor, m.feedback_error());
-        }
+        let (goal, fb) = (m.goal(), m.feedback_angle());
+        m.watch.reset(goal, fb);
         send(rig, m)?;
     }
     rig.pump(CYCLE)?;
@@ -294,5 +371,50 @@ fn send(rig: &mut Rig<'_>, m: &Module<'_>) -> Result<(), RigError> {
     } else {
         rig.command_spin(m.corner, m.target_motor)?;
         rig.command_drive_duty(m.corner, m.drive_duty)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DEG: f64 = std::f64::consts::PI / 180.0;
+
+    /// A target moving 5° a period while the module turns 25° a period the other way: restarting
+    /// the watch at each target (as `reset` does) never sees it; `follow` stops it within a few
+    /// periods. A module following the same target 10° behind, and one settling after a 90°
+    /// step with a 20° overshoot, are never called runaways.
+    #[test]
+    fn following_a_moving_target_catches_a_runaway_that_restarting_misses() {
+        let (mut reset, mut follow) = (RunawayWatch::new(0.0), RunawayWatch::new(0.0));
+        let mut caught = None;
+        for k in 1..=20 {
+            let goal = f64::from(k) * 5.0 * DEG;
+            let module = -f64::from(k - 1) * 25.0 * DEG;
+            reset.reset(goal, module);
+            follow.follow(goal, module);
+            let after = module - 25.0 * DEG;
+            assert!(reset.runaway(after).is_none(), "period {k}");
+            if caught.is_none() && follow.runaway(after).is_some() {
+                caught = Some(k);
+            }
+        }
+        assert!(caught.is_some_and(|k| k <= 2), "caught at {caught:?}");
+
+        let mut lag = RunawayWatch::new(0.0);
+        for k in 1..=100 {
+            let goal = f64::from(k) * 5.0 * DEG;
+            lag.follow(goal, goal - 15.0 * DEG);
+            assert!(lag.runaway(goal - 10.0 * DEG).is_none(), "period {k}");
+        }
+
+        let mut step = RunawayWatch::new(0.0);
+        step.follow(90.0 * DEG, 0.0);
+        for a in [0.0, 45.0, 90.0, 110.0, 95.0, 90.0] {
+            assert!(step.runaway(a * DEG).is_none(), "at {a}°");
+        }
+        // The same watch, the module turning the other way: stopped past 30° beyond the start.
+        assert!(step.runaway(-29.0 * DEG).is_none());
+        assert!(step.runaway(-31.0 * DEG).is_some());
     }
 }

@@ -202,6 +202,9 @@ pub enum DisarmReason {
     /// A watched device (a motor controller's status, an absolute encoder, the gyro) was
     /// silent longer than its [`stale_limit`].
     DeviceSilent,
+    /// A spin position loop turned its module away from its target (`drive`'s runaway stop:
+    /// the spin motor inverted against the sensor its loop closes on).
+    Runaway,
     /// The guard was dropped (end of procedure, panic).
     Dropped,
 }
@@ -218,6 +221,7 @@ impl fmt::Display for DisarmReason {
             Self::InputLost => "input lost",
             Self::BusError => "bus error",
             Self::DeviceSilent => "a device went silent",
+            Self::Runaway => "a spin loop ran away",
             Self::Dropped => "stopped",
         })
     }

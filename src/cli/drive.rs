@@ -251,6 +251,9 @@ fn finish(report: &DriveReport, truth: Option<[f64; 3]>, json: bool, wanted_arm:
         for d in &report.silent {
             println!("silent: {d}");
         }
+        if let Some(why) = &report.runaway {
+            println!("{why}");
+        }
         match (report.pose, &report.odometry_invalid) {
             (Some(p), _) => println!(
                 "odometry: x {:+.3} m, y {:+.3} m, heading {:+.1}°",
