@@ -7,7 +7,7 @@
 //! ([`configure::drift`]: conversion factors, Inverted, closed-loop sensor, motor type, PID wrap,
 //! a spin P gain of 0) and report any that differ as a problem, with what to do.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::Duration;
 
 use serde::Serialize;
@@ -498,6 +498,29 @@ fn kind_label(k: DeviceKind) -> (&'static str, &'static str) {
     }
 }
 
+/// Counts the expected device `kind` `id` present when its own frames are among `others` (a
+/// real bus): the rate it was heard at, and its frames claimed so they are not listed again as
+/// an unexpected device. Whether it was heard.
+fn heard_on_wire(
+    others: &BTreeMap<dev::DeviceRef, (u64, Duration, Duration)>,
+    kind: DeviceKind,
+    id: u8,
+    secs: f64,
+    rep: &mut DeviceReport,
+    claimed: &mut BTreeSet<dev::DeviceRef>,
+) -> bool {
+    let Some((other, n)) = others
+        .iter()
+        .find(|(r, _)| r.device_number == Some(id) && matches_kind(kind, r))
+    else {
+        return false;
+    };
+    rep.status = Status::Present;
+    rep.hz = Some(n.0 as f64 / secs);
+    claimed.insert(*other);
+    true
+}
+
 /// Whether a device heard on the wire is of the profile's kind.
 #[allow(clippy::trivially_copy_pass_by_ref)] // used as a filter over `&DeviceRef`s
 fn matches_kind(k: DeviceKind, d: &dev::DeviceRef) -> bool {
@@ -711,15 +734,14 @@ pub fn probe(
                     }
                 }
                 // Its frames on the wire (a real bus) also count as present.
-                if let Some((other, n)) = passive
-                    .others
-                    .iter()
-                    .find(|(r, _)| r.device_number == Some(d.id) && matches_kind(d.kind, r))
-                {
-                    rep.status = Status::Present;
-                    rep.hz = Some(n.0 as f64 / secs);
-                    claimed_others.insert(*other);
-                }
+                heard_on_wire(
+                    &passive.others,
+                    d.kind,
+                    d.id,
+                    secs,
+                    &mut rep,
+                    &mut claimed_others,
+                );
             }
             DeviceKind::CtreCancoder if rig.has_cancoders() => {
                 match rig.cancoders().map(|b| b.firmware(d.id)) {
@@ -742,27 +764,26 @@ pub fn probe(
                     None => {}
                 }
                 // CANcoder frames on the wire (a real bus) also count as present.
-                if let Some((other, n)) = passive
-                    .others
-                    .iter()
-                    .find(|(r, _)| r.device_number == Some(d.id) && matches_kind(d.kind, r))
-                {
-                    rep.status = Status::Present;
-                    rep.hz = Some(n.0 as f64 / secs);
-                    claimed_others.insert(*other);
-                }
+                heard_on_wire(
+                    &passive.others,
+                    d.kind,
+                    d.id,
+                    secs,
+                    &mut rep,
+                    &mut claimed_others,
+                );
             }
             _ => {
                 // On-wire devices of other kinds (Redux, CTRE without a backend).
-                let hit = passive
-                    .others
-                    .iter()
-                    .find(|(r, _)| r.device_number == Some(d.id) && matches_kind(d.kind, r));
-                if let Some((other, n)) = hit {
-                    rep.status = Status::Present;
-                    rep.hz = Some(n.0 as f64 / secs);
-                    claimed_others.insert(*other);
-                } else if d.kind == DeviceKind::CtreCancoder {
+                let heard = heard_on_wire(
+                    &passive.others,
+                    d.kind,
+                    d.id,
+                    secs,
+                    &mut rep,
+                    &mut claimed_others,
+                );
+                if !heard && d.kind == DeviceKind::CtreCancoder {
                     rep.detail = Some(format!(
                         "not heard on the bus, and CTRE's Phoenix 6 runtime is not available \
                          to ask it{}",
