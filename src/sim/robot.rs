@@ -779,6 +779,31 @@ impl SimRobot {
             })
     }
 
+    /// The motor slots of the corners `target` names, by role (`spin`: `Some(true)` the spin
+    /// motors, `Some(false)` the drive motors, `None` both); `slots` gives a module's (drive,
+    /// spin) slot among one vendor's controllers.
+    fn corner_slots(
+        &self,
+        target: &Target,
+        at: &str,
+        spin: Option<bool>,
+        slots: impl Fn(&ModuleSim) -> (Option<usize>, Option<usize>),
+    ) -> Result<Vec<usize>, SimError> {
+        Ok(self
+            .fault_corners(target, at, None)?
+            .into_iter()
+            .flat_map(|mi| {
+                let (drive, spin_slot) = slots(&self.modules[mi]);
+                match spin {
+                    Some(true) => [spin_slot, None],
+                    Some(false) => [drive, None],
+                    None => [drive, spin_slot],
+                }
+            })
+            .flatten()
+            .collect())
+    }
+
     /// The Talon slots a fault of a Talon kind names (`device`, or `corners` with a role).
     fn talon_slots_of(
         &self,
@@ -789,19 +814,7 @@ impl SimRobot {
         if let Target::Device(DeviceRef::TalonFx(id)) = target {
             return Ok(vec![self.talon_slot(*id, at)?]);
         }
-        let slots: Vec<usize> = self
-            .fault_corners(target, at, None)?
-            .into_iter()
-            .flat_map(|mi| {
-                let m = &self.modules[mi];
-                match spin {
-                    Some(true) => [m.spin_talon, None],
-                    Some(false) => [m.drive_talon, None],
-                    None => [m.drive_talon, m.spin_talon],
-                }
-            })
-            .flatten()
-            .collect();
+        let slots = self.corner_slots(target, at, spin, |m| (m.drive_talon, m.spin_talon))?;
         if slots.is_empty() {
             return Err(fault_err(
                 at,
@@ -983,12 +996,7 @@ impl SimRobot {
             FaultKind::LegacyFirmware => {
                 let slots: Vec<usize> = match &fault.target {
                     Target::Device(DeviceRef::Spark(id)) => vec![self.spark_slot(*id, at)?],
-                    t => self
-                        .fault_corners(t, at, None)?
-                        .into_iter()
-                        .flat_map(|mi| [self.modules[mi].drive_slot, self.modules[mi].spin_slot])
-                        .flatten()
-                        .collect(),
+                    t => self.corner_slots(t, at, None, |m| (m.drive_slot, m.spin_slot))?,
                 };
                 for s in slots {
                     self.slots[s].spark.firmware = Firmware::LEGACY;
@@ -997,19 +1005,7 @@ impl SimRobot {
             FaultKind::PersistedParams { params, spin } => {
                 let slots: Vec<usize> = match &fault.target {
                     Target::Device(DeviceRef::Spark(id)) => vec![self.spark_slot(*id, at)?],
-                    t => self
-                        .fault_corners(t, at, None)?
-                        .into_iter()
-                        .flat_map(|mi| {
-                            let m = &self.modules[mi];
-                            match spin {
-                                Some(true) => [m.spin_slot, None],
-                                Some(false) => [m.drive_slot, None],
-                                None => [m.drive_slot, m.spin_slot],
-                            }
-                        })
-                        .flatten()
-                        .collect(),
+                    t => self.corner_slots(t, at, *spin, |m| (m.drive_slot, m.spin_slot))?,
                 };
                 for s in slots {
                     for (p, v) in params {
